@@ -8,6 +8,10 @@
 //! of threads. Memory is O(steps · batch), independent of N, unless a histogram (O(steps · bins²))
 //! or a sample cloud (O(steps · cloud)) is requested.
 
+// The kernels index several structure-of-arrays buffers with one sample index; iterator
+// chains over five arrays at once would obscure them without helping the vectoriser.
+#![allow(clippy::needless_range_loop)]
+
 use std::str::FromStr;
 use std::sync::atomic::{AtomicU32, Ordering};
 
@@ -200,9 +204,10 @@ pub fn run_with_progress(
         return Err(McError::NoMethod);
     }
     if let Some(h) = config.histogram {
-        if !(1..=2048).contains(&h.bins)
-            || !(h.half_width_sigmas.is_finite() && h.half_width_sigmas > 0.0)
-        {
+        let valid = (1..=2048).contains(&h.bins)
+            && h.half_width_sigmas.is_finite()
+            && h.half_width_sigmas > 0.0;
+        if !valid {
             return Err(McError::InvalidSpec {
                 field: "histogram",
                 reason: format!(
@@ -358,25 +363,41 @@ impl StepConst {
     }
 }
 
+impl StepConst {
+    /// First-order update (eq. 36-37) of the mover's error from the stationary robot's error
+    /// `e_s = (x, y, θ)` and the measurement errors `(Δr, Δα_s, Δα_t)`:
+    /// `E_n = E_s + [−r sin φ ε + Δr cos φ; r cos φ ε + Δr sin φ; Δα_s − Δα_t]`, `ε = θ_s + Δα_s`.
+    #[inline(always)]
+    fn first_order(&self, es: [f64; 3], d: [f64; 3]) -> [f64; 3] {
+        let eps = es[2] + d[1];
+        [
+            es[0] - self.rs * eps + self.c * d[0],
+            es[1] + self.rc * eps + self.s * d[0],
+            eps - d[2],
+        ]
+    }
+
+    /// Exact update (sec. 4.1) as an error about the truth: the perturbed transform puts the mover
+    /// at `p_s + (r + Δr)(cos, sin)(φ + δ)` with `δ = θ_s error + Δα_s`; `sc = (sin δ, cos δ)`.
+    /// The heading is linear in the bearings, so its error is the same as to first order.
+    #[inline(always)]
+    fn exact(&self, es: [f64; 3], d: [f64; 3], sc: (f64, f64)) -> [f64; 3] {
+        let cp = self.c * sc.1 - self.s * sc.0;
+        let sp = self.s * sc.1 + self.c * sc.0;
+        let rr = self.r + d[0];
+        [
+            es[0] + rr * cp - self.rc,
+            es[1] + rr * sp - self.rs,
+            es[2] + d[1] - d[2],
+        ]
+    }
+}
+
 /// Running sums `Σe` and `Σe eᵀ` of an error vector `(x, y, θ)`.
 #[derive(Debug, Clone, Copy, Default)]
 struct Moments([f64; 9]);
 
 impl Moments {
-    #[inline(always)]
-    fn add(&mut self, e: &[f64; 3]) {
-        let a = &mut self.0;
-        a[0] += e[0];
-        a[1] += e[1];
-        a[2] += e[2];
-        a[3] += e[0] * e[0];
-        a[4] += e[0] * e[1];
-        a[5] += e[0] * e[2];
-        a[6] += e[1] * e[1];
-        a[7] += e[1] * e[2];
-        a[8] += e[2] * e[2];
-    }
-
     fn merge(&mut self, o: &Moments) {
         for (a, b) in self.0.iter_mut().zip(o.0) {
             *a += b;
@@ -528,98 +549,332 @@ struct Kernel<'a> {
     truth: &'a [(f64, f64)],
 }
 
+/// Samples processed together, step by step, inside a chunk (state arrays stay in L1).
+const BLOCK: usize = 256;
+/// Independent partial sums per statistic, so that the reductions vectorise.
+const LANES: usize = 2;
+
+/// Structure-of-arrays state of a block: per robot, `x`, `y`, `θ` errors of each sample.
+type State = [[[f64; BLOCK]; 3]; 2];
+
+/// Scratch memory of one block.
+struct Scratch {
+    fo: State,
+    ex: State,
+    /// Draws per sample: `Δr`, `Δα_s`, `Δα_t` (already scaled).
+    dr: [f64; BLOCK],
+    das: [f64; BLOCK],
+    dat: [f64; BLOCK],
+    sin: [f64; BLOCK],
+    cos: [f64; BLOCK],
+}
+
+impl Scratch {
+    fn new() -> Box<Self> {
+        Box::new(Self {
+            fo: [[[0.0; BLOCK]; 3]; 2],
+            ex: [[[0.0; BLOCK]; 3]; 2],
+            dr: [0.0; BLOCK],
+            das: [0.0; BLOCK],
+            dat: [0.0; BLOCK],
+            sin: [0.0; BLOCK],
+            cos: [0.0; BLOCK],
+        })
+    }
+}
+
+/// Lane-wise partial sums of the nine moments; folded in a fixed order.
+#[derive(Clone, Copy)]
+struct LaneMoments([[f64; LANES]; 9]);
+
+impl LaneMoments {
+    fn new() -> Self {
+        Self([[0.0; LANES]; 9])
+    }
+
+    #[inline(always)]
+    fn add(&mut self, l: usize, x: f64, y: f64, t: f64) {
+        let a = &mut self.0;
+        a[0][l] += x;
+        a[1][l] += y;
+        a[2][l] += t;
+        a[3][l] += x * x;
+        a[4][l] += x * y;
+        a[5][l] += x * t;
+        a[6][l] += y * y;
+        a[7][l] += y * t;
+        a[8][l] += t * t;
+    }
+
+    fn fold_into(&self, m: &mut Moments) {
+        for (dst, lanes) in m.0.iter_mut().zip(&self.0) {
+            *dst += lanes.iter().sum::<f64>();
+        }
+    }
+}
+
+/// `(sin d, cos d)` by Taylor polynomials through d¹⁷ / d¹⁶: the truncation error is below
+/// 1e-17 for |d| ≤ π/4, under the rounding of the result. Callers fall back to `f64::sin_cos`
+/// outside that range.
+#[inline(always)]
+fn sin_cos_small(d: f64) -> (f64, f64) {
+    let z = d * d;
+    let s = d
+        * (1.0
+            + z * (-1.0 / 6.0
+                + z * (1.0 / 120.0
+                    + z * (-1.0 / 5040.0
+                        + z * (1.0 / 362_880.0
+                            + z * (-1.0 / 39_916_800.0
+                                + z * (1.0 / 6_227_020_800.0
+                                    + z * (-1.0 / 1_307_674_368_000.0
+                                        + z * (1.0 / 355_687_428_096_000.0)))))))));
+    let c = 1.0
+        + z * (-0.5
+            + z * (1.0 / 24.0
+                + z * (-1.0 / 720.0
+                    + z * (1.0 / 40_320.0
+                        + z * (-1.0 / 3_628_800.0
+                            + z * (1.0 / 479_001_600.0
+                                + z * (-1.0 / 87_178_291_200.0
+                                    + z * (1.0 / 20_922_789_888_000.0))))))));
+    (s, c)
+}
+
+/// Mutable views of the stationary robot's (read) and the mover's (write) state.
+fn split_state(
+    state: &mut State,
+    stationary: usize,
+) -> (&[[f64; BLOCK]; 3], &mut [[f64; BLOCK]; 3]) {
+    let (a, b) = state.split_at_mut(1);
+    if stationary == 0 {
+        (&a[0], &mut b[0])
+    } else {
+        (&b[0], &mut a[0])
+    }
+}
+
 impl Kernel<'_> {
-    /// Processes samples `start..start + len` with `rng`. `EX`/`FO` select the methods at compile
-    /// time so that the hot loop carries no branches for methods not run.
+    /// Processes samples `start..start + len` with `rng`, in blocks of [`BLOCK`] samples taken
+    /// step by step. `EX`/`FO` select the methods at compile time.
     fn chunk<const EX: bool, const FO: bool>(
         &self,
         rng: &mut Xoshiro256PlusPlus,
         start: usize,
         len: usize,
     ) -> ChunkOut {
-        let n_steps = self.consts.len();
-        let mut out = ChunkOut::new(n_steps);
-        let sa = self.sigma_alpha;
-        let keep = self.cloud.saturating_sub(start).min(len);
-        for i in 0..len {
-            let mut fo = [[0.0f64; 3]; 2];
-            let mut ex = [[0.0f64; 3]; 2];
-            for (k, c) in self.consts.iter().enumerate() {
-                let z1: f64 = StandardNormal.sample(rng);
-                let z2: f64 = StandardNormal.sample(rng);
-                let z3: f64 = StandardNormal.sample(rng);
-                let dr = c.sdr * z1;
-                let das = sa * z2;
-                let dat = sa * z3;
-                let mut new_fo = [0.0; 3];
-                let mut new_ex = [0.0; 3];
-                if FO {
-                    // Eq. 36: E_n = E_s + [−r sin φ ε + Δr cos φ; r cos φ ε + Δr sin φ; Δα_s − Δα_t].
-                    let e = fo[c.stationary];
-                    let d = e[2] + das;
-                    new_fo = [
-                        e[0] - c.rs * d + c.c * dr,
-                        e[1] + c.rc * d + c.s * dr,
-                        d - dat,
-                    ];
-                    fo[c.mover] = new_fo;
-                    out.first[k].add(&new_fo);
-                }
-                if EX {
-                    // Exact: p_m = p_s + (r + Δr)(cos, sin)(φ + δθ_s + Δα_s); θ_m = θ_s + ψ + …
-                    let e = ex[c.stationary];
-                    let d = e[2] + das;
-                    let (sd, cd) = d.sin_cos();
-                    let cp = c.c * cd - c.s * sd;
-                    let sp = c.s * cd + c.c * sd;
-                    let rr = c.r + dr;
-                    new_ex = [e[0] + rr * cp - c.rc, e[1] + rr * sp - c.rs, d - dat];
-                    ex[c.mover] = new_ex;
-                    out.exact[k].add(&new_ex);
-                }
-                if EX && FO {
-                    let dx = new_ex[0] - new_fo[0];
-                    let dy = new_ex[1] - new_fo[1];
-                    let acc = &mut out.diff[k];
-                    acc[0] += dx.abs();
-                    acc[1] += dy.abs();
-                    acc[2] += dx * dx + dy * dy;
-                }
-                if self.hist.is_some() || i < keep {
-                    self.record::<EX, FO>(&mut out, k, i < keep, &new_ex, &new_fo);
-                }
-            }
+        let mut out = ChunkOut::new(self.consts.len());
+        let mut sc = Scratch::new();
+        let mut done = 0;
+        while done < len {
+            let n = BLOCK.min(len - done);
+            self.block::<EX, FO>(rng, &mut sc, &mut out, start + done, n);
+            done += n;
         }
         out
+    }
+
+    fn block<const EX: bool, const FO: bool>(
+        &self,
+        rng: &mut Xoshiro256PlusPlus,
+        sc: &mut Scratch,
+        out: &mut ChunkOut,
+        first: usize,
+        n: usize,
+    ) {
+        // Both initial poses are exact: zero error.
+        sc.fo = [[[0.0; BLOCK]; 3]; 2];
+        sc.ex = [[[0.0; BLOCK]; 3]; 2];
+        let sa = self.sigma_alpha;
+        // The vector loops run over whole lane groups. The padded tail of a short block gets
+        // zero draws; starting from zero error, zero draws give exactly zero error in both
+        // methods (r·cos φ is computed identically on both sides of the subtraction), so the
+        // tail adds exact zeros to every sum.
+        let full = n.div_ceil(LANES) * LANES;
+        for (k, c) in self.consts.iter().enumerate() {
+            // A local copy keeps the generator's state in registers while the draws are stored.
+            let mut local = rng.clone();
+            for i in 0..n {
+                let z1: f64 = StandardNormal.sample(&mut local);
+                let z2: f64 = StandardNormal.sample(&mut local);
+                let z3: f64 = StandardNormal.sample(&mut local);
+                sc.dr[i] = c.sdr * z1;
+                sc.das[i] = sa * z2;
+                sc.dat[i] = sa * z3;
+            }
+            *rng = local;
+            for i in n..full {
+                sc.dr[i] = 0.0;
+                sc.das[i] = 0.0;
+                sc.dat[i] = 0.0;
+            }
+            if FO {
+                let mut acc = LaneMoments::new();
+                let (es, em) = split_state(&mut sc.fo, c.stationary);
+                for j in (0..full).step_by(LANES) {
+                    for l in 0..LANES {
+                        let i = j + l;
+                        let [x, y, t] = c.first_order(
+                            [es[0][i], es[1][i], es[2][i]],
+                            [sc.dr[i], sc.das[i], sc.dat[i]],
+                        );
+                        em[0][i] = x;
+                        em[1][i] = y;
+                        em[2][i] = t;
+                        acc.add(l, x, y, t);
+                    }
+                }
+                acc.fold_into(&mut out.first[k]);
+            }
+            if EX {
+                let mut acc = LaneMoments::new();
+                let (es, em) = split_state(&mut sc.ex, c.stationary);
+                let mut wide = false;
+                for i in 0..full {
+                    let d = es[2][i] + sc.das[i];
+                    let (s, co) = sin_cos_small(d);
+                    sc.sin[i] = s;
+                    sc.cos[i] = co;
+                    wide |= d.abs() > std::f64::consts::FRAC_PI_4;
+                }
+                if wide {
+                    for i in 0..full {
+                        let d = es[2][i] + sc.das[i];
+                        if d.abs() > std::f64::consts::FRAC_PI_4 {
+                            (sc.sin[i], sc.cos[i]) = d.sin_cos();
+                        }
+                    }
+                }
+                for j in (0..full).step_by(LANES) {
+                    for l in 0..LANES {
+                        let i = j + l;
+                        let [x, y, t] = c.exact(
+                            [es[0][i], es[1][i], es[2][i]],
+                            [sc.dr[i], sc.das[i], sc.dat[i]],
+                            (sc.sin[i], sc.cos[i]),
+                        );
+                        em[0][i] = x;
+                        em[1][i] = y;
+                        em[2][i] = t;
+                        acc.add(l, x, y, t);
+                    }
+                }
+                acc.fold_into(&mut out.exact[k]);
+            }
+            let m = c.mover;
+            if EX && FO {
+                let mut a = [[0.0; LANES]; 3];
+                for j in (0..full).step_by(LANES) {
+                    for l in 0..LANES {
+                        let i = j + l;
+                        let dx = sc.ex[m][0][i] - sc.fo[m][0][i];
+                        let dy = sc.ex[m][1][i] - sc.fo[m][1][i];
+                        a[0][l] += dx.abs();
+                        a[1][l] += dy.abs();
+                        a[2][l] += dx * dx + dy * dy;
+                    }
+                }
+                for (q, lanes) in a.iter().enumerate() {
+                    out.diff[k][q] += lanes.iter().sum::<f64>();
+                }
+            }
+            let keep = self.cloud.saturating_sub(first).min(n);
+            if self.hist.is_some() || keep > 0 {
+                self.record::<EX, FO>(out, sc, k, n, keep);
+            }
+        }
     }
 
     #[cold]
     fn record<const EX: bool, const FO: bool>(
         &self,
         out: &mut ChunkOut,
+        sc: &Scratch,
         k: usize,
-        keep: bool,
-        ex: &[f64; 3],
-        fo: &[f64; 3],
+        n: usize,
+        keep: usize,
     ) {
+        let m = self.consts[k].mover;
         let truth = self.truth[k];
-        if EX {
-            let p = (truth.0 + ex[0], truth.1 + ex[1]);
-            if let Some(h) = self.hist {
-                h.add(k, 0, p.0, p.1);
+        for (method, on, state, cloud) in [
+            (0, EX, &sc.ex, &mut out.cloud_exact[k]),
+            (1, FO, &sc.fo, &mut out.cloud_first[k]),
+        ] {
+            if !on {
+                continue;
             }
-            if keep {
-                out.cloud_exact[k].push(p);
+            for i in 0..n {
+                let p = (truth.0 + state[m][0][i], truth.1 + state[m][1][i]);
+                if let Some(h) = self.hist {
+                    h.add(k, method, p.0, p.1);
+                }
+                if i < keep {
+                    cloud.push(p);
+                }
             }
         }
-        if FO {
-            let p = (truth.0 + fo[0], truth.1 + fo[1]);
-            if let Some(h) = self.hist {
-                h.add(k, 1, p.0, p.1);
-            }
-            if keep {
-                out.cloud_first[k].push(p);
-            }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use twobot_geom::{Robot, StepMeasurement, locate, locate_with_jacobians};
+
+    #[test]
+    fn small_angle_sin_cos_matches_libm() {
+        let mut worst: f64 = 0.0;
+        for i in -1000..=1000 {
+            let d = f64::from(i) / 1000.0 * std::f64::consts::FRAC_PI_4;
+            let (s, c) = sin_cos_small(d);
+            worst = worst.max((s - d.sin()).abs()).max((c - d.cos()).abs());
+        }
+        assert!(worst < 4e-16, "{worst}");
+    }
+
+    /// The kernel's per-sample updates against twobot-geom: the exact update must equal
+    /// `locate` on the perturbed pose and measurement; the first-order update must equal the
+    /// Jacobian product `J_s e_s + J_m Δ` of eq. 35.
+    #[test]
+    fn per_sample_updates_match_geometry() {
+        let st_true = Se2::new(3.0, -2.0, 0.7);
+        let m_true = StepMeasurement::new(9.0, 0.4, -2.2).unwrap();
+        let mover_true = locate(&st_true, &m_true);
+        let (s, c) = (st_true.theta + m_true.alpha_s()).sin_cos();
+        let k = StepConst {
+            mover: Robot::Two.index(),
+            stationary: Robot::One.index(),
+            r: m_true.r(),
+            c,
+            s,
+            rc: m_true.r() * c,
+            rs: m_true.r() * s,
+            sdr: 0.0,
+        };
+        let es = [0.05, -0.03, 0.02];
+        let d = [0.2, -0.01, 0.015];
+        let st_est = Se2::new(st_true.x + es[0], st_true.y + es[1], st_true.theta + es[2]);
+        let m_est = StepMeasurement::new(
+            m_true.r() + d[0],
+            m_true.alpha_s() + d[1],
+            m_true.alpha_t() + d[2],
+        )
+        .unwrap();
+        let want = locate(&st_est, &m_est).error_from(&mover_true);
+        let got = k.exact(es, d, (es[2] + d[1]).sin_cos());
+        for i in 0..3 {
+            assert!(
+                (got[i] - want[i]).abs() < 1e-12,
+                "exact {i}: {} vs {}",
+                got[i],
+                want[i]
+            );
+        }
+        let (_, js, jm) = locate_with_jacobians(&st_true, &m_true);
+        let lin = js * Vec3::from(es) + jm * Vec3::from(d);
+        let fo = k.first_order(es, d);
+        for i in 0..3 {
+            assert!((fo[i] - lin[i]).abs() < 1e-12, "first-order {i}");
         }
     }
 }

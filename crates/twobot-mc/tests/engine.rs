@@ -85,7 +85,12 @@ fn single_method_runs_match_the_both_run_on_the_same_draws() {
 /// Table 5.2 (thesis, first-order MC, N = 10,000): total, advancing (σ_y) and perpendicular (σ_x)
 /// standard deviations after 200 m, columns parallel, alternating, following; rows the four sensor
 /// settings of Table 5.1. Geometries: see `PathSpec::thesis_straight`.
-const TABLE_5_2: [((f64, f64), [[f64; 3]; 3]); 4] = [
+/// `((σ_d, σ_α in degrees), [[total; 3], [advancing σ_y; 3], [perpendicular σ_x; 3]])`.
+type TableRow = ((f64, f64), [[f64; 3]; 3]);
+
+// 3.14 m is a thesis value (σ_d = 5 %, following, advancing), not an approximation of π.
+#[allow(clippy::approx_constant)]
+const TABLE_5_2: [TableRow; 4] = [
     (
         (0.01, 0.1),
         [

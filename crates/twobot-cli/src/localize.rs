@@ -1,0 +1,177 @@
+//! `twobot localize`: poses and first-order covariances from step measurements.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use serde::Serialize;
+use twobot_geom::{PoseEstimate, Robot, Step, StepMeasurement, localize_with_covariance};
+use twobot_mc::Ellipse;
+
+use crate::common;
+use crate::io::{Outputs, Table, csv_bytes};
+use crate::plot;
+
+/// Defaults: the thesis experiment's repeatability (sec. 6.3).
+const DEFAULT_SIGMA_D: f64 = 0.01;
+const DEFAULT_SIGMA_ALPHA_DEG: f64 = 0.3;
+
+/// Arguments of `twobot localize`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Steps CSV with columns `mover` (1 or 2), `r_m`, `alpha_s_deg`, `alpha_t_deg`, found by
+    /// header name (any order; other columns are ignored). One row per step, in order.
+    pub steps: PathBuf,
+    /// Initial pose of a robot, `ROBOT:X,Y,THETA_DEG` (repeatable); default 0,0,0 for both.
+    #[arg(long = "initial", value_name = "ROBOT:X,Y,THETA_DEG")]
+    pub initial: Vec<String>,
+    /// Range error as a fraction of range (default 0.01, the thesis experiment's).
+    #[arg(long, value_name = "F")]
+    pub sigma_d: Option<f64>,
+    /// Bearing error, degrees (default 0.3, the thesis experiment's).
+    #[arg(long, value_name = "F")]
+    pub sigma_alpha_deg: Option<f64>,
+    /// Output poses CSV (default: standard output).
+    #[arg(long, short, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Also draw the localized paths with 1σ/2σ ellipses to an SVG file.
+    #[arg(long, value_name = "FIG.svg")]
+    pub plot: Option<PathBuf>,
+}
+
+/// One output row: a pose and its covariance (SI units: m², m·rad, rad²).
+#[derive(Serialize)]
+pub struct PoseRow {
+    step: usize,
+    robot: u8,
+    x_m: f64,
+    y_m: f64,
+    theta_deg: f64,
+    sigma_x_m: f64,
+    sigma_y_m: f64,
+    sigma_theta_deg: f64,
+    cov_xx: f64,
+    cov_xy: f64,
+    cov_xtheta: f64,
+    cov_yy: f64,
+    cov_ytheta: f64,
+    cov_thetatheta: f64,
+}
+
+impl PoseRow {
+    fn new(step: usize, robot: Robot, e: &PoseEstimate) -> Self {
+        let c = &e.covariance;
+        Self {
+            step,
+            robot: robot.number(),
+            x_m: e.pose.x,
+            y_m: e.pose.y,
+            theta_deg: e.pose.theta.to_degrees(),
+            sigma_x_m: c[(0, 0)].max(0.0).sqrt(),
+            sigma_y_m: c[(1, 1)].max(0.0).sqrt(),
+            sigma_theta_deg: c[(2, 2)].max(0.0).sqrt().to_degrees(),
+            cov_xx: c[(0, 0)],
+            cov_xy: c[(0, 1)],
+            cov_xtheta: c[(0, 2)],
+            cov_yy: c[(1, 1)],
+            cov_ytheta: c[(1, 2)],
+            cov_thetatheta: c[(2, 2)],
+        }
+    }
+}
+
+/// Reads a steps CSV.
+pub fn read_steps(table: &Table) -> Result<Vec<Step>> {
+    let cm = table.column("mover")?;
+    let cr = table.column("r_m")?;
+    let cs = table.column("alpha_s_deg")?;
+    let ct = table.column("alpha_t_deg")?;
+    table
+        .rows()
+        .iter()
+        .map(|row| {
+            let n = table.integer(row, cm, "mover")?;
+            let mover = Robot::from_number(n)
+                .map_err(|_| table.at(row, "mover", format!("must be 1 or 2, got {n}")))?;
+            let r = table.number(row, cr, "r_m")?;
+            if r <= 0.0 {
+                return Err(table.at(row, "r_m", format!("range must be positive, got {r}")));
+            }
+            let a_s = table.number(row, cs, "alpha_s_deg")?.to_radians();
+            let a_t = table.number(row, ct, "alpha_t_deg")?.to_radians();
+            let m = StepMeasurement::new(r, a_s, a_t)
+                .map_err(|e| table.at(row, "r_m", e.to_string()))?;
+            Ok(Step::new(mover, m))
+        })
+        .collect()
+}
+
+/// Runs the subcommand.
+pub fn run(args: &Args) -> Result<()> {
+    let initial = common::initial_poses(&args.initial)?;
+    let sd = args.sigma_d.unwrap_or(DEFAULT_SIGMA_D);
+    let sa = args.sigma_alpha_deg.unwrap_or(DEFAULT_SIGMA_ALPHA_DEG);
+    let noise = common::noise(sd, sa)?;
+    let table = Table::read(&args.steps)?;
+    let steps = read_steps(&table)?;
+    eprintln!(
+        "twobot localize: {} steps from {}; sigma_d = {} ({}), sigma_alpha = {} deg ({})",
+        steps.len(),
+        args.steps.display(),
+        sd,
+        if args.sigma_d.is_some() {
+            "given"
+        } else {
+            "default: thesis experiment"
+        },
+        sa,
+        if args.sigma_alpha_deg.is_some() {
+            "given"
+        } else {
+            "default: thesis experiment"
+        },
+    );
+    let start = initial.map(PoseEstimate::exact);
+    let est = localize_with_covariance(start, &steps, &noise);
+
+    let mut rows = vec![
+        PoseRow::new(0, Robot::One, &start[0]),
+        PoseRow::new(0, Robot::Two, &start[1]),
+    ];
+    rows.extend(
+        est.iter()
+            .zip(&steps)
+            .enumerate()
+            .map(|(k, (e, s))| PoseRow::new(k + 1, s.mover, e)),
+    );
+    let mut out = Outputs::default();
+    out.add(args.out.as_deref(), csv_bytes(&rows)?);
+    if let Some(p) = &args.plot {
+        let mut tracks = [
+            vec![(initial[0].x, initial[0].y)],
+            vec![(initial[1].x, initial[1].y)],
+        ];
+        for (e, s) in est.iter().zip(&steps) {
+            tracks[s.mover.index()].push((e.pose.x, e.pose.y));
+        }
+        let fig = plot::TrackFigure {
+            title: format!(
+                "{}: localized poses with 1σ/2σ ellipses (σ_d = {sd}, σ_α = {sa}°)",
+                args.steps.display()
+            ),
+            tracks,
+            ellipses: est
+                .iter()
+                .map(|e| {
+                    (
+                        (e.pose.x, e.pose.y),
+                        Ellipse::from_covariance(&e.covariance),
+                    )
+                })
+                .collect(),
+            clouds: Vec::new(),
+            sigmas: None,
+        };
+        out.add(Some(p), plot::render(&fig)?.into_bytes());
+    }
+    out.commit()
+}

@@ -1,0 +1,60 @@
+//! `twobot`: two-robot cooperative self-localization from the command line.
+//!
+//! * `twobot localize STEPS.csv` — both robots' poses and covariances from step measurements.
+//! * `twobot path --shape … --advance …` — the thesis' path families as pose and step files.
+//! * `twobot simulate POSES.csv --sigma-d … --sigma-alpha-deg …` — Monte Carlo accuracy.
+//!
+//! Exit codes: 0 success, 2 bad input (the message names the file, line and field), 1 any other
+//! failure. Output files are written only when everything succeeded, each atomically.
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod common;
+mod io;
+mod localize;
+mod path_cmd;
+mod plot;
+mod simulate;
+
+/// Two-robot cooperative self-localization (range + mutual bearings, alternating steps).
+#[derive(Parser)]
+#[command(name = "twobot", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Localize both robots from a steps CSV (mover, r_m, alpha_s_deg, alpha_t_deg), with
+    /// first-order covariances.
+    Localize(localize::Args),
+    /// Generate a thesis path family (straight, s, square × parallel, alternating, following).
+    Path(path_cmd::Args),
+    /// Monte Carlo simulation of the localization error along a poses CSV.
+    Simulate(simulate::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Localize(a) => localize::run(&a),
+        Command::Path(a) => path_cmd::run(&a),
+        Command::Simulate(a) => simulate::run(&a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("twobot: error: {e:#}");
+            if e.downcast_ref::<io::InputError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}

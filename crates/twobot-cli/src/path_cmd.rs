@@ -1,0 +1,209 @@
+//! `twobot path`: the thesis' path families as pose and step files.
+
+use std::path::{Path as FsPath, PathBuf};
+
+use anyhow::Result;
+use serde::Serialize;
+use twobot_mc::{Advance, Path, PathSpec, Shape};
+
+use crate::io::{Outputs, Table, csv_bytes, input_err};
+use crate::plot;
+
+/// Arguments of `twobot path`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Reference curve: straight (along +y), s (two semicircles along +x), square (closed loop).
+    #[arg(long)]
+    pub shape: Shape,
+    /// Advancing pattern: parallel, alternating or following.
+    #[arg(long)]
+    pub advance: Advance,
+    /// Number of steps (robots alternate, robot 2 first).
+    #[arg(long, default_value_t = 25)]
+    pub steps: usize,
+    /// Arc length of the reference curve covered, m (the system advances length/steps per step).
+    #[arg(long, default_value_t = 200.0)]
+    pub length: f64,
+    /// Lane spacing (parallel, alternating; default 6 m) or closed-up gap (following; default
+    /// 2 m), m.
+    #[arg(long)]
+    pub spacing: Option<f64>,
+    /// Output poses CSV `step,robot,x_m,y_m,theta_deg` (default: standard output).
+    #[arg(long, short, value_name = "POSES.csv")]
+    pub out: Option<PathBuf>,
+    /// Also write the noise-free measurements as a steps CSV for `twobot localize`.
+    #[arg(long, value_name = "STEPS.csv")]
+    pub steps_out: Option<PathBuf>,
+    /// Also draw both robots' paths to an SVG file.
+    #[arg(long, value_name = "FIG.svg")]
+    pub plot: Option<PathBuf>,
+}
+
+/// A row of a poses CSV.
+#[derive(Serialize)]
+pub struct PoseRow {
+    /// 0 for the initial poses, k for the mover's pose after step k.
+    pub step: usize,
+    /// 1 or 2.
+    pub robot: u8,
+    /// m.
+    pub x_m: f64,
+    /// m.
+    pub y_m: f64,
+    /// Heading, degrees counter-clockwise from +x.
+    pub theta_deg: f64,
+}
+
+#[derive(Serialize)]
+struct StepRow {
+    step: usize,
+    mover: u8,
+    r_m: f64,
+    alpha_s_deg: f64,
+    alpha_t_deg: f64,
+}
+
+/// Poses CSV rows of a path.
+pub fn pose_rows(path: &Path) -> Vec<PoseRow> {
+    let init = path.initial();
+    let mut rows: Vec<PoseRow> = twobot_geom::Robot::BOTH
+        .iter()
+        .map(|r| {
+            let p = init[r.index()];
+            PoseRow {
+                step: 0,
+                robot: r.number(),
+                x_m: p.x,
+                y_m: p.y,
+                theta_deg: p.theta.to_degrees(),
+            }
+        })
+        .collect();
+    rows.extend(path.steps().iter().enumerate().map(|(k, s)| PoseRow {
+        step: k + 1,
+        robot: s.mover.number(),
+        x_m: s.pose.x,
+        y_m: s.pose.y,
+        theta_deg: s.pose.theta.to_degrees(),
+    }));
+    rows
+}
+
+/// Reads a poses CSV (`step,robot,x_m,y_m,theta_deg`): step 0 holds both robots' initial poses,
+/// step k (1, 2, …, each exactly once) the mover's pose after step k.
+pub fn read_poses(file: &FsPath) -> Result<Path> {
+    let t = Table::read(file)?;
+    let cols = ["step", "robot", "x_m", "y_m", "theta_deg"]
+        .map(|c| t.column(c))
+        .into_iter()
+        .collect::<Result<Vec<_>>>()?;
+    let mut initial: [Option<twobot_geom::Se2>; 2] = [None, None];
+    let mut steps: Vec<Option<(u64, twobot_mc::PathStep)>> = Vec::new();
+    for row in t.rows() {
+        let step = t.integer(row, cols[0], "step")?;
+        let n = t.integer(row, cols[1], "robot")?;
+        let robot = twobot_geom::Robot::from_number(n)
+            .map_err(|_| t.at(row, "robot", format!("must be 1 or 2, got {n}")))?;
+        let x = t.number(row, cols[2], "x_m")?;
+        let y = t.number(row, cols[3], "y_m")?;
+        let th = t.number(row, cols[4], "theta_deg")?.to_radians();
+        let pose = twobot_geom::Se2::new(x, y, th);
+        match usize::try_from(step) {
+            Err(_) => return Err(t.at(row, "step", format!("must be 0 or positive, got {step}"))),
+            Ok(0) => {
+                if initial[robot.index()].replace(pose).is_some() {
+                    return Err(t.at(row, "robot", format!("step 0 lists robot {robot} twice")));
+                }
+            }
+            Ok(k) => {
+                if steps.len() < k {
+                    steps.resize(k, None);
+                }
+                if let Some((line, _)) = steps[k - 1] {
+                    return Err(t.at(
+                        row,
+                        "step",
+                        format!("step {k} already given on line {line}"),
+                    ));
+                }
+                steps[k - 1] = Some((row.line, twobot_mc::PathStep { mover: robot, pose }));
+            }
+        }
+    }
+    let shown = file.display();
+    let [Some(r1), Some(r2)] = initial else {
+        return Err(input_err(format!(
+            "{shown}: step 0 must give the initial poses of both robot 1 and robot 2"
+        )));
+    };
+    let mut lines = Vec::with_capacity(steps.len());
+    let mut path_steps = Vec::with_capacity(steps.len());
+    for (k, s) in steps.into_iter().enumerate() {
+        let (line, s) = s.ok_or_else(|| {
+            input_err(format!(
+                "{shown}: step {} is missing (steps must run 1, 2, …, n)",
+                k + 1
+            ))
+        })?;
+        lines.push(line);
+        path_steps.push(s);
+    }
+    if path_steps.is_empty() {
+        return Err(input_err(format!("{shown}: no steps after step 0")));
+    }
+    Path::new([r1, r2], path_steps).map_err(|e| match e {
+        twobot_mc::McError::Step { step, source } => input_err(format!(
+            "{shown}:{}: field 'x_m': step {step}: {source}",
+            lines[step - 1]
+        )),
+        other => input_err(format!("{shown}: {other}")),
+    })
+}
+
+/// Runs the subcommand.
+pub fn run(args: &Args) -> Result<()> {
+    let spec = PathSpec {
+        shape: args.shape,
+        advance: args.advance,
+        steps: args.steps,
+        length: args.length,
+        spacing: args.spacing.unwrap_or(match args.advance {
+            Advance::Following => 2.0,
+            _ => 6.0,
+        }),
+    };
+    let path = spec.generate().map_err(|e| input_err(e.to_string()))?;
+    let mut out = Outputs::default();
+    out.add(args.out.as_deref(), csv_bytes(&pose_rows(&path))?);
+    if let Some(p) = &args.steps_out {
+        let rows: Vec<StepRow> = path
+            .measurements()
+            .iter()
+            .enumerate()
+            .map(|(k, s)| StepRow {
+                step: k + 1,
+                mover: s.mover.number(),
+                r_m: s.measurement.r(),
+                alpha_s_deg: s.measurement.alpha_s().to_degrees(),
+                alpha_t_deg: s.measurement.alpha_t().to_degrees(),
+            })
+            .collect();
+        out.add(Some(p), csv_bytes(&rows)?);
+    }
+    if let Some(p) = &args.plot {
+        let fig = plot::TrackFigure {
+            title: format!(
+                "{} path, {} advancing: {} steps, {} m, spacing {} m",
+                spec.shape, spec.advance, spec.steps, spec.length, spec.spacing
+            ),
+            tracks: path
+                .robot_tracks()
+                .map(|t| t.iter().map(|p| (p.x, p.y)).collect()),
+            ellipses: Vec::new(),
+            clouds: Vec::new(),
+            sigmas: None,
+        };
+        out.add(Some(p), plot::render(&fig)?.into_bytes());
+    }
+    out.commit()
+}

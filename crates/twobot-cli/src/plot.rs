@@ -1,0 +1,235 @@
+//! SVG figures: the robots' paths with error ellipses and sample clouds (like Fig. 5.4), and σ,
+//! σ₁, σ₂ per step (Fig. 5.5).
+
+use anyhow::{Result, anyhow};
+use plotters::prelude::*;
+use twobot_mc::Ellipse;
+
+/// What to draw on the track panel.
+pub struct TrackFigure {
+    /// Title above the figure.
+    pub title: String,
+    /// Polylines of robot 1 and robot 2 (true or estimated positions).
+    pub tracks: [Vec<(f64, f64)>; 2],
+    /// Per pose: centre and ellipse; drawn at 1σ and 2σ.
+    pub ellipses: Vec<((f64, f64), Ellipse)>,
+    /// Sample clouds (absolute positions).
+    pub clouds: Vec<Vec<(f64, f64)>>,
+    /// Optional σ, σ₁, σ₂ per step for a second panel.
+    pub sigmas: Option<Vec<SigmaPoint>>,
+}
+
+/// Standard deviations of one step, m.
+#[derive(Debug, Clone, Copy)]
+pub struct SigmaPoint {
+    /// Step number.
+    pub step: usize,
+    /// Total σ (eq. 38).
+    pub total: f64,
+    /// Major-axis σ₁.
+    pub major: f64,
+    /// Minor-axis σ₂.
+    pub minor: f64,
+}
+
+const ROBOT_COLOURS: [RGBColor; 2] = [RGBColor(31, 119, 180), RGBColor(44, 160, 44)];
+
+fn plot_err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
+    anyhow!("plot: {e:?}")
+}
+
+/// Renders the figure to an SVG string.
+pub fn render(fig: &TrackFigure) -> Result<String> {
+    let size = if fig.sigmas.is_some() {
+        (1500, 700)
+    } else {
+        (900, 760)
+    };
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let root = root
+            .titled(&fig.title, ("sans-serif", 20))
+            .map_err(plot_err)?;
+        let (left, right) = if fig.sigmas.is_some() {
+            let (l, r) = root.split_horizontally(size.0 * 55 / 100);
+            (l, Some(r))
+        } else {
+            (root.clone(), None)
+        };
+        draw_tracks(&left, fig)?;
+        if let (Some(area), Some(sigmas)) = (right, &fig.sigmas) {
+            draw_sigmas(&area, sigmas)?;
+        }
+        root.present().map_err(plot_err)?;
+    }
+    Ok(svg)
+}
+
+fn draw_tracks<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    fig: &TrackFigure,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let mut pts: Vec<(f64, f64)> = fig.tracks.iter().flatten().copied().collect();
+    for (c, e) in &fig.ellipses {
+        pts.extend(e.outline(*c, 2.0, 16));
+    }
+    pts.extend(fig.clouds.iter().flatten().copied());
+    let (mut x0, mut x1, mut y0, mut y1) = bounds(&pts);
+    // Equal axis scales: grow the shorter span to the panel's aspect ratio.
+    let (w, h) = area.dim_in_pixel();
+    let aspect = f64::from(w.saturating_sub(90).max(1)) / f64::from(h.saturating_sub(70).max(1));
+    let (sx, sy) = (x1 - x0, y1 - y0);
+    if sx / sy < aspect {
+        let grow = 0.5 * (sy * aspect - sx);
+        x0 -= grow;
+        x1 += grow;
+    } else {
+        let grow = 0.5 * (sx / aspect - sy);
+        y0 -= grow;
+        y1 += grow;
+    }
+    let mut chart = ChartBuilder::on(area)
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(55)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(plot_err)?;
+    chart
+        .configure_mesh()
+        .x_desc("x [m]")
+        .y_desc("y [m]")
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(plot_err)?;
+    for cloud in &fig.clouds {
+        chart
+            .draw_series(
+                cloud
+                    .iter()
+                    .map(|&p| Circle::new(p, 1, RGBColor(150, 150, 150).mix(0.5).filled())),
+            )
+            .map_err(plot_err)?;
+    }
+    for (i, track) in fig.tracks.iter().enumerate() {
+        let colour = ROBOT_COLOURS[i];
+        chart
+            .draw_series(LineSeries::new(
+                track.iter().copied(),
+                colour.stroke_width(2),
+            ))
+            .map_err(plot_err)?
+            .label(format!("robot {}", i + 1))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+        chart
+            .draw_series(track.iter().map(|&p| Circle::new(p, 3, colour.filled())))
+            .map_err(plot_err)?;
+    }
+    let mut labelled = false;
+    for (c, e) in &fig.ellipses {
+        for (k, style) in [
+            (1.0, RED.stroke_width(2)),
+            (2.0, RED.mix(0.6).stroke_width(1)),
+        ] {
+            let s = chart
+                .draw_series(LineSeries::new(e.outline(*c, k, 72), style))
+                .map_err(plot_err)?;
+            if !labelled {
+                s.label(if k == 1.0 {
+                    "1σ ellipse"
+                } else {
+                    "2σ ellipse"
+                })
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+            }
+        }
+        labelled = true;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(plot_err)?;
+    Ok(())
+}
+
+fn draw_sigmas<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    sigmas: &[SigmaPoint],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let n = sigmas.len().max(1) as f64;
+    let top = sigmas
+        .iter()
+        .map(|s| s.total)
+        .fold(0.0, f64::max)
+        .max(1e-12)
+        * 1.08;
+    let mut chart = ChartBuilder::on(area)
+        .margin(15)
+        .x_label_area_size(35)
+        .y_label_area_size(60)
+        .caption("standard deviations per step", ("sans-serif", 16))
+        .build_cartesian_2d(0.0..n + 1.0, 0.0..top)
+        .map_err(plot_err)?;
+    chart
+        .configure_mesh()
+        .x_desc("step")
+        .y_desc("σ [m]")
+        .draw()
+        .map_err(plot_err)?;
+    type Getter = fn(&SigmaPoint) -> f64;
+    let series: [(&str, RGBColor, Getter); 3] = [
+        ("σ (total)", BLACK, |s| s.total),
+        ("σ₁ (major)", RGBColor(214, 39, 40), |s| s.major),
+        ("σ₂ (minor)", RGBColor(31, 119, 180), |s| s.minor),
+    ];
+    for (name, colour, get) in series {
+        let pts: Vec<(f64, f64)> = sigmas.iter().map(|s| (s.step as f64, get(s))).collect();
+        chart
+            .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
+            .map_err(plot_err)?
+            .label(name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+        chart
+            .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, colour.filled())))
+            .map_err(plot_err)?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(plot_err)?;
+    Ok(())
+}
+
+fn bounds(pts: &[(f64, f64)]) -> (f64, f64, f64, f64) {
+    let mut b = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for &(x, y) in pts.iter().filter(|p| p.0.is_finite() && p.1.is_finite()) {
+        b = (b.0.min(x), b.1.max(x), b.2.min(y), b.3.max(y));
+    }
+    if !b.0.is_finite() {
+        return (-1.0, 1.0, -1.0, 1.0);
+    }
+    let pad = 0.05 * (b.1 - b.0).max(b.3 - b.2).max(1.0);
+    (b.0 - pad, b.1 + pad, b.2 - pad, b.3 + pad)
+}
