@@ -1,1 +1,92 @@
-fn main() {}
+//! Project automation, run as `cargo xtask <command>` (alias in `.cargo/config.toml`).
+//!
+//! * `cargo xtask ci` — every check CI runs: rustfmt, clippy `-D warnings`, all tests and doc
+//!   tests, rustdoc `-D warnings`.
+#![forbid(unsafe_code)]
+
+use std::env;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+
+fn main() -> Result<()> {
+    let args: Vec<String> = env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("ci") => ci(),
+        Some("help" | "--help" | "-h") | None => {
+            print_help();
+            Ok(())
+        }
+        Some(other) => {
+            print_help();
+            bail!("unknown xtask command '{other}'")
+        }
+    }
+}
+
+fn print_help() {
+    eprintln!(
+        "cargo xtask <command>\n\n\
+         commands:\n  \
+         ci    rustfmt check, clippy -D warnings, all tests and doc tests, rustdoc -D warnings"
+    );
+}
+
+fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+}
+
+/// Runs `cargo <args>` in the workspace root with extra environment variables.
+fn cargo(args: &[&str], envs: &[(&str, &str)]) -> Result<()> {
+    let cargo = env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let t0 = Instant::now();
+    eprintln!("==> cargo {}", args.join(" "));
+    let status = Command::new(cargo)
+        .args(args)
+        .envs(envs.iter().copied())
+        .current_dir(workspace_root())
+        .status()
+        .with_context(|| format!("cannot run cargo {}", args.join(" ")))?;
+    eprintln!(
+        "<== cargo {} ({:.1} s, {})",
+        args.first().copied().unwrap_or(""),
+        t0.elapsed().as_secs_f64(),
+        if status.success() { "ok" } else { "FAILED" }
+    );
+    if !status.success() {
+        bail!("cargo {} failed ({status})", args.join(" "));
+    }
+    Ok(())
+}
+
+fn ci() -> Result<()> {
+    let t0 = Instant::now();
+    let on_ci = env::var("CI").is_ok_and(|v| v == "true");
+    eprintln!("cargo xtask ci{}", if on_ci { " (CI=true)" } else { "" });
+    cargo(&["fmt", "--all", "--", "--check"], &[])?;
+    cargo(
+        &[
+            "clippy",
+            "--workspace",
+            "--all-targets",
+            "--",
+            "-D",
+            "warnings",
+        ],
+        &[],
+    )?;
+    cargo(&["test", "--workspace"], &[])?;
+    cargo(
+        &["doc", "--workspace", "--no-deps"],
+        &[("RUSTDOCFLAGS", "-D warnings")],
+    )?;
+    eprintln!(
+        "cargo xtask ci: all checks passed in {:.1} s",
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

@@ -1,0 +1,417 @@
+//! End-to-end tests of the `twobot` binary: the documented file contracts, bad input (exit 2,
+//! file/line/field named, no output file left), determinism across thread counts.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn twobot(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_twobot"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run twobot")
+}
+
+fn tmpdir() -> tempfile::TempDir {
+    tempfile::tempdir().expect("temp dir")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn read_csv(p: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv::Reader::from_path(p).expect("csv");
+    let h = r
+        .headers()
+        .expect("headers")
+        .iter()
+        .map(str::to_owned)
+        .collect();
+    let rows = r
+        .records()
+        .map(|x| x.expect("record").iter().map(str::to_owned).collect())
+        .collect();
+    (h, rows)
+}
+
+fn col(h: &[String], name: &str) -> usize {
+    h.iter().position(|x| x == name).expect(name)
+}
+
+fn num(s: &str) -> f64 {
+    s.parse().expect("number")
+}
+
+#[test]
+fn path_then_localize_recovers_the_true_poses() {
+    let d = tmpdir();
+    let o = twobot(
+        &[
+            "path",
+            "--shape",
+            "square",
+            "--advance",
+            "alternating",
+            "--steps",
+            "16",
+            "--length",
+            "120",
+            "--out",
+            "poses.csv",
+            "--steps-out",
+            "steps.csv",
+            "--plot",
+            "path.svg",
+        ],
+        d.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (ph, poses) = read_csv(&d.path().join("poses.csv"));
+    assert_eq!(ph, ["step", "robot", "x_m", "y_m", "theta_deg"]);
+    assert_eq!(poses.len(), 18);
+    let init1 = &poses[0];
+    let init2 = &poses[1];
+    let initial = |r: &[String]| format!("{}:{},{},{}", r[1], r[2], r[3], r[4]);
+    let o = twobot(
+        &[
+            "localize",
+            "steps.csv",
+            "--initial",
+            &initial(init1),
+            "--initial",
+            &initial(init2),
+            "--out",
+            "loc.csv",
+        ],
+        d.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("default"),
+        "stderr says which σ were used"
+    );
+    let (h, loc) = read_csv(&d.path().join("loc.csv"));
+    assert_eq!(
+        h.join(","),
+        "step,robot,x_m,y_m,theta_deg,sigma_x_m,sigma_y_m,sigma_theta_deg,cov_xx,cov_xy,cov_xtheta,cov_yy,cov_ytheta,cov_thetatheta"
+    );
+    assert_eq!(loc.len(), poses.len());
+    for (a, b) in loc.iter().zip(&poses) {
+        assert_eq!(a[0], b[0]);
+        assert_eq!(a[1], b[1]);
+        for i in 2..4 {
+            assert!((num(&a[i]) - num(&b[i])).abs() < 1e-9, "{a:?} vs {b:?}");
+        }
+        let dth = (num(&a[4]) - num(&b[4]) + 540.0).rem_euclid(360.0) - 180.0;
+        assert!(dth.abs() < 1e-9);
+    }
+    // Step 0 has zero covariance; later σ_θ follows eq. 42 with the default σ_α = 0.3°.
+    let st = col(&h, "sigma_theta_deg");
+    assert_eq!(num(&loc[0][st]), 0.0);
+    let last = &loc[loc.len() - 1];
+    let expect = (2.0f64 * 16.0).sqrt() * 0.3;
+    assert!((num(&last[st]) - expect).abs() < 1e-9);
+    let svg = fs::read_to_string(d.path().join("path.svg")).expect("svg");
+    assert!(svg.starts_with("<svg") && svg.contains("robot 2"));
+}
+
+#[test]
+fn localize_reads_columns_by_name_and_ignores_extras() {
+    let d = tmpdir();
+    fs::write(
+        d.path().join("s.csv"),
+        "comment,alpha_t_deg,r_m,mover,alpha_s_deg\nx,180,10,2,0\ny,180,5,1,0\n",
+    )
+    .expect("write");
+    let o = twobot(
+        &[
+            "localize",
+            "s.csv",
+            "--sigma-d",
+            "0.02",
+            "--sigma-alpha-deg",
+            "0.5",
+        ],
+        d.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    let rows: Vec<&str> = out.lines().collect();
+    assert_eq!(rows.len(), 5, "header, two initial poses, two steps");
+    // Robot 2 at (10, 0) with θ = 0 + 0 + 180° − 180° = 0; robot 1 then 5 m ahead of it.
+    assert!(rows[3].starts_with("1,2,10.0,0.0,0.0,"), "{}", rows[3]);
+    assert!(rows[4].starts_with("2,1,15.0,0.0,0.0,"), "{}", rows[4]);
+}
+
+struct BadCase {
+    name: &'static str,
+    file: &'static str,
+    /// Substrings the message must contain.
+    expect: &'static [&'static str],
+}
+
+#[test]
+fn bad_steps_files_exit_2_naming_file_line_and_field_without_output() {
+    let cases = [
+        BadCase {
+            name: "missing column",
+            file: "mover,r_m,alpha_s_deg\n2,10,0\n",
+            expect: &["bad.csv", "missing column 'alpha_t_deg'"],
+        },
+        BadCase {
+            name: "non-numeric",
+            file: "mover,r_m,alpha_s_deg,alpha_t_deg\n2,10,0,180\n1,ten,0,180\n",
+            expect: &["bad.csv:3", "field 'r_m'", "not a number: 'ten'"],
+        },
+        BadCase {
+            name: "non-finite",
+            file: "mover,r_m,alpha_s_deg,alpha_t_deg\n2,10,NaN,180\n",
+            expect: &["bad.csv:2", "field 'alpha_s_deg'", "non-finite"],
+        },
+        BadCase {
+            name: "r <= 0",
+            file: "mover,r_m,alpha_s_deg,alpha_t_deg\n2,0,0,180\n",
+            expect: &["bad.csv:2", "field 'r_m'", "positive"],
+        },
+        BadCase {
+            name: "mover not 1/2",
+            file: "mover,r_m,alpha_s_deg,alpha_t_deg\n3,10,0,180\n",
+            expect: &["bad.csv:2", "field 'mover'", "1 or 2"],
+        },
+        BadCase {
+            name: "empty file",
+            file: "",
+            expect: &["bad.csv", "empty"],
+        },
+        BadCase {
+            name: "header only",
+            file: "mover,r_m,alpha_s_deg,alpha_t_deg\n",
+            expect: &["bad.csv", "no data rows"],
+        },
+        BadCase {
+            name: "ragged row",
+            file: "mover,r_m,alpha_s_deg,alpha_t_deg\n2,10,0\n",
+            expect: &["bad.csv", "line 2", "fields"],
+        },
+    ];
+    for c in cases {
+        let d = tmpdir();
+        fs::write(d.path().join("bad.csv"), c.file).expect("write");
+        let o = twobot(&["localize", "bad.csv", "--out", "out.csv"], d.path());
+        let msg = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{}: {msg}", c.name);
+        for e in c.expect {
+            assert!(msg.contains(e), "{}: '{e}' not in: {msg}", c.name);
+        }
+        assert!(!msg.contains("panicked"), "{}: {msg}", c.name);
+        assert!(
+            !d.path().join("out.csv").exists(),
+            "{}: partial output",
+            c.name
+        );
+    }
+}
+
+#[test]
+fn bad_arguments_exit_2() {
+    let d = tmpdir();
+    fs::write(
+        d.path().join("p.csv"),
+        "step,robot,x_m,y_m,theta_deg\n0,1,0,0,0\n0,2,1,0,0\n1,2,5,0,0\n",
+    )
+    .expect("write");
+    let runs: [(&[&str], &str); 7] = [
+        (
+            &["path", "--shape", "circle", "--advance", "parallel"],
+            "circle",
+        ),
+        (
+            &[
+                "path",
+                "--shape",
+                "s",
+                "--advance",
+                "parallel",
+                "--steps",
+                "0",
+            ],
+            "steps",
+        ),
+        (
+            &[
+                "simulate",
+                "p.csv",
+                "--sigma-d",
+                "-0.1",
+                "--sigma-alpha-deg",
+                "1",
+            ],
+            "--sigma-d",
+        ),
+        (
+            &[
+                "simulate",
+                "p.csv",
+                "--sigma-d",
+                "0.1",
+                "--sigma-alpha-deg",
+                "1",
+                "--samples",
+                "0",
+            ],
+            "--samples",
+        ),
+        (
+            &[
+                "simulate",
+                "nonexistent.csv",
+                "--sigma-d",
+                "0.1",
+                "--sigma-alpha-deg",
+                "1",
+            ],
+            "nonexistent.csv",
+        ),
+        (&["localize", "p.csv", "--initial", "3:0,0,0"], "--initial"),
+        (
+            &[
+                "simulate",
+                "p.csv",
+                "--sigma-d",
+                "0.1",
+                "--sigma-alpha-deg",
+                "1",
+                "--method",
+                "magic",
+            ],
+            "magic",
+        ),
+    ];
+    for (args, expect) in runs {
+        let o = twobot(args, d.path());
+        let msg = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {msg}");
+        assert!(msg.contains(expect), "{args:?}: {msg}");
+    }
+}
+
+#[test]
+fn bad_poses_files_are_located() {
+    let cases: [(&str, &[&str]); 4] = [
+        (
+            "step,robot,x_m,y_m,theta_deg\n0,1,0,0,0\n1,2,5,0,0\n",
+            &["step 0 must give the initial poses of both"],
+        ),
+        (
+            "step,robot,x_m,y_m,theta_deg\n0,1,0,0,0\n0,2,1,0,0\n2,2,5,0,0\n",
+            &["step 1 is missing"],
+        ),
+        (
+            "step,robot,x_m,y_m,theta_deg\n0,1,0,0,0\n0,2,1,0,0\n1,2,0,0,0\n",
+            &["p.csv:4", "step 1", "coincide"],
+        ),
+        (
+            "step,robot,x_m,y_m,theta_deg\n0,1,0,0,0\n0,2,1,0,0\n1,2,5,0,0\n1,1,6,0,0\n",
+            &["p.csv:5", "field 'step'", "already given on line 4"],
+        ),
+    ];
+    for (file, expect) in cases {
+        let d = tmpdir();
+        fs::write(d.path().join("p.csv"), file).expect("write");
+        let o = twobot(
+            &[
+                "simulate",
+                "p.csv",
+                "--sigma-d",
+                "0.01",
+                "--sigma-alpha-deg",
+                "0.1",
+                "--out",
+                "s.csv",
+                "--json",
+                "s.json",
+            ],
+            d.path(),
+        );
+        let msg = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{msg}");
+        for e in expect {
+            assert!(msg.contains(e), "'{e}' not in {msg}");
+        }
+        assert!(!d.path().join("s.csv").exists() && !d.path().join("s.json").exists());
+    }
+}
+
+fn simulate(dir: &Path, threads: &str, extra: &[&str]) -> (PathBuf, Output) {
+    let out = dir.join(format!("stats-{threads}.csv"));
+    let mut args = vec![
+        "simulate",
+        "poses.csv",
+        "--sigma-d",
+        "0.02",
+        "--sigma-alpha-deg",
+        "0.5",
+        "--samples",
+        "5000",
+        "--seed",
+        "11",
+        "--threads",
+        threads,
+        "--out",
+    ];
+    let out_s = out.to_string_lossy().into_owned();
+    args.push(&out_s);
+    args.extend_from_slice(extra);
+    let o = twobot(&args, dir);
+    (out, o)
+}
+
+#[test]
+fn simulate_contract_determinism_and_outputs() {
+    let d = tmpdir();
+    let o = twobot(
+        &[
+            "path",
+            "--shape",
+            "straight",
+            "--advance",
+            "parallel",
+            "--out",
+            "poses.csv",
+        ],
+        d.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (one, o1) = simulate(d.path(), "1", &["--json", "sum.json", "--plot", "fig.svg"]);
+    assert!(o1.status.success(), "{}", stderr(&o1));
+    let (two, o2) = simulate(d.path(), "2", &[]);
+    assert!(o2.status.success(), "{}", stderr(&o2));
+    let a = fs::read(&one).expect("stats");
+    assert_eq!(
+        a,
+        fs::read(&two).expect("stats"),
+        "same seed, different thread count"
+    );
+    let (h, rows) = read_csv(&one);
+    assert_eq!(
+        h.join(","),
+        "step,robot,method,mean_err_x_m,mean_err_y_m,mean_err_theta_deg,sigma_total_m,sigma_1_m,sigma_2_m,beta_deg,sigma_x_m,sigma_y_m,sigma_theta_deg,analytic_sigma_x_m,analytic_sigma_y_m,analytic_sigma_theta_deg,analytic_sigma_total_m"
+    );
+    assert_eq!(rows.len(), 50, "25 steps × 2 methods");
+    let last_fo = &rows[49];
+    assert_eq!(&last_fo[0..3], ["25", "2", "first-order"]);
+    // Table 5.2, parallel, σ_d = 2 %, σ_α = 0.5°: total σ 7.23 m after 200 m.
+    let total = num(&last_fo[col(&h, "sigma_total_m")]);
+    assert!((total / 7.23 - 1.0).abs() < 0.04, "{total}");
+    let json: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(d.path().join("sum.json")).expect("json"))
+            .expect("valid json");
+    assert_eq!(json["samples"], 5000);
+    assert_eq!(json["steps"], 25);
+    assert!(json["exact"]["sigma_total_m"].as_f64().expect("number") > 6.0);
+    assert_eq!(json["difference"].as_array().expect("array").len(), 25);
+    let svg = fs::read_to_string(d.path().join("fig.svg")).expect("svg");
+    assert!(svg.contains("standard deviations per step") && svg.contains("1σ ellipse"));
+}
