@@ -415,3 +415,40 @@ fn simulate_contract_determinism_and_outputs() {
     let svg = fs::read_to_string(d.path().join("fig.svg")).expect("svg");
     assert!(svg.contains("standard deviations per step") && svg.contains("1σ ellipse"));
 }
+
+#[test]
+fn mixed_mover_fixture_matches_the_hand_derivation() {
+    // fixtures/examples/mixed_movers_steps.csv: expected poses derived by hand (see its comments).
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/examples/mixed_movers_steps.csv");
+    let d = tmpdir();
+    let f = fixture.to_string_lossy().into_owned();
+    let o = twobot(&["localize", &f, "--out", "loc.csv"], d.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (_, rows) = read_csv(&d.path().join("loc.csv"));
+    let expect = [(2, 10.0, 0.0), (2, 0.0, 5.0), (1, 5.0, 5.0), (1, 0.0, 0.0)];
+    for (row, (robot, x, y)) in rows[2..].iter().zip(expect) {
+        assert_eq!(row[1], robot.to_string());
+        assert!(
+            (num(&row[2]) - x).abs() < 1e-9 && (num(&row[3]) - y).abs() < 1e-9,
+            "{row:?}"
+        );
+        let th = num(&row[4]).rem_euclid(360.0);
+        assert!(th.min(360.0 - th) < 1e-9, "{row:?}");
+    }
+    // σ_x by hand with the defaults σ_d = 1 %, σ_α = 0.3° (a = σ_α in rad):
+    //   step 2: x₂ = 5 cos(90° + Δα_s2) → δx₂ = −5 Δα_s2, σ = 5a;
+    //   step 3: δx₃ = δx₂ + Δr₃ → σ = √((5a)² + 0.05²);
+    //   step 4: δx₄ = δx₂ + 5 (δθ₂ + Δα_s4) with δθ₂ = Δα_s2 − Δα_t2 → −5 Δα_t2 + 5 Δα_s4, σ = 5√2 a.
+    // Step 4 is *smaller* than step 3: the x–θ correlation of robot 2's pose cancels Δα_s2,
+    // which only full covariances capture.
+    let a = 0.3f64.to_radians();
+    let want = [
+        (5.0 * a).hypot(0.0),
+        (5.0 * a).hypot(0.05),
+        5.0 * 2f64.sqrt() * a,
+    ];
+    for (row, w) in rows[3..].iter().zip(want) {
+        assert!((num(&row[5]) - w).abs() < 1e-12, "{row:?}: σ_x {w}");
+    }
+}
