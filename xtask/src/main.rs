@@ -1,7 +1,9 @@
 //! Project automation, run as `cargo xtask <command>` (alias in `.cargo/config.toml`).
 //!
 //! * `cargo xtask ci` — every check CI runs: rustfmt, clippy `-D warnings`, all tests and doc
-//!   tests, rustdoc `-D warnings`.
+//!   tests, rustdoc `-D warnings`, and `reproduce-tables --check`.
+//! * `cargo xtask reproduce-tables [--check]` — the thesis' tables regenerated as golden tests.
+//! * `cargo xtask fit-geometry` — reconstructs the paths the thesis does not specify.
 #![forbid(unsafe_code)]
 
 use std::env;
@@ -11,10 +13,22 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
+mod geometry;
+mod reproduce;
+mod thesis;
+
 fn main() -> Result<()> {
     let args: Vec<String> = env::args().skip(1).collect();
     match args.first().map(String::as_str) {
         Some("ci") => ci(),
+        Some("fit-geometry") => fit_geometry(),
+        Some("reproduce-tables") => {
+            let check = args.iter().skip(1).any(|a| a == "--check");
+            if let Some(bad) = args.iter().skip(1).find(|a| *a != "--check") {
+                bail!("reproduce-tables: unknown argument '{bad}' (only --check)");
+            }
+            reproduce::reproduce(&workspace_root(), check)
+        }
         Some("help" | "--help" | "-h") | None => {
             print_help();
             Ok(())
@@ -30,7 +44,10 @@ fn print_help() {
     eprintln!(
         "cargo xtask <command>\n\n\
          commands:\n  \
-         ci    rustfmt check, clippy -D warnings, all tests and doc tests, rustdoc -D warnings"
+         ci                        rustfmt check, clippy -D warnings, all tests and doc tests,\n                            \
+         rustdoc -D warnings, reproduce-tables --check\n  \
+         reproduce-tables [--check] the thesis' tables as golden tests; writes docs/reproduction.*\n  \
+         fit-geometry              reconstruct the 'S'/square geometries (fixtures/thesis/geometry.csv)"
     );
 }
 
@@ -84,8 +101,47 @@ fn ci() -> Result<()> {
         &["doc", "--workspace", "--no-deps"],
         &[("RUSTDOCFLAGS", "-D warnings")],
     )?;
+    let t = Instant::now();
+    eprintln!("==> reproduce-tables --check");
+    reproduce::reproduce(&workspace_root(), true)?;
+    eprintln!(
+        "<== reproduce-tables ({:.1} s, ok)",
+        t.elapsed().as_secs_f64()
+    );
     eprintln!(
         "cargo xtask ci: all checks passed in {:.1} s",
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn fit_geometry() -> Result<()> {
+    let root = workspace_root();
+    let values = thesis::load(&root)?;
+    let t0 = Instant::now();
+    let geoms = geometry::fit(&values)?;
+    println!(
+        "table      path      advance      pattern               steps length spacing rot   rms%   max%  cells"
+    );
+    for g in &geoms {
+        println!(
+            "{:<10} {:<9} {:<12} {:<21} {:>5} {:>6} {:>7} {:>3} {:>6.2} {:>6.2} {:>5}",
+            g.table,
+            g.path,
+            g.advance,
+            g.pattern,
+            g.steps,
+            g.length_m,
+            g.spacing_m,
+            g.rotation_deg,
+            g.fit_rms_pct,
+            g.fit_max_pct,
+            g.fit_cells
+        );
+    }
+    geometry::save(&root, &geoms)?;
+    eprintln!(
+        "fit-geometry: wrote fixtures/thesis/geometry.csv in {:.1} s",
         t0.elapsed().as_secs_f64()
     );
     Ok(())

@@ -17,8 +17,9 @@ mod common;
 mod io;
 mod localize;
 mod path_cmd;
-mod plot;
 mod simulate;
+
+use twobot_cli::plot;
 
 /// Two-robot cooperative self-localization (range + mutual bearings, alternating steps).
 #[derive(Parser)]

@@ -15,7 +15,8 @@ pub struct Args {
     /// Reference curve: straight (along +y), s (two semicircles along +x), square (closed loop).
     #[arg(long)]
     pub shape: Shape,
-    /// Advancing pattern: parallel, alternating or following.
+    /// Advancing pattern: parallel, alternating, following (rear robot moves first) or
+    /// following-lead-first.
     #[arg(long)]
     pub advance: Advance,
     /// Number of steps (robots alternate, robot 2 first).
@@ -168,7 +169,7 @@ pub fn run(args: &Args) -> Result<()> {
         steps: args.steps,
         length: args.length,
         spacing: args.spacing.unwrap_or(match args.advance {
-            Advance::Following => 2.0,
+            Advance::Following | Advance::FollowingLeadFirst => 2.0,
             _ => 6.0,
         }),
     };

@@ -1,5 +1,6 @@
-//! SVG figures: the robots' paths with error ellipses and sample clouds (like Fig. 5.4), and σ,
-//! σ₁, σ₂ per step (Fig. 5.5).
+//! SVG figures (plotters' SVG backend): the robots' paths with error ellipses and sample clouds
+//! (like Fig. 5.4), σ, σ₁, σ₂ per step (Fig. 5.5), grids of path panels (Fig. 5.7) and plain line
+//! charts (Fig. 5.3, 5.6).
 
 use anyhow::{Result, anyhow};
 use plotters::prelude::*;
@@ -58,7 +59,7 @@ pub fn render(fig: &TrackFigure) -> Result<String> {
         } else {
             (root.clone(), None)
         };
-        draw_tracks(&left, fig)?;
+        draw_tracks(&left, fig, None)?;
         if let (Some(area), Some(sigmas)) = (right, &fig.sigmas) {
             draw_sigmas(&area, sigmas)?;
         }
@@ -70,6 +71,7 @@ pub fn render(fig: &TrackFigure) -> Result<String> {
 fn draw_tracks<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     fig: &TrackFigure,
+    caption: Option<&str>,
 ) -> Result<()>
 where
     DB::ErrorType: 'static,
@@ -93,10 +95,15 @@ where
         y0 -= grow;
         y1 += grow;
     }
-    let mut chart = ChartBuilder::on(area)
+    let mut builder = ChartBuilder::on(area);
+    builder
         .margin(10)
         .x_label_area_size(35)
-        .y_label_area_size(55)
+        .y_label_area_size(55);
+    if let Some(c) = caption {
+        builder.caption(c, ("sans-serif", 15));
+    }
+    let mut chart = builder
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(plot_err)?;
     chart
@@ -232,4 +239,104 @@ fn bounds(pts: &[(f64, f64)]) -> (f64, f64, f64, f64) {
     }
     let pad = 0.05 * (b.1 - b.0).max(b.3 - b.2).max(1.0);
     (b.0 - pad, b.1 + pad, b.2 - pad, b.3 + pad)
+}
+
+/// A grid of path panels (each panel's `title` is its caption), e.g. Fig. 5.7's nine scenarios.
+pub fn render_grid(title: &str, panels: &[TrackFigure], cols: usize) -> Result<String> {
+    let cols = cols.max(1);
+    let rows = panels.len().div_ceil(cols).max(1);
+    let size = (420 * cols as u32, 420 * rows as u32 + 40);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let root = root.titled(title, ("sans-serif", 20)).map_err(plot_err)?;
+        let areas = root.split_evenly((rows, cols));
+        for (area, fig) in areas.iter().zip(panels) {
+            draw_tracks(area, fig, Some(&fig.title))?;
+        }
+        root.present().map_err(plot_err)?;
+    }
+    Ok(svg)
+}
+
+/// One named line of a line chart.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// Legend entry.
+    pub name: String,
+    /// Points `(x, y)`.
+    pub points: Vec<(f64, f64)>,
+}
+
+const LINE_COLOURS: [RGBColor; 6] = [
+    RGBColor(0, 0, 0),
+    RGBColor(214, 39, 40),
+    RGBColor(31, 119, 180),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+];
+
+/// A line chart with markers, one or more panels side by side (`panels[i] = (caption, x label,
+/// y label, series)`).
+pub fn render_lines(
+    title: &str,
+    panels: &[(String, String, String, Vec<Series>)],
+) -> Result<String> {
+    let n = panels.len().max(1) as u32;
+    let size = (620 * n, 480);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let root = root.titled(title, ("sans-serif", 20)).map_err(plot_err)?;
+        let areas = root.split_evenly((1, panels.len().max(1)));
+        for (area, (caption, xd, yd, series)) in areas.iter().zip(panels) {
+            let pts: Vec<(f64, f64)> = series
+                .iter()
+                .flat_map(|s| s.points.iter().copied())
+                .collect();
+            let (x0, x1, _, y1) = bounds(&pts);
+            let y1 = y1.max(1e-12);
+            let mut chart = ChartBuilder::on(area)
+                .margin(15)
+                .caption(caption, ("sans-serif", 15))
+                .x_label_area_size(35)
+                .y_label_area_size(70)
+                .build_cartesian_2d(x0..x1, 0.0..y1)
+                .map_err(plot_err)?;
+            chart
+                .configure_mesh()
+                .x_desc(xd.as_str())
+                .y_desc(yd.as_str())
+                .draw()
+                .map_err(plot_err)?;
+            for (i, s) in series.iter().enumerate() {
+                let colour = LINE_COLOURS[i % LINE_COLOURS.len()];
+                chart
+                    .draw_series(LineSeries::new(
+                        s.points.iter().copied(),
+                        colour.stroke_width(2),
+                    ))
+                    .map_err(plot_err)?
+                    .label(s.name.clone())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                    });
+                chart
+                    .draw_series(s.points.iter().map(|&p| Circle::new(p, 3, colour.filled())))
+                    .map_err(plot_err)?;
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::UpperLeft)
+                .draw()
+                .map_err(plot_err)?;
+        }
+        root.present().map_err(plot_err)?;
+    }
+    Ok(svg)
 }

@@ -99,6 +99,21 @@ impl Path {
         tracks
     }
 
+    /// The same path seen in another world frame: every pose `p` becomes `frame ∘ p` (e.g. a
+    /// rotation of the whole path about the origin). Localization errors transform with it.
+    pub fn transformed(&self, frame: &Se2) -> Result<Path, McError> {
+        Path::new(
+            self.initial.map(|p| frame.compose(&p)),
+            self.steps
+                .iter()
+                .map(|s| PathStep {
+                    mover: s.mover,
+                    pose: frame.compose(&s.pose),
+                })
+                .collect(),
+        )
+    }
+
     /// Total distance travelled by the movers (sum of straight segments between stops), m.
     pub fn travelled(&self) -> f64 {
         let mut current = self.initial;
@@ -132,8 +147,12 @@ pub enum Advance {
     Alternating,
     /// Single file on the reference curve, robot 1 in front: robot 2 (the rear) closes to
     /// `spacing` behind robot 1, then robot 1 moves to `2·Δ + spacing` ahead of robot 2
-    /// (ranges 2 m, 18 m, 2 m, … on the thesis' straight path).
+    /// (ranges 2 m, 18 m, 2 m, … on the thesis' straight path; Table 5.2).
     Following,
+    /// Single file, robot 2 in front and moving first: it moves to `2·Δ + spacing` ahead of
+    /// robot 1, then robot 1 closes to `spacing` behind it (ranges 2Δ + s, s, …). This order fits
+    /// the thesis' straight following *experiment* (Table 6.3), not its simulation (Table 5.2).
+    FollowingLeadFirst,
 }
 
 macro_rules! parse_enum {
@@ -153,7 +172,7 @@ macro_rules! parse_enum {
     };
 }
 parse_enum!(Shape, "shape", "straight" => Shape::Straight, "s" => Shape::S, "square" => Shape::Square);
-parse_enum!(Advance, "advance", "parallel" => Advance::Parallel, "alternating" => Advance::Alternating, "following" => Advance::Following);
+parse_enum!(Advance, "advance", "parallel" => Advance::Parallel, "alternating" => Advance::Alternating, "following" => Advance::Following, "following-lead-first" => Advance::FollowingLeadFirst);
 
 impl fmt::Display for Shape {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -171,6 +190,7 @@ impl fmt::Display for Advance {
             Advance::Parallel => "parallel",
             Advance::Alternating => "alternating",
             Advance::Following => "following",
+            Advance::FollowingLeadFirst => "following-lead-first",
         })
     }
 }
@@ -202,7 +222,7 @@ impl PathSpec {
             steps: 25,
             length: 200.0,
             spacing: match advance {
-                Advance::Following => 2.0,
+                Advance::Following | Advance::FollowingLeadFirst => 2.0,
                 _ => 6.0,
             },
         }
@@ -230,6 +250,7 @@ impl PathSpec {
         let (init1, init2) = match self.advance {
             Advance::Parallel | Advance::Alternating => ((0.0, 0), (-delta, 1)),
             Advance::Following => ((0.0, 0), (-(2.0 * delta + w), 0)),
+            Advance::FollowingLeadFirst => ((0.0, 0), (w, 0)),
         };
         let place = |(s, lane): (f64, i32)| self.curve_pose(s, f64::from(lane) * w);
         let mut steps = Vec::with_capacity(self.steps);
@@ -242,6 +263,13 @@ impl PathSpec {
                 Advance::Following => {
                     if mover == Robot::Two {
                         (kd - delta - w, 0)
+                    } else {
+                        (kd, 0)
+                    }
+                }
+                Advance::FollowingLeadFirst => {
+                    if mover == Robot::Two {
+                        (kd + delta + w, 0)
                     } else {
                         (kd, 0)
                     }
@@ -355,7 +383,12 @@ mod tests {
     #[test]
     fn every_family_generates_with_positive_ranges() {
         for shape in [Shape::Straight, Shape::S, Shape::Square] {
-            for adv in [Advance::Parallel, Advance::Alternating, Advance::Following] {
+            for adv in [
+                Advance::Parallel,
+                Advance::Alternating,
+                Advance::Following,
+                Advance::FollowingLeadFirst,
+            ] {
                 let p = spec(shape, adv).generate().unwrap();
                 assert_eq!(p.len(), 25);
                 assert!(p.measurements().iter().all(|m| m.measurement.r() > 0.5));

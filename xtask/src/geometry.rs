@@ -1,0 +1,363 @@
+//! The paths behind each thesis table: the straight ones as the text states them, Appendix C's
+//! experiment coordinates, and reconstructed ('S', square, unspecified experiment) geometries
+//! fitted to the thesis' own numbers by `cargo xtask fit-geometry`.
+
+use std::fmt::Write as _;
+use std::path::Path as FsPath;
+
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+use twobot_geom::Se2;
+use twobot_mc::{Advance, ErrorStats, Path, PathSpec, PathStep, Robot, Shape, analytic};
+
+use crate::thesis::{ThesisValue, select};
+
+/// How a table's path is built.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Geometry {
+    /// Thesis table.
+    pub table: String,
+    /// straight, s, square.
+    pub path: String,
+    /// The thesis' advancing column (parallel, alternating, following).
+    pub advance: String,
+    /// The generator's pattern (may be `following-lead-first`), or `appendix-c` for explicit
+    /// coordinates.
+    pub pattern: String,
+    /// Number of steps.
+    pub steps: usize,
+    /// Reference-curve length covered, m.
+    pub length_m: f64,
+    /// Lane spacing or closed-up gap, m.
+    pub spacing_m: f64,
+    /// Rotation of the generated path about the origin, degrees.
+    pub rotation_deg: f64,
+    /// `stated`, `appendix-c` or `fitted`.
+    pub origin: String,
+    /// RMS relative difference of the analytic values against the thesis cells used, %.
+    pub fit_rms_pct: f64,
+    /// Largest relative difference, %.
+    pub fit_max_pct: f64,
+    /// Number of thesis cells the fit used.
+    pub fit_cells: usize,
+}
+
+impl Geometry {
+    /// The path.
+    pub fn build(&self) -> Result<Path> {
+        if self.pattern == "appendix-c" {
+            return appendix_c_straight_parallel();
+        }
+        let spec = PathSpec {
+            shape: self.path.parse()?,
+            advance: self.pattern.parse()?,
+            steps: self.steps,
+            length: self.length_m,
+            spacing: self.spacing_m,
+        };
+        let p = spec.generate()?;
+        Ok(p.transformed(&Se2::new(0.0, 0.0, self.rotation_deg.to_radians()))?)
+    }
+
+    /// A one-line description for the report.
+    pub fn describe(&self) -> String {
+        if self.pattern == "appendix-c" {
+            return "Appendix C4 `CarRreal`/`CarLreal`: robot 1 at (0, 1.5k), robot 2 at (−1.5, 1.5k), \
+                    k = 0…5, robot 2 (L) moving first — 10 steps, 7.5 m"
+                .into();
+        }
+        let mut s = format!(
+            "`{}` × `{}`, {} steps, {} m, spacing {} m",
+            self.path, self.pattern, self.steps, self.length_m, self.spacing_m
+        );
+        if self.rotation_deg != 0.0 {
+            let _ = write!(s, ", rotated {}°", self.rotation_deg);
+        }
+        s
+    }
+}
+
+/// Appendix C4's ground truth of the straight parallel experiment: `CarRreal` (robot 1) at
+/// (0, 1.5k) and `CarLreal` (robot 2) at (−1.5, 1.5k), k = 0…5; `path_to_steps(CarRreal,
+/// CarLreal)` makes robot 2 move first. Headings 0 as in the listing.
+pub fn appendix_c_straight_parallel() -> Result<Path> {
+    let mut steps = Vec::new();
+    for k in 1..=5 {
+        let y = 1.5 * f64::from(k);
+        steps.push(PathStep {
+            mover: Robot::Two,
+            pose: Se2::new(-1.5, y, 0.0),
+        });
+        steps.push(PathStep {
+            mover: Robot::One,
+            pose: Se2::new(0.0, y, 0.0),
+        });
+    }
+    Ok(Path::new(
+        [Se2::identity(), Se2::new(-1.5, 0.0, 0.0)],
+        steps,
+    )?)
+}
+
+/// The straight 200 m geometries, as the text states them (see docs/conventions.md).
+pub fn stated_straight(advance: Advance) -> Geometry {
+    let spec = PathSpec::thesis_straight(advance);
+    Geometry {
+        table: "Table 5.2".into(),
+        path: "straight".into(),
+        advance: advance.to_string(),
+        pattern: advance.to_string(),
+        steps: spec.steps,
+        length_m: spec.length,
+        spacing_m: spec.spacing,
+        rotation_deg: 0.0,
+        origin: "stated".into(),
+        fit_rms_pct: f64::NAN,
+        fit_max_pct: f64::NAN,
+        fit_cells: 0,
+    }
+}
+
+/// A statistic by the thesis' quantity name.
+pub fn quantity(st: &ErrorStats, name: &str) -> Result<f64> {
+    Ok(match name {
+        "sigma_total" | "sigma_total_mc" | "sigma_total_analytic" => st.sigma_total(),
+        "sigma_x" => st.sigma_x(),
+        "sigma_y" => st.sigma_y(),
+        "sigma_theta" => st.sigma_theta(),
+        other => bail!("no statistic for quantity '{other}'"),
+    })
+}
+
+/// Cells that a geometry fit uses: σ cells of the table group (and, for the 'S' path, Table
+/// 10.1's analytic column).
+fn fit_cells<'a>(
+    all: &'a [ThesisValue],
+    table: &str,
+    path: &str,
+    advance: &str,
+) -> Vec<&'a ThesisValue> {
+    let mut cells: Vec<&ThesisValue> = select(all, table, path, advance)
+        .into_iter()
+        .filter(|v| matches!(v.quantity.as_str(), "sigma_total" | "sigma_x" | "sigma_y"))
+        .collect();
+    if table == "Table 5.3" {
+        cells.extend(
+            select(all, "Table 10.1", path, advance)
+                .into_iter()
+                .filter(|v| v.quantity == "sigma_total_analytic"),
+        );
+    }
+    cells
+}
+
+/// `(rms %, max %)` of the analytic values against the cells.
+fn score(path: &Path, cells: &[&ThesisValue]) -> Result<(f64, f64)> {
+    // The covariance is σ_d² A + σ_α² B: two propagations serve every sensor setting.
+    let coef = analytic::variance_coefficients(path);
+    let (a, b) = coef[coef.len() - 1];
+    let mut sum = 0.0;
+    let mut max: f64 = 0.0;
+    for v in cells {
+        let sa = v.sigma_alpha_deg.to_radians();
+        let st = ErrorStats::from_covariance(a * v.sigma_d.powi(2) + b * sa * sa);
+        let rel = quantity(&st, &v.quantity)? / v.value - 1.0;
+        sum += rel * rel;
+        max = max.max(rel.abs());
+    }
+    Ok((100.0 * (sum / cells.len() as f64).sqrt(), 100.0 * max))
+}
+
+struct Search {
+    table: &'static str,
+    path: &'static str,
+    advance: &'static str,
+    patterns: &'static [Advance],
+    steps: std::ops::RangeInclusive<usize>,
+    lengths: &'static [f64],
+    spacings: (f64, f64, f64),
+    rotations: &'static [f64],
+}
+
+const FOLLOWING: &[Advance] = &[Advance::Following, Advance::FollowingLeadFirst];
+
+fn searches() -> Vec<Search> {
+    let mut v = Vec::new();
+    for (table, path) in [("Table 5.3", "s"), ("Table 5.4", "square")] {
+        for (advance, patterns) in [
+            ("parallel", &[Advance::Parallel][..]),
+            ("alternating", &[Advance::Alternating][..]),
+            ("following", FOLLOWING),
+        ] {
+            v.push(Search {
+                table,
+                path,
+                advance,
+                patterns,
+                steps: 10..=60,
+                // 200 m of arc, or 200 m of net advance (an 'S' of two semicircles advancing
+                // 200 m has 100π m of arc).
+                lengths: &[200.0, 100.0 * std::f64::consts::PI],
+                spacings: (0.5, 30.0, 0.25),
+                rotations: &[0.0, 90.0],
+            });
+        }
+    }
+    v.push(Search {
+        table: "Table 6.3",
+        path: "straight",
+        advance: "following",
+        patterns: FOLLOWING,
+        steps: 10..=10,
+        lengths: &[7.5],
+        spacings: (0.05, 3.0, 0.05),
+        rotations: &[0.0],
+    });
+    v.push(Search {
+        table: "Table 6.3",
+        path: "square",
+        advance: "parallel",
+        patterns: &[Advance::Parallel],
+        steps: 16..=16,
+        lengths: &[12.0],
+        spacings: (0.05, 4.0, 0.05),
+        rotations: &[0.0, 90.0],
+    });
+    v.push(Search {
+        table: "Table 6.3",
+        path: "s",
+        advance: "parallel",
+        patterns: &[Advance::Parallel],
+        steps: 8..=8,
+        lengths: &[6.0],
+        spacings: (0.05, 4.0, 0.05),
+        rotations: &[0.0, 90.0],
+    });
+    v
+}
+
+/// Grid search of every reconstructed geometry (deterministic; a few seconds).
+pub fn fit(all: &[ThesisValue]) -> Result<Vec<Geometry>> {
+    let mut out = Vec::new();
+    for s in searches() {
+        let cells = fit_cells(all, s.table, s.path, s.advance);
+        if cells.is_empty() {
+            bail!("no thesis cells for {} {} {}", s.table, s.path, s.advance);
+        }
+        let mut best: Option<(f64, f64, Geometry)> = None;
+        let shape: Shape = s.path.parse()?;
+        for (&pattern, &length) in s
+            .patterns
+            .iter()
+            .flat_map(|p| s.lengths.iter().map(move |l| (p, l)))
+        {
+            for steps in s.steps.clone() {
+                let (lo, hi, dw) = s.spacings;
+                let n_w = ((hi - lo) / dw).round() as usize;
+                for iw in 0..=n_w {
+                    let spacing = lo + dw * iw as f64;
+                    let Ok(base) = (PathSpec {
+                        shape,
+                        advance: pattern,
+                        steps,
+                        length,
+                        spacing,
+                    })
+                    .generate() else {
+                        continue;
+                    };
+                    for &rot in s.rotations {
+                        let p = base.transformed(&Se2::new(0.0, 0.0, f64::to_radians(rot)))?;
+                        let (rms, max) = score(&p, &cells)?;
+                        if best.as_ref().is_none_or(|b| (max, rms) < (b.1, b.0)) {
+                            best = Some((
+                                rms,
+                                max,
+                                Geometry {
+                                    table: s.table.into(),
+                                    path: s.path.into(),
+                                    advance: s.advance.into(),
+                                    pattern: pattern.to_string(),
+                                    steps,
+                                    length_m: (length * 1e6).round() / 1e6,
+                                    spacing_m: (spacing * 1e6).round() / 1e6,
+                                    rotation_deg: rot,
+                                    origin: "fitted".into(),
+                                    fit_rms_pct: rms,
+                                    fit_max_pct: max,
+                                    fit_cells: cells.len(),
+                                },
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+        let (_, _, g) = best.context("empty search")?;
+        out.push(g);
+    }
+    Ok(out)
+}
+
+/// Writes `fixtures/thesis/geometry.csv`.
+pub fn save(root: &FsPath, geoms: &[Geometry]) -> Result<()> {
+    let file = root.join("fixtures/thesis/geometry.csv");
+    let mut w = csv::Writer::from_path(&file)?;
+    for g in geoms {
+        let mut g = g.clone();
+        g.fit_rms_pct = (g.fit_rms_pct * 1000.0).round() / 1000.0;
+        g.fit_max_pct = (g.fit_max_pct * 1000.0).round() / 1000.0;
+        w.serialize(g)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// Reads `fixtures/thesis/geometry.csv`.
+pub fn load(root: &FsPath) -> Result<Vec<Geometry>> {
+    let file = root.join("fixtures/thesis/geometry.csv");
+    let mut r = csv::Reader::from_path(&file).with_context(|| {
+        format!(
+            "cannot read {} (run `cargo xtask fit-geometry`)",
+            file.display()
+        )
+    })?;
+    r.deserialize()
+        .map(|g| g.with_context(|| format!("{}: bad row", file.display())))
+        .collect()
+}
+
+/// The geometry of a table group: stated, Appendix C, or fitted (from `fitted`).
+pub fn for_group(fitted: &[Geometry], table: &str, path: &str, advance: &str) -> Result<Geometry> {
+    match (table, path) {
+        ("Table 5.2" | "sec. 5.2" | "Fig. 5.3", "straight") => {
+            Ok(stated_straight(advance.parse()?))
+        }
+        ("Table 6.3", "straight") if advance == "parallel" => Ok(Geometry {
+            table: table.into(),
+            path: path.into(),
+            advance: advance.into(),
+            pattern: "appendix-c".into(),
+            steps: 10,
+            length_m: 7.5,
+            spacing_m: 1.5,
+            rotation_deg: 0.0,
+            origin: "appendix-c".into(),
+            fit_rms_pct: f64::NAN,
+            fit_max_pct: f64::NAN,
+            fit_cells: 0,
+        }),
+        _ => {
+            let t = if table == "Table 10.1" {
+                "Table 5.3"
+            } else {
+                table
+            };
+            fitted
+                .iter()
+                .find(|g| g.table == t && g.path == path && g.advance == advance)
+                .cloned()
+                .with_context(|| format!("no geometry for {table} {path} {advance}"))
+        }
+    }
+}
