@@ -7,7 +7,7 @@ use std::path::Path as FsPath;
 
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
-use twobot_geom::Se2;
+use twobot_geom::{Mat3, Se2};
 use twobot_mc::{Advance, ErrorStats, Path, PathSpec, PathStep, Robot, Shape, analytic};
 
 use crate::thesis::{ThesisValue, select};
@@ -151,21 +151,41 @@ fn fit_cells<'a>(
     cells
 }
 
-/// `(rms %, max %)` of the analytic values against the cells.
-fn score(path: &Path, cells: &[&ThesisValue]) -> Result<(f64, f64)> {
-    // The covariance is σ_d² A + σ_α² B: two propagations serve every sensor setting.
-    let coef = analytic::variance_coefficients(path);
-    let (a, b) = coef[coef.len() - 1];
+/// The tolerance a cell is judged by in the report (docs/reproduction.md).
+pub fn cell_tolerance(v: &ThesisValue) -> f64 {
+    match (v.table.as_str(), v.quantity.as_str()) {
+        (_, "sigma_total_analytic") => 0.01,
+        ("Table 6.3", _) => 0.025,
+        _ => 0.06,
+    }
+}
+
+/// The final step's `(A, B)` with `Σ = σ_d² A + σ_α² B`, for the path rotated by `rot` about the
+/// origin: a rotation of the world frame turns the covariance's position block into `R Σ Rᵀ`.
+fn rotated(a: Mat3, rot_deg: f64) -> Mat3 {
+    let (s, c) = rot_deg.to_radians().sin_cos();
+    let r = Mat3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
+    r * a * r.transpose()
+}
+
+/// `(rms %, max %, max |rel|/tolerance)` of the analytic values against the cells.
+fn score(a: &Mat3, b: &Mat3, cells: &[&ThesisValue]) -> Result<(f64, f64, f64)> {
     let mut sum = 0.0;
     let mut max: f64 = 0.0;
+    let mut worst: f64 = 0.0;
     for v in cells {
         let sa = v.sigma_alpha_deg.to_radians();
         let st = ErrorStats::from_covariance(a * v.sigma_d.powi(2) + b * sa * sa);
         let rel = quantity(&st, &v.quantity)? / v.value - 1.0;
         sum += rel * rel;
         max = max.max(rel.abs());
+        worst = worst.max(rel.abs() / cell_tolerance(v));
     }
-    Ok((100.0 * (sum / cells.len() as f64).sqrt(), 100.0 * max))
+    Ok((
+        100.0 * (sum / cells.len() as f64).sqrt(),
+        100.0 * max,
+        worst,
+    ))
 }
 
 struct Search {
@@ -178,6 +198,13 @@ struct Search {
     spacings: (f64, f64, f64),
     rotations: &'static [f64],
 }
+
+/// Orientations tried for the reconstructed 200 m paths (their orientation is not given), °.
+const ROTATIONS: &[f64] = &[
+    0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0, 65.0, 70.0, 75.0,
+    80.0, 85.0, 90.0, 95.0, 100.0, 105.0, 110.0, 115.0, 120.0, 125.0, 130.0, 135.0, 140.0, 145.0,
+    150.0, 155.0, 160.0, 165.0, 170.0, 175.0,
+];
 
 const FOLLOWING: &[Advance] = &[Advance::Following, Advance::FollowingLeadFirst];
 
@@ -199,7 +226,7 @@ fn searches() -> Vec<Search> {
                 // 200 m has 100π m of arc).
                 lengths: &[200.0, 100.0 * std::f64::consts::PI],
                 spacings: (0.5, 30.0, 0.25),
-                rotations: &[0.0, 90.0],
+                rotations: ROTATIONS,
             });
         }
     }
@@ -220,8 +247,10 @@ fn searches() -> Vec<Search> {
         patterns: &[Advance::Parallel],
         steps: 16..=16,
         lengths: &[12.0],
-        spacings: (0.05, 4.0, 0.05),
-        rotations: &[0.0, 90.0],
+        // Lanes closer than 0.5 m would put the robots (and turrets) on top of each other;
+        // Appendix C's straight experiment used 1.5 m.
+        spacings: (0.5, 4.0, 0.05),
+        rotations: ROTATIONS,
     });
     v.push(Search {
         table: "Table 6.3",
@@ -230,8 +259,8 @@ fn searches() -> Vec<Search> {
         patterns: &[Advance::Parallel],
         steps: 8..=8,
         lengths: &[6.0],
-        spacings: (0.05, 4.0, 0.05),
-        rotations: &[0.0, 90.0],
+        spacings: (0.5, 4.0, 0.05),
+        rotations: ROTATIONS,
     });
     v
 }
@@ -244,7 +273,7 @@ pub fn fit(all: &[ThesisValue]) -> Result<Vec<Geometry>> {
         if cells.is_empty() {
             bail!("no thesis cells for {} {} {}", s.table, s.path, s.advance);
         }
-        let mut best: Option<(f64, f64, Geometry)> = None;
+        let mut best: Option<(f64, f64, f64, Geometry)> = None;
         let shape: Shape = s.path.parse()?;
         for (&pattern, &length) in s
             .patterns
@@ -266,13 +295,18 @@ pub fn fit(all: &[ThesisValue]) -> Result<Vec<Geometry>> {
                     .generate() else {
                         continue;
                     };
+                    // The covariance is σ_d² A + σ_α² B: two propagations serve every sensor
+                    // setting, and a rotation of the whole path only rotates A and B.
+                    let coef = analytic::variance_coefficients(&base);
+                    let (a0, b0) = coef[coef.len() - 1];
                     for &rot in s.rotations {
-                        let p = base.transformed(&Se2::new(0.0, 0.0, f64::to_radians(rot)))?;
-                        let (rms, max) = score(&p, &cells)?;
-                        if best.as_ref().is_none_or(|b| (max, rms) < (b.1, b.0)) {
+                        let (rms, max, worst) =
+                            score(&rotated(a0, rot), &rotated(b0, rot), &cells)?;
+                        if best.as_ref().is_none_or(|b| (worst, rms) < (b.2, b.0)) {
                             best = Some((
                                 rms,
                                 max,
+                                worst,
                                 Geometry {
                                     table: s.table.into(),
                                     path: s.path.into(),
@@ -293,7 +327,7 @@ pub fn fit(all: &[ThesisValue]) -> Result<Vec<Geometry>> {
                 }
             }
         }
-        let (_, _, g) = best.context("empty search")?;
+        let (_, _, _, g) = best.context("empty search")?;
         out.push(g);
     }
     Ok(out)

@@ -711,11 +711,24 @@ fn render_markdown(o: &Outcome) -> String {
         .iter()
         .find(|p| (p.0 - 2.0).abs() < 1e-9)
         .map_or(f64::NAN, |p| p.1);
-    let _ = writeln!(
-        md,
-        "{}",
-        DEVIATIONS.replace("{FIG53_2DEG}", &format!("{:.2} %", 100.0 * fig2))
-    );
+    let fit = |table: &str, path: &str| {
+        o.geometries
+            .iter()
+            .find(|g| g.table == table && g.path == path && g.origin == "fitted")
+            .map_or("—".to_owned(), |g| format!("{:.1} %", g.fit_max_pct))
+    };
+    let s_rot: Vec<String> = o
+        .geometries
+        .iter()
+        .filter(|g| g.table == "Table 5.3")
+        .map(|g| format!("{}° ({})", g.rotation_deg, g.advance))
+        .collect();
+    let text = DEVIATIONS
+        .replace("{FIG53_2DEG}", &format!("{:.2} %", 100.0 * fig2))
+        .replace("{T63_SQUARE}", &fit("Table 6.3", "square"))
+        .replace("{T63_S}", &fit("Table 6.3", "s"))
+        .replace("{S_ROT}", &s_rot.join(", "));
+    let _ = writeln!(md, "{text}");
     let _ = writeln!(md, "## Figures\n");
     for (name, _) in &o.figures {
         let _ = writeln!(md, "- [`docs/figures/{name}`](figures/{name})");
@@ -731,22 +744,28 @@ const DEVIATIONS: &str = "## Deviations and their evidence
   picture). The first-order model makes each column satisfy σ² = a·σ_d² + b·σ_α² with (a, b) fixed by the geometry,
   so the thesis' 12 cells per column pin the geometry's signature; `cargo xtask fit-geometry` grid-searches natural
   shapes (two semicircles for 'S', a closed square loop) over the number of steps (10-60), the lane spacing or gap
-  (0.5-30 m), the arc length (200 m, or 100π m = 200 m of net advance for the 'S'), the rotation of the path (0° or
-  90°) and, for following, which robot moves first, minimising the largest relative difference of the analytic values
+  (0.5-30 m), the arc length (200 m, or 100π m = 200 m of net advance for the 'S'), the rotation of the path (0-175° in
+  5° steps) and, for following, which robot moves first, minimising the largest relative difference of the analytic values
   against the thesis' cells (and, for the 'S', Table 10.1's analytic column). The fitted parameters and residuals are
   in the geometry table above. Cells outside the 6 % tolerance are reported as *outside (reconstruction)*: the
   reconstruction, not the method, is what misses them.
 - **Table 5.3's labels.** Table 5.3 calls σ_x the advancing direction. For an 'S' advancing along +x the bearing
   errors make the *y* spread (across the net advance) dominate, as on the straight path; the thesis' values have
-  σ_x ≫ σ_y when σ_α dominates (4.12 vs 1.71 m), which only an 'S' advancing along y produces. The fit confirms it
-  (rotation 90°). So in Table 5.3 σ_x is the component *across* the net advance, whatever the header says.
+  σ_x ≫ σ_y when σ_α dominates (4.12 vs 1.71 m), which only an 'S' whose net advance is close to the y axis
+  produces. The fit confirms it: the generator's 'S' advances along +x, and the fitted rotations are {S_ROT}. So in
+  Table 5.3 σ_x is (mostly) the component *across* the net advance, whatever the header says.
+- **The orientation of the reconstructed paths** is a fitted parameter (0-175° in 5° steps): the thesis does not
+  give it, and rotating a path rotates the covariance (σ_x and σ_y mix, σ total does not change).
 - **Table 6.3 straight following** is not specified (no gap given). With robot 2 leading and moving first
   (`following-lead-first`) and a 0.6 m closed-up gap the three σ cells match within 0.3 %. The Table 5.2 order
   (rear robot first) cannot: its across-track σ is 0.117 m for 0.6 m (thesis 0.0895 m) — the two tables used
   opposite orders.
 - **Table 6.3 square and 'S' rows** cannot be reached by any geometry of the searched families with the stated
-  steps and lengths (16 steps, 12 m; 8 steps, 6 m): the best fits miss by 25-40 % (geometry table). The experiment
-  paths were driven by hand and are only drawn (Fig. 6.4); they are shown side by side without a tolerance.
+  steps and lengths (16 steps, 12 m; 8 steps, 6 m) and lanes at least 0.5 m apart (the robots must fit side by
+  side; Appendix C's straight experiment used 1.5 m): the best fits miss by up to {T63_SQUARE} (square) and
+  {T63_S} ('S'); see the geometry table. The square's σ's are all too large by about the same factor, which points
+  to a smaller square than 12 m of path. The experiment paths were driven by hand and are only drawn (Fig. 6.4);
+  they are shown side by side without a tolerance.
 - **Table 6.3's σ_θ column** is printed with a degree sign but is in radians (√(2n)·0.3° = 0.0234 rad for n = 10).
 - **Fig. 5.3.** The figure's σ_d is not stated; we use 2 % (the value of sec. 5.2). On the same draws the
   difference is {FIG53_2DEG} of 200 m at σ_α = 2° (thesis: 1.5 %, read off the figure: asserted within 10 %), and
