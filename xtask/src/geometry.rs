@@ -225,7 +225,7 @@ fn searches() -> Vec<Search> {
                 // 200 m of arc, or 200 m of net advance (an 'S' of two semicircles advancing
                 // 200 m has 100π m of arc).
                 lengths: &[200.0, 100.0 * std::f64::consts::PI],
-                spacings: (0.5, 30.0, 0.25),
+                spacings: (-30.0, 30.0, 0.25),
                 rotations: ROTATIONS,
             });
         }
@@ -327,7 +327,47 @@ pub fn fit(all: &[ThesisValue]) -> Result<Vec<Geometry>> {
                 }
             }
         }
-        let (_, _, _, g) = best.context("empty search")?;
+        let (mut rms, mut max, mut worst, mut g) = best.context("empty search")?;
+        // Local refinement around the grid optimum: spacing ±0.25 m in 1 cm steps, rotation ±5°
+        // in 0.5° steps (the grid's own resolution), same steps, pattern and length.
+        let spec = |spacing: f64| PathSpec {
+            shape,
+            advance: g.pattern.parse().unwrap_or(Advance::Parallel),
+            steps: g.steps,
+            length: g.length_m,
+            spacing,
+        };
+        let (w0, r0) = (g.spacing_m, g.rotation_deg);
+        for iw in -25..=25 {
+            let spacing = w0 + 0.01 * f64::from(iw);
+            if spacing < s.spacings.0 || spacing > s.spacings.1 {
+                continue;
+            }
+            let Ok(base) = spec(spacing).generate() else {
+                continue;
+            };
+            let coef = analytic::variance_coefficients(&base);
+            let (a0, b0) = coef[coef.len() - 1];
+            let rots: &[f64] = if s.rotations.len() > 1 {
+                &[
+                    -5.0, -4.5, -4.0, -3.5, -3.0, -2.5, -2.0, -1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5,
+                    2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0,
+                ]
+            } else {
+                &[0.0]
+            };
+            for dr in rots {
+                let rot = r0 + dr;
+                let (r, m, w) = score(&rotated(a0, rot), &rotated(b0, rot), &cells)?;
+                if (w, r) < (worst, rms) {
+                    (rms, max, worst) = (r, m, w);
+                    g.spacing_m = (spacing * 1e6).round() / 1e6;
+                    g.rotation_deg = rot;
+                }
+            }
+        }
+        g.fit_rms_pct = rms;
+        g.fit_max_pct = max;
         out.push(g);
     }
     Ok(out)

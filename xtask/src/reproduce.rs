@@ -743,12 +743,18 @@ const DEVIATIONS: &str = "## Deviations and their evidence
 - **Tables 5.3 and 5.4 ('S' and square) are reconstructions.** The text does not give these paths (Fig. 5.7 is a
   picture). The first-order model makes each column satisfy σ² = a·σ_d² + b·σ_α² with (a, b) fixed by the geometry,
   so the thesis' 12 cells per column pin the geometry's signature; `cargo xtask fit-geometry` grid-searches natural
-  shapes (two semicircles for 'S', a closed square loop) over the number of steps (10-60), the lane spacing or gap
-  (0.5-30 m), the arc length (200 m, or 100π m = 200 m of net advance for the 'S'), the rotation of the path (0-175° in
-  5° steps) and, for following, which robot moves first, minimising the largest relative difference of the analytic values
-  against the thesis' cells (and, for the 'S', Table 10.1's analytic column). The fitted parameters and residuals are
-  in the geometry table above. Cells outside the 6 % tolerance are reported as *outside (reconstruction)*: the
-  reconstruction, not the method, is what misses them.
+  shapes (two semicircles for 'S', a closed square loop) over the number of steps (10-60), the lane spacing (up to
+  30 m, robot 2's lane on either side) or the following gap, the arc length (200 m, or 100π m = 200 m of net advance
+  for the 'S'), the rotation of the path (0-175° in 5° steps) and, for following, which robot moves first; then it
+  refines spacing (1 cm) and rotation (0.5°) around the best grid point. It minimises the largest relative difference
+  of the analytic values against the thesis' cells divided by each cell's tolerance (cells: the table's σ's and, for
+  the 'S', Table 10.1's analytic column). The fitted parameters and residuals are
+  in the geometry table above. Cells outside their tolerance (6 % for Tables 5.3-5.4, 1 % for Table 10.1's analytic
+  column) are reported as *outside (reconstruction)*: the reconstruction, not the method, is what misses them. Table
+  10.1 only constrains σ total, which a rotation does not change, so there the fit can only trade steps against lane
+  spacing; for the alternating 'S' the best compromise of the family leaves all four analytic cells about 1.2 %
+  below the thesis' (a 200 m arc length is kept as stated). Our Monte Carlo stays within 1.5 % of our analytic value
+  everywhere, as the thesis' did of its own (≤ 0.79 %).
 - **Table 5.3's labels.** Table 5.3 calls σ_x the advancing direction. For an 'S' advancing along +x the bearing
   errors make the *y* spread (across the net advance) dominate, as on the straight path; the thesis' values have
   σ_x ≫ σ_y when σ_α dominates (4.12 vs 1.71 m), which only an 'S' whose net advance is close to the y axis

@@ -141,7 +141,8 @@ pub enum Shape {
 /// How the two robots advance relative to each other (Fig. 5.7 columns).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Advance {
-    /// Leapfrog on two lanes: robot 1 on the reference curve, robot 2 `spacing` to its right.
+    /// Leapfrog on two lanes: robot 1 on the reference curve, robot 2 `spacing` to its right
+    /// (left when negative).
     Parallel,
     /// Both robots change lane at every move (lanes 0, 1, 1, 0, 0, 1, 1, …).
     Alternating,
@@ -208,7 +209,8 @@ pub struct PathSpec {
     pub steps: usize,
     /// Arc length of the reference curve covered by the system, m (> 0).
     pub length: f64,
-    /// Lane spacing (parallel, alternating) or closed-up gap (following), m (> 0).
+    /// Lane spacing (parallel, alternating: robot 2's lane lies this far to the right of the
+    /// reference curve, to the left when negative) or closed-up gap (following, > 0), m.
     pub spacing: f64,
 }
 
@@ -236,13 +238,33 @@ impl PathSpec {
                 reason: "must be at least 1".into(),
             });
         }
-        for (field, v) in [("length", self.length), ("spacing", self.spacing)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(McError::InvalidSpec {
-                    field,
-                    reason: format!("must be a positive finite number of metres, got {v}"),
-                });
-            }
+        if !(self.length.is_finite() && self.length > 0.0) {
+            return Err(McError::InvalidSpec {
+                field: "length",
+                reason: format!(
+                    "must be a positive finite number of metres, got {}",
+                    self.length
+                ),
+            });
+        }
+        // Lanes may lie on either side (negative = to the left); a gap must be positive.
+        let lanes = matches!(self.advance, Advance::Parallel | Advance::Alternating);
+        let ok = self.spacing.is_finite() && (self.spacing > 0.0 || (lanes && self.spacing < 0.0));
+        if !ok {
+            return Err(McError::InvalidSpec {
+                field: "spacing",
+                reason: if lanes {
+                    format!(
+                        "must be a finite non-zero number of metres, got {}",
+                        self.spacing
+                    )
+                } else {
+                    format!(
+                        "the gap must be a positive finite number of metres, got {}",
+                        self.spacing
+                    )
+                },
+            });
         }
         let delta = self.length / self.steps as f64;
         let w = self.spacing;
