@@ -1,0 +1,168 @@
+//! The polar frame of sec. 7.2 and its conversions — the one place where this crate changes
+//! angle conventions.
+//!
+//! World frame: x, y in metres; heading ψ counter-clockwise from +x; ω counter-clockwise
+//! positive (as in twobot-geom). Polar frame (eq. 62, Fig. 7.9): origin at the stationary robot
+//! `P_r`; `α` measured **clockwise** from the initial radius `P_r → P_0` (so a target at `α_e`
+//! has world bearing `β_0 − α_e`, Appendix D's `θ_e = α_0 − α_e`); `r = |P − P_r|`; `φ` the
+//! heading measured from the perpendicular to the radius, `φ = π/2 + ψ − β` with `β` the world
+//! bearing of the robot from `P_r`. With these signs eq. 62 holds with ω counter-clockwise:
+//! `α̇ = (v/r) cos φ`, `ṙ = v sin φ`, `φ̇ = ω + (v/r) cos φ`.
+//!
+//! The planner's convention (sec. 7.1, eq. 50: heading clockwise from +y, ω clockwise) is
+//! converted by [`heading_from_planner`] / [`heading_to_planner`].
+
+use std::f64::consts::{FRAC_PI_2, PI};
+
+/// Wraps an angle to `[-π, π)`.
+pub fn wrap(a: f64) -> f64 {
+    let w = a - 2.0 * PI * ((a + PI) / (2.0 * PI)).floor();
+    if w >= PI { w - 2.0 * PI } else { w }
+}
+
+/// World heading (counter-clockwise from +x) from a planner heading (clockwise from +y).
+pub fn heading_from_planner(theta_cw_from_y: f64) -> f64 {
+    wrap(FRAC_PI_2 - theta_cw_from_y)
+}
+
+/// Planner heading (clockwise from +y) from a world heading (counter-clockwise from +x).
+pub fn heading_to_planner(psi: f64) -> f64 {
+    wrap(FRAC_PI_2 - psi)
+}
+
+/// A world pose `(x, y, ψ)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    /// x, m.
+    pub x: f64,
+    /// y, m.
+    pub y: f64,
+    /// Heading ψ, rad counter-clockwise from +x.
+    pub psi: f64,
+}
+
+/// Polar state `(α, r, φ)` of eq. 62.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PolarState {
+    /// Angle from the initial radius, clockwise, rad (not wrapped: it is the path parameter).
+    pub alpha: f64,
+    /// Range from the stationary robot, m.
+    pub r: f64,
+    /// Heading from the perpendicular to the radius, rad.
+    pub phi: f64,
+}
+
+/// The polar frame: the stationary robot's position and the world bearing `β_0` of the initial
+/// radius.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PolarFrame {
+    /// Stationary robot, world x, m.
+    pub xr: f64,
+    /// Stationary robot, world y, m.
+    pub yr: f64,
+    /// World bearing of `P_0` from `P_r`, rad.
+    pub beta0: f64,
+}
+
+impl PolarFrame {
+    /// The frame of a step: stationary robot at `(xr, yr)`, mover starting at `(x0, y0)`.
+    pub fn new(xr: f64, yr: f64, x0: f64, y0: f64) -> Self {
+        Self {
+            xr,
+            yr,
+            beta0: (y0 - yr).atan2(x0 - xr),
+        }
+    }
+
+    /// World position of a polar point `(α, r)`.
+    pub fn point(&self, alpha: f64, r: f64) -> (f64, f64) {
+        let b = self.beta0 - alpha;
+        (self.xr + r * b.cos(), self.yr + r * b.sin())
+    }
+
+    /// Polar state of a world pose. `alpha_hint` selects the branch of α (the unwrapped value
+    /// nearest to it), so that α stays continuous along a path.
+    pub fn to_polar(&self, p: &Pose, alpha_hint: f64) -> PolarState {
+        let dx = p.x - self.xr;
+        let dy = p.y - self.yr;
+        let beta = dy.atan2(dx);
+        let a = wrap(self.beta0 - beta);
+        let alpha = a + 2.0 * PI * ((alpha_hint - a) / (2.0 * PI)).round();
+        PolarState {
+            alpha,
+            r: dx.hypot(dy),
+            phi: wrap(FRAC_PI_2 + p.psi - beta),
+        }
+    }
+
+    /// World pose of a polar state.
+    pub fn to_world(&self, s: &PolarState) -> Pose {
+        let beta = self.beta0 - s.alpha;
+        Pose {
+            x: self.xr + s.r * beta.cos(),
+            y: self.yr + s.r * beta.sin(),
+            psi: wrap(s.phi - FRAC_PI_2 + beta),
+        }
+    }
+}
+
+/// Eq. 62: `(α̇, ṙ, φ̇)` for speed `v` and angular rate `ω` (counter-clockwise).
+pub fn polar_rates(s: &PolarState, v: f64, w: f64) -> (f64, f64, f64) {
+    let (sp, cp) = s.phi.sin_cos();
+    (v / s.r * cp, v * sp, w + v / s.r * cp)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_and_table_7_8_target() {
+        let f = PolarFrame::new(0.0, 0.0, -15.0, 0.0);
+        // Appendix D: θ_e = α_0 − α_e → the target at r = 21.2, α = 45° is ≈ (−14.99, 14.99).
+        let (x, y) = f.point(45f64.to_radians(), 21.2);
+        assert!(
+            (x + 14.990).abs() < 1e-3 && (y - 14.990).abs() < 1e-3,
+            "{x} {y}"
+        );
+        let p = Pose {
+            x: -3.0,
+            y: 7.0,
+            psi: 0.4,
+        };
+        let s = f.to_polar(&p, 0.0);
+        let q = f.to_world(&s);
+        assert!(
+            (q.x - p.x).abs() < 1e-12
+                && (q.y - p.y).abs() < 1e-12
+                && wrap(q.psi - p.psi).abs() < 1e-12
+        );
+        assert!((heading_to_planner(heading_from_planner(0.3)) - 0.3).abs() < 1e-15);
+        // Planner heading 0 (along +y) is world 90°; planner 90° (along +x) is world 0.
+        assert!((heading_from_planner(0.0) - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        assert!(heading_from_planner(std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+    }
+
+    #[test]
+    fn eq62_matches_cartesian_unicycle() {
+        // Finite-difference the polar state of a unicycle moving with (v, ω).
+        let f = PolarFrame::new(1.0, -2.0, -10.0, 3.0);
+        let p = Pose {
+            x: -6.0,
+            y: 5.0,
+            psi: 1.1,
+        };
+        let (v, w, h) = (2.0, 0.3, 1e-6);
+        let s0 = f.to_polar(&p, 0.0);
+        let p1 = Pose {
+            x: p.x + v * p.psi.cos() * h,
+            y: p.y + v * p.psi.sin() * h,
+            psi: p.psi + w * h,
+        };
+        let s1 = f.to_polar(&p1, s0.alpha);
+        let (da, dr, dp) = polar_rates(&s0, v, w);
+        assert!(((s1.alpha - s0.alpha) / h - da).abs() < 1e-5);
+        assert!(((s1.r - s0.r) / h - dr).abs() < 1e-5);
+        assert!((wrap(s1.phi - s0.phi) / h - dp).abs() < 1e-5);
+    }
+}
