@@ -3,6 +3,7 @@
 //! * `twobot localize STEPS.csv` — both robots' poses and covariances from step measurements.
 //! * `twobot path --shape … --advance …` — the thesis' path families as pose and step files.
 //! * `twobot simulate POSES.csv --sigma-d … --sigma-alpha-deg …` — Monte Carlo accuracy.
+//! * `twobot follow …` — closed-loop polar path following (twobot-follow).
 //!
 //! Exit codes: 0 success, 2 bad input (the message names the file, line and field), 1 any other
 //! failure. Output files are written only when everything succeeded, each atomically.
@@ -14,6 +15,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod common;
+mod follow_cmd;
 mod io;
 mod localize;
 mod path_cmd;
@@ -38,6 +40,8 @@ enum Command {
     Path(path_cmd::Args),
     /// Monte Carlo simulation of the localization error along a poses CSV.
     Simulate(simulate::Args),
+    /// Closed-loop polar path following about the stationary robot (sec. 7.2).
+    Follow(follow_cmd::Args),
 }
 
 fn main() -> ExitCode {
@@ -46,6 +50,7 @@ fn main() -> ExitCode {
         Command::Localize(a) => localize::run(&a),
         Command::Path(a) => path_cmd::run(&a),
         Command::Simulate(a) => simulate::run(&a),
+        Command::Follow(a) => follow_cmd::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

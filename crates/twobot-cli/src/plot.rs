@@ -297,14 +297,15 @@ pub fn render_lines(
                 .iter()
                 .flat_map(|s| s.points.iter().copied())
                 .collect();
-            let (x0, x1, _, y1) = bounds(&pts);
-            let y1 = y1.max(1e-12);
+            let (x0, x1, y0, y1) = bounds(&pts);
+            // Zero stays in view (σ's start there; errors cross it).
+            let (y0, y1) = (y0.min(0.0), y1.max(1e-12));
             let mut chart = ChartBuilder::on(area)
                 .margin(15)
                 .caption(caption, ("sans-serif", 15))
                 .x_label_area_size(35)
                 .y_label_area_size(70)
-                .build_cartesian_2d(x0..x1, 0.0..y1)
+                .build_cartesian_2d(x0..x1, y0..y1)
                 .map_err(plot_err)?;
             chart
                 .configure_mesh()

@@ -319,14 +319,30 @@ impl Polyline {
         Self { pts, alpha_e }
     }
 
-    /// Distance from `(x, y)` to the polyline, searched around the index of `alpha`.
+    /// Distance from `(x, y)` to the polyline: a descent along the vertices from the one at
+    /// `alpha` finds the nearest vertex (the distance is unimodal along a smooth path near its
+    /// minimum), then its two adjacent segments are measured.
     fn distance(&self, x: f64, y: f64, alpha: f64) -> f64 {
-        let centre = ((alpha / self.alpha_e).clamp(0.0, 1.0) * POLY_N as f64) as usize;
-        let lo = centre.saturating_sub(200);
-        let hi = (centre + 200).min(POLY_N);
-        let mut best = f64::INFINITY;
-        for i in lo..hi {
-            let (a, b) = (self.pts[i], self.pts[i + 1]);
+        let d2 = |i: usize| {
+            let p = self.pts[i];
+            (p.0 - x).powi(2) + (p.1 - y).powi(2)
+        };
+        let mut i = ((alpha / self.alpha_e).clamp(0.0, 1.0) * POLY_N as f64) as usize;
+        loop {
+            if i > 0 && d2(i - 1) < d2(i) {
+                i -= 1;
+            } else if i < POLY_N && d2(i + 1) < d2(i) {
+                i += 1;
+            } else {
+                break;
+            }
+        }
+        let mut best = d2(i).sqrt();
+        for k in [i.saturating_sub(1), i] {
+            if k >= POLY_N {
+                continue;
+            }
+            let (a, b) = (self.pts[k], self.pts[k + 1]);
             let (dx, dy) = (b.0 - a.0, b.1 - a.1);
             let l2 = dx * dx + dy * dy;
             let t = if l2 > 0.0 {

@@ -71,6 +71,25 @@ fn table_7_8_nearly_perpendicular_start_converges_within_half_the_path() {
             s.final_position_error_m
         );
         assert_eq!(s.near_singular_ticks, 0, "ε = 0.6° is outside the guard");
+        // Cross-track error checked independently: perpendicular distance to the line P0–Pe.
+        let frame = PolarFrame::new(0.0, 0.0, -15.0, 0.0);
+        let (xe, ye) = frame.point(45f64.to_radians(), 21.2);
+        let (ux, uy) = ((xe + 15.0) / d, ye / d);
+        let worst = run
+            .series
+            .iter()
+            .map(|m| ((m.pose.x + 15.0) * uy - m.pose.y * ux).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            s.max_cross_track_m >= worst - 1e-9,
+            "{} < {worst}",
+            s.max_cross_track_m
+        );
+        assert!(
+            s.max_cross_track_m < worst * 1.01 + 1e-6,
+            "{} vs {worst}",
+            s.max_cross_track_m
+        );
     }
 }
 

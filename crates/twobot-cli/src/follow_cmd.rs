@@ -1,0 +1,402 @@
+//! `twobot follow`: closed-loop polar path following (twobot-follow) on a straight line to a
+//! target or on a polynomial fitted to a planner trajectory.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use serde::Serialize;
+use twobot_follow::polar::{heading_from_planner, heading_to_planner};
+use twobot_follow::{
+    Controller, DesiredPath, Gains, PolarFrame, PolyPath, Pose, SimConfig, StraightLine, simulate,
+};
+
+use crate::io::{Outputs, Table, csv_bytes, input_err};
+use crate::plot::{self, Series};
+
+/// Arguments of `twobot follow`. Defaults are the thesis' Table 7.8 scenario. Headings are in
+/// the planner's convention (degrees clockwise from +y, as in `twobot plan`'s files).
+#[derive(clap::Args)]
+pub struct Args {
+    /// Stationary robot position `X,Y` (m).
+    #[arg(
+        long,
+        value_name = "X,Y",
+        default_value = "0,0",
+        allow_hyphen_values = true
+    )]
+    pub stationary: String,
+    /// Start pose `X,Y,HEADING_DEG` (heading clockwise from +y); default (−15, 0) heading along
+    /// the path (or the trajectory's first pose with --path).
+    #[arg(long, value_name = "X,Y,HEADING_DEG", allow_hyphen_values = true)]
+    pub start: Option<String>,
+    /// Target `X,Y` (m) for a straight path; default as in Table 7.8: 21.2 m from the
+    /// stationary robot, 45° clockwise from the start.
+    #[arg(
+        long,
+        value_name = "X,Y",
+        conflicts_with = "path",
+        allow_hyphen_values = true
+    )]
+    pub target: Option<String>,
+    /// A trajectory CSV (`x_m`, `y_m`, and `heading_deg` clockwise from +y, as `twobot plan`
+    /// writes) to follow through a least-squares polynomial r_d(α).
+    #[arg(long, value_name = "TRAJ.csv")]
+    pub path: Option<PathBuf>,
+    /// Order of the polynomial fitted to --path.
+    #[arg(long, default_value_t = 5)]
+    pub poly_order: usize,
+    /// Speed, m/s.
+    #[arg(long, default_value_t = 1.0)]
+    pub v: f64,
+    /// Damping ratio of the error dynamics (0.6 → 9.5 % overshoot, eq. 83).
+    #[arg(long, default_value_t = 0.6)]
+    pub zeta: f64,
+    /// Settle (5 % heading error) after this fraction of the path length (eq. 84).
+    #[arg(long, default_value_t = 0.5)]
+    pub settle_frac: f64,
+    /// Largest angular rate, °/s; above it the speed is lowered at constant curvature.
+    #[arg(long)]
+    pub w_max_deg_s: Option<f64>,
+    /// Control loops per metre (thesis: 10⁴).
+    #[arg(long, default_value_t = 1e4)]
+    pub rate: f64,
+    /// Time series CSV (default: standard output).
+    #[arg(long, short, value_name = "SERIES.csv")]
+    pub out: Option<PathBuf>,
+    /// Summary JSON.
+    #[arg(long, value_name = "SUMMARY.json")]
+    pub json: Option<PathBuf>,
+    /// Figure: path vs desired path, e_r and e_φ over distance, ω over time (SVG).
+    #[arg(long, value_name = "FIG.svg")]
+    pub plot: Option<PathBuf>,
+}
+
+fn numbers(flag: &str, s: &str, n: usize) -> Result<Vec<f64>> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
+        .collect::<Option<Vec<f64>>>()
+        .ok_or_else(|| {
+            input_err(format!(
+                "{flag} '{s}': expected {n} finite numbers separated by commas"
+            ))
+        })?;
+    if v.len() != n {
+        return Err(input_err(format!(
+            "{flag} '{s}': expected {n} numbers, got {}",
+            v.len()
+        )));
+    }
+    Ok(v)
+}
+
+#[derive(Serialize)]
+struct SeriesRow {
+    t_s: f64,
+    s_m: f64,
+    x_m: f64,
+    y_m: f64,
+    heading_deg: f64,
+    r_m: f64,
+    alpha_deg: f64,
+    phi_deg: f64,
+    e_r_m: f64,
+    e_phi: f64,
+    v_m_s: f64,
+    w_deg_s: f64,
+}
+
+#[derive(Serialize)]
+struct SummaryJson {
+    max_cross_track_m: f64,
+    final_position_error_m: f64,
+    settling_distance_m: f64,
+    overshoot_pct: f64,
+    peak_w_deg_s: f64,
+    path_length_m: f64,
+    saturated: bool,
+    reached: bool,
+    time_s: f64,
+    min_v_m_s: f64,
+    near_singular_ticks: usize,
+    desired_path: &'static str,
+    desired_length_m: f64,
+    k1: f64,
+    k2: f64,
+    zeta: f64,
+    poly_order: Option<usize>,
+    poly_residual_rms_m: Option<f64>,
+    poly_residual_max_m: Option<f64>,
+}
+
+fn read_trajectory(file: &std::path::Path) -> Result<Vec<(f64, f64, Option<f64>)>> {
+    let t = Table::read(file)?;
+    let cx = t.column("x_m")?;
+    let cy = t.column("y_m")?;
+    let ch = t.column("heading_deg").ok();
+    t.rows()
+        .iter()
+        .map(|row| {
+            let x = t.number(row, cx, "x_m")?;
+            let y = t.number(row, cy, "y_m")?;
+            let h = match ch {
+                Some(c) => Some(t.number(row, c, "heading_deg")?),
+                None => None,
+            };
+            Ok((x, y, h))
+        })
+        .collect()
+}
+
+/// Runs the subcommand.
+pub fn run(args: &Args) -> Result<()> {
+    let st = numbers("--stationary", &args.stationary, 2)?;
+    let bad = |e: twobot_follow::FollowError| input_err(e.to_string());
+    for (flag, v, ok) in [
+        ("--v", args.v, args.v > 0.0),
+        ("--zeta", args.zeta, args.zeta > 0.0 && args.zeta < 1.0),
+        ("--settle-frac", args.settle_frac, args.settle_frac > 0.0),
+        ("--rate", args.rate, args.rate > 0.0),
+    ] {
+        if !(v.is_finite() && ok) {
+            return Err(input_err(format!("{flag} {v}: out of range (see --help)")));
+        }
+    }
+    let w_max = match args.w_max_deg_s {
+        Some(w) if w.is_finite() && w > 0.0 => w.to_radians(),
+        Some(w) => return Err(input_err(format!("--w-max-deg-s {w}: must be positive"))),
+        None => f64::INFINITY,
+    };
+
+    // Start, target and the desired path.
+    let traj = args.path.as_deref().map(read_trajectory).transpose()?;
+    let start_given = args
+        .start
+        .as_deref()
+        .map(|s| numbers("--start", s, 3))
+        .transpose()?;
+    let (x0, y0) = match (&start_given, &traj) {
+        (Some(s), _) => (s[0], s[1]),
+        (None, Some(t)) => (t[0].0, t[0].1),
+        (None, None) => (-15.0, 0.0),
+    };
+    let r0 = (x0 - st[0]).hypot(y0 - st[1]);
+    if r0 < 1e-3 {
+        return Err(input_err(format!(
+            "the start ({x0}, {y0}) is on the stationary robot ({}, {}): r = {r0} m, no polar frame",
+            st[0], st[1]
+        )));
+    }
+    let frame = PolarFrame::new(st[0], st[1], x0, y0);
+    let (path, kind, poly): (Box<dyn DesiredPath>, &str, Option<PolyPath>) = match &traj {
+        Some(t) => {
+            let pts: Vec<Pose> = t.iter().map(|&(x, y, _)| Pose { x, y, psi: 0.0 }).collect();
+            let p = PolyPath::fit(&frame, &pts, args.poly_order).map_err(bad)?;
+            (Box::new(p.clone()), "polynomial", Some(p))
+        }
+        None => {
+            let (xe, ye) = match &args.target {
+                Some(s) => {
+                    let v = numbers("--target", s, 2)?;
+                    (v[0], v[1])
+                }
+                None => frame.point(45f64.to_radians(), 21.2),
+            };
+            if (xe - x0).hypot(ye - y0) < 1e-9 {
+                return Err(input_err("--target equals the start: nothing to follow"));
+            }
+            let target = frame.to_polar(
+                &Pose {
+                    x: xe,
+                    y: ye,
+                    psi: 0.0,
+                },
+                0.0,
+            );
+            let line = StraightLine::new(r0, target.r, target.alpha).map_err(|e| {
+                input_err(format!(
+                    "{e} (α is measured clockwise from the start as seen from the stationary robot; \
+                     a target counter-clockwise of the start is not supported yet: mirror the coordinates)"
+                ))
+            })?;
+            (Box::new(line), "straight", None)
+        }
+    };
+    let length = desired_length(&frame, path.as_ref());
+    let psi0 = match (&start_given, &traj) {
+        (Some(s), _) => heading_from_planner(s[2].to_radians()),
+        (None, Some(t)) if t[0].2.is_some() => {
+            heading_from_planner(t[0].2.unwrap_or(0.0).to_radians())
+        }
+        _ => {
+            // Along the desired path at its start.
+            let (a, b) = (
+                frame.point(0.0, path.eval(0.0).0),
+                frame.point(1e-4, path.eval(1e-4).0),
+            );
+            (b.1 - a.1).atan2(b.0 - a.0)
+        }
+    };
+    let gains = Gains::pole_placement(args.zeta, args.settle_frac * length).map_err(bad)?;
+    let ctl = Controller {
+        gains,
+        v: args.v,
+        w_max,
+        min_denominator: 1e-3,
+    };
+    let cfg = SimConfig {
+        rate_per_m: args.rate,
+        record_every: ((args.rate * length) / 5000.0).ceil().max(1.0) as usize,
+        ..SimConfig::default()
+    };
+    let start = Pose {
+        x: x0,
+        y: y0,
+        psi: psi0,
+    };
+    let res = simulate(&frame, &start, path.as_ref(), &ctl, &cfg).map_err(bad)?;
+    let s = res.summary;
+    eprintln!(
+        "twobot follow: {kind} path of {length:.3} m, k1 = {:.5}, k2 = {:.5}; {} after {:.3} m: \
+         max cross-track {:.3e} m, final error {:.3e} m, overshoot {:.2} %, settled after {:.3} m, peak ω {:.1} °/s{}",
+        gains.k1,
+        gains.k2,
+        if s.reached {
+            "reached the target"
+        } else {
+            "gave up"
+        },
+        s.path_length_m,
+        s.max_cross_track_m,
+        s.final_position_error_m,
+        s.overshoot_pct,
+        s.settling_distance_m,
+        s.peak_w.to_degrees(),
+        if s.saturated {
+            format!(", saturated (v down to {:.3} m/s)", s.min_v)
+        } else {
+            String::new()
+        }
+    );
+    let rows: Vec<SeriesRow> = res
+        .series
+        .iter()
+        .map(|m| SeriesRow {
+            t_s: m.t,
+            s_m: m.s,
+            x_m: m.pose.x,
+            y_m: m.pose.y,
+            heading_deg: heading_to_planner(m.pose.psi).to_degrees(),
+            r_m: m.polar.r,
+            alpha_deg: m.polar.alpha.to_degrees(),
+            phi_deg: m.polar.phi.to_degrees(),
+            e_r_m: m.errors.e_r,
+            e_phi: m.errors.e_phi,
+            v_m_s: m.command.v,
+            // Planner convention: clockwise positive.
+            w_deg_s: -m.command.w.to_degrees(),
+        })
+        .collect();
+    let mut out = Outputs::default();
+    out.add(args.out.as_deref(), csv_bytes(&rows)?);
+    if let Some(p) = &args.json {
+        let j = SummaryJson {
+            max_cross_track_m: s.max_cross_track_m,
+            final_position_error_m: s.final_position_error_m,
+            settling_distance_m: s.settling_distance_m,
+            overshoot_pct: s.overshoot_pct,
+            peak_w_deg_s: s.peak_w.to_degrees(),
+            path_length_m: s.path_length_m,
+            saturated: s.saturated,
+            reached: s.reached,
+            time_s: s.time_s,
+            min_v_m_s: s.min_v,
+            near_singular_ticks: s.near_singular_ticks,
+            desired_path: kind,
+            desired_length_m: length,
+            k1: gains.k1,
+            k2: gains.k2,
+            zeta: args.zeta,
+            poly_order: poly.as_ref().map(|_| args.poly_order),
+            poly_residual_rms_m: poly.as_ref().map(|p| p.residual_rms),
+            poly_residual_max_m: poly.as_ref().map(|p| p.residual_max),
+        };
+        out.add(Some(p), serde_json::to_vec_pretty(&j)?);
+    }
+    if let Some(p) = &args.plot {
+        let n = 400;
+        let desired: Vec<(f64, f64)> = (0..=n)
+            .map(|i| {
+                let a = path.alpha_end() * f64::from(i) / f64::from(n);
+                frame.point(a, path.eval(a).0)
+            })
+            .collect();
+        let svg = plot::render_lines(
+            &format!(
+                "twobot follow: {kind} path, v = {} m/s, ζ = {}",
+                args.v, args.zeta
+            ),
+            &[
+                (
+                    "path (x-y)".into(),
+                    "x [m]".into(),
+                    "y [m]".into(),
+                    vec![
+                        Series {
+                            name: "desired".into(),
+                            points: desired,
+                        },
+                        Series {
+                            name: "travelled".into(),
+                            points: res.series.iter().map(|m| (m.pose.x, m.pose.y)).collect(),
+                        },
+                    ],
+                ),
+                (
+                    "errors over distance".into(),
+                    "s [m]".into(),
+                    "e_r [m], e_φ".into(),
+                    vec![
+                        Series {
+                            name: "e_r".into(),
+                            points: res.series.iter().map(|m| (m.s, m.errors.e_r)).collect(),
+                        },
+                        Series {
+                            name: "e_φ".into(),
+                            points: res.series.iter().map(|m| (m.s, m.errors.e_phi)).collect(),
+                        },
+                    ],
+                ),
+                (
+                    "angular rate".into(),
+                    "t [s]".into(),
+                    "ω [°/s] (counter-clockwise)".into(),
+                    vec![Series {
+                        name: "ω".into(),
+                        points: res
+                            .series
+                            .iter()
+                            .map(|m| (m.t, m.command.w.to_degrees()))
+                            .collect(),
+                    }],
+                ),
+            ],
+        )?;
+        out.add(Some(p), svg.into_bytes());
+    }
+    out.commit()
+}
+
+/// Length of the desired path (polyline of 2000 pieces), m.
+fn desired_length(frame: &PolarFrame, path: &dyn DesiredPath) -> f64 {
+    let n = 2000;
+    let mut prev = frame.point(0.0, path.eval(0.0).0);
+    let mut l = 0.0;
+    for i in 1..=n {
+        let a = path.alpha_end() * f64::from(i) / f64::from(n);
+        let p = frame.point(a, path.eval(a).0);
+        l += (p.0 - prev.0).hypot(p.1 - prev.1);
+        prev = p;
+    }
+    l
+}
