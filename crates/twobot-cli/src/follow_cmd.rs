@@ -60,6 +60,15 @@ pub struct Args {
     /// Control loops per metre (thesis: 10⁴).
     #[arg(long, default_value_t = 1e4)]
     pub rate: f64,
+    /// Measurement noise on r (fraction of range), as in `twobot simulate`; off by default.
+    #[arg(long, value_name = "F")]
+    pub sigma_d: Option<f64>,
+    /// Measurement noise on the bearings (α and φ), degrees; off by default.
+    #[arg(long, value_name = "F")]
+    pub sigma_alpha_deg: Option<f64>,
+    /// Seed of the measurement noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
     /// Time series CSV (default: standard output).
     #[arg(long, short, value_name = "SERIES.csv")]
     pub out: Option<PathBuf>,
@@ -244,7 +253,15 @@ pub fn run(args: &Args) -> Result<()> {
         w_max,
         min_denominator: 1e-3,
     };
+    let noise = match (args.sigma_d, args.sigma_alpha_deg) {
+        (None, None) => None,
+        (sd, sa) => Some(twobot_follow::MeasurementNoise {
+            model: crate::common::noise(sd.unwrap_or(0.0), sa.unwrap_or(0.0))?,
+            seed: args.seed,
+        }),
+    };
     let cfg = SimConfig {
+        noise,
         rate_per_m: args.rate,
         record_every: ((args.rate * length) / 5000.0).ceil().max(1.0) as usize,
         ..SimConfig::default()

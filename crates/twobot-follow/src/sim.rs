@@ -11,15 +11,15 @@ use crate::control::{Command, Controller, Errors, Gains, errors};
 use crate::path::DesiredPath;
 use crate::polar::{PolarFrame, PolarState, Pose, wrap};
 
-/// Measurement noise on the polar measurements, in the sensor model of twobot-mc: `σ = σ_d · r`
-/// on the range, `σ_α` on the bearing α and on φ (which follows from the mover's bearing).
+/// Measurement noise on the polar measurements: the sensor model of twobot-mc
+/// (`twobot_geom::MeasurementNoise`: σ = σ_d · r on the range, σ_α on each bearing) applied to
+/// `r`, to `α` (the stationary robot's bearing) and to `φ` (which follows from the mover's
+/// bearing), with a seed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MeasurementNoise {
-    /// Range error as a fraction of range.
-    pub sigma_d: f64,
-    /// Bearing error, rad.
-    pub sigma_alpha: f64,
-    /// Seed.
+    /// The sensor model.
+    pub model: twobot_geom::MeasurementNoise,
+    /// Seed of the noise stream.
     pub seed: u64,
 }
 
@@ -219,10 +219,11 @@ pub fn simulate(
                     StandardNormal.sample(rng),
                     StandardNormal.sample(rng),
                 ];
+                let (sd, sa) = (n.model.sigma_d(), n.model.sigma_alpha());
                 PolarState {
-                    alpha: truth.alpha + n.sigma_alpha * z[0],
-                    r: (truth.r * (1.0 + n.sigma_d * z[1])).max(cfg.eps),
-                    phi: wrap(truth.phi + n.sigma_alpha * z[2]),
+                    alpha: truth.alpha + sa * z[0],
+                    r: (truth.r * (1.0 + sd * z[1])).max(cfg.eps),
+                    phi: wrap(truth.phi + sa * z[2]),
                 }
             }
             _ => truth,

@@ -201,3 +201,44 @@ proptest! {
         prop_assert!(prev < 0.05 * v0, "V only fell to {} of its start", prev / v0);
     }
 }
+
+#[test]
+fn noisy_measurements_still_reach_the_target_and_are_seeded() {
+    // σ_d = 1 %, σ_α = 0.3° (the thesis experiment's sensors) on every control tick.
+    let frame = PolarFrame::new(0.0, 0.0, -15.0, 0.0);
+    let line = StraightLine::new(15.0, 21.2, 45f64.to_radians()).expect("line");
+    let (xe, ye) = frame.point(45f64.to_radians(), 21.2);
+    let start = Pose {
+        x: -15.0,
+        y: 0.0,
+        psi: ye.atan2(xe + 15.0) + 0.5,
+    };
+    let ctl = Controller {
+        gains: Gains::thesis(line.length()),
+        v: 1.0,
+        w_max: f64::INFINITY,
+        min_denominator: 1e-3,
+    };
+    let noise = |seed| twobot_follow::MeasurementNoise {
+        model: twobot_geom::MeasurementNoise::new(0.01, 0.3f64.to_radians()).expect("noise"),
+        seed,
+    };
+    let cfg = |seed| SimConfig {
+        rate_per_m: 1e3,
+        noise: Some(noise(seed)),
+        ..SimConfig::default()
+    };
+    let a = simulate(&frame, &start, &line, &ctl, &cfg(7)).expect("run");
+    let b = simulate(&frame, &start, &line, &ctl, &cfg(7)).expect("run");
+    let c = simulate(&frame, &start, &line, &ctl, &cfg(8)).expect("run");
+    assert_eq!(a, b);
+    assert_ne!(a, c);
+    assert!(a.summary.reached);
+    // Range noise of 1 % of ~15 m is ~0.15 m per tick, averaged by the loop; the end point stays
+    // within a few decimetres.
+    assert!(
+        a.summary.final_position_error_m < 0.5,
+        "{}",
+        a.summary.final_position_error_m
+    );
+}
