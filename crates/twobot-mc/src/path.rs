@@ -141,8 +141,8 @@ pub enum Shape {
 /// How the two robots advance relative to each other (Fig. 5.7 columns).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Advance {
-    /// Leapfrog on two lanes: robot 1 on the reference curve, robot 2 `spacing` to its right
-    /// (left when negative).
+    /// Leapfrog on two lanes `spacing` apart, centred on the reference curve: robot 1 on the
+    /// left lane, robot 2 on the right one (the other way round when `spacing` is negative).
     Parallel,
     /// Both robots change lane at every move (lanes 0, 1, 1, 0, 0, 1, 1, …).
     Alternating,
@@ -197,8 +197,9 @@ impl fmt::Display for Advance {
 }
 
 /// Parameters of a generated path. The system advances `Δ = length / steps` along the reference
-/// curve per step; robots alternate strictly, robot 2 first, robot 1 starting at the origin (the
-/// thesis' frame).
+/// curve per step; robots alternate strictly, robot 2 first. Two-lane formations are centred on
+/// the reference curve; the path is translated so that robot 1 starts at the origin (the thesis'
+/// frame), with its heading along the curve.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PathSpec {
     /// Reference-curve shape.
@@ -209,8 +210,9 @@ pub struct PathSpec {
     pub steps: usize,
     /// Arc length of the reference curve covered by the system, m (> 0).
     pub length: f64,
-    /// Lane spacing (parallel, alternating: robot 2's lane lies this far to the right of the
-    /// reference curve, to the left when negative) or closed-up gap (following, > 0), m.
+    /// Lane spacing (parallel, alternating: the lanes lie ±spacing/2 about the reference curve,
+    /// robot 2's lane to the right when positive, to the left when negative) or closed-up gap
+    /// (following, > 0), m.
     pub spacing: f64,
 }
 
@@ -274,7 +276,22 @@ impl PathSpec {
             Advance::Following => ((0.0, 0), (-(2.0 * delta + w), 0)),
             Advance::FollowingLeadFirst => ((0.0, 0), (w, 0)),
         };
-        let place = |(s, lane): (f64, i32)| self.curve_pose(s, f64::from(lane) * w);
+        // Two lanes lie ±w/2 about the reference curve, its centre line (a single file runs on
+        // it). The whole path is then translated so that robot 1 starts at the origin, the
+        // thesis' frame.
+        let lanes = matches!(self.advance, Advance::Parallel | Advance::Alternating);
+        let offset = |lane: i32| {
+            if lanes {
+                (f64::from(lane) - 0.5) * w
+            } else {
+                0.0
+            }
+        };
+        let o = self.curve_pose(init1.0, offset(init1.1));
+        let place = |(s, lane): (f64, i32)| {
+            let p = self.curve_pose(s, offset(lane));
+            Se2::new(p.x - o.x, p.y - o.y, p.theta)
+        };
         let mut steps = Vec::with_capacity(self.steps);
         for k in 1..=self.steps {
             let mover = if k % 2 == 1 { Robot::Two } else { Robot::One };
