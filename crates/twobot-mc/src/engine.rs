@@ -641,6 +641,20 @@ fn sin_cos_small(d: f64) -> (f64, f64) {
     (s, c)
 }
 
+/// Adds one error vector to the nine running sums `Σe`, `Σe eᵀ` (sequentially).
+#[inline(always)]
+fn add_moments(m: &mut [f64; 9], x: f64, y: f64, t: f64) {
+    m[0] += x;
+    m[1] += y;
+    m[2] += t;
+    m[3] += x * x;
+    m[4] += x * y;
+    m[5] += x * t;
+    m[6] += y * y;
+    m[7] += y * t;
+    m[8] += t * t;
+}
+
 /// Mutable views of the stationary robot's (read) and the mover's (write) state.
 fn split_state(
     state: &mut State,
@@ -692,6 +706,35 @@ impl Kernel<'_> {
         // tail adds exact zeros to every sum.
         let full = n.div_ceil(LANES) * LANES;
         for (k, c) in self.consts.iter().enumerate() {
+            if FO && !EX {
+                // First-order only: fused with the draws (no draw buffers); nine scalar running
+                // sums stay in registers.
+                let (es, em) = split_state(&mut sc.fo, c.stationary);
+                let mut m = [0.0f64; 9];
+                let mut local = rng.clone();
+                for i in 0..n {
+                    let z1: f64 = StandardNormal.sample(&mut local);
+                    let z2: f64 = StandardNormal.sample(&mut local);
+                    let z3: f64 = StandardNormal.sample(&mut local);
+                    let [x, y, t] = c.first_order(
+                        [es[0][i], es[1][i], es[2][i]],
+                        [c.sdr * z1, sa * z2, sa * z3],
+                    );
+                    em[0][i] = x;
+                    em[1][i] = y;
+                    em[2][i] = t;
+                    add_moments(&mut m, x, y, t);
+                }
+                *rng = local;
+                for (dst, v) in out.first[k].0.iter_mut().zip(m) {
+                    *dst += v;
+                }
+                let keep = self.cloud.saturating_sub(first).min(n);
+                if self.hist.is_some() || keep > 0 {
+                    self.record::<EX, FO>(out, sc, k, n, keep);
+                }
+                continue;
+            }
             // A local copy keeps the generator's state in registers while the draws are stored.
             let mut local = rng.clone();
             for i in 0..n {
@@ -709,22 +752,23 @@ impl Kernel<'_> {
                 sc.dat[i] = 0.0;
             }
             if FO {
-                let mut acc = LaneMoments::new();
+                // Sequential sums, in the same order as the fused first-order-only loop above,
+                // so that a first-order result does not depend on which methods ran.
+                let mut m = [0.0f64; 9];
                 let (es, em) = split_state(&mut sc.fo, c.stationary);
-                for j in (0..full).step_by(LANES) {
-                    for l in 0..LANES {
-                        let i = j + l;
-                        let [x, y, t] = c.first_order(
-                            [es[0][i], es[1][i], es[2][i]],
-                            [sc.dr[i], sc.das[i], sc.dat[i]],
-                        );
-                        em[0][i] = x;
-                        em[1][i] = y;
-                        em[2][i] = t;
-                        acc.add(l, x, y, t);
-                    }
+                for i in 0..full {
+                    let [x, y, t] = c.first_order(
+                        [es[0][i], es[1][i], es[2][i]],
+                        [sc.dr[i], sc.das[i], sc.dat[i]],
+                    );
+                    em[0][i] = x;
+                    em[1][i] = y;
+                    em[2][i] = t;
+                    add_moments(&mut m, x, y, t);
                 }
-                acc.fold_into(&mut out.first[k]);
+                for (dst, v) in out.first[k].0.iter_mut().zip(m) {
+                    *dst += v;
+                }
             }
             if EX {
                 let mut acc = LaneMoments::new();
