@@ -196,7 +196,18 @@ pub fn run(args: &Args) -> Result<()> {
             st[0], st[1]
         )));
     }
-    let frame = PolarFrame::new(st[0], st[1], x0, y0);
+    // α runs from the start towards the target (clockwise as in the thesis, or mirrored).
+    let frame = match (&traj, &args.target) {
+        (Some(t), _) => {
+            let e = t[t.len() - 1];
+            PolarFrame::towards(st[0], st[1], x0, y0, e.0, e.1)
+        }
+        (None, Some(s)) => {
+            let v = numbers("--target", s, 2)?;
+            PolarFrame::towards(st[0], st[1], x0, y0, v[0], v[1])
+        }
+        (None, None) => PolarFrame::new(st[0], st[1], x0, y0),
+    };
     let (path, kind, poly): (Box<dyn DesiredPath>, &str, Option<PolyPath>) = match &traj {
         Some(t) => {
             let pts: Vec<Pose> = t.iter().map(|&(x, y, _)| Pose { x, y, psi: 0.0 }).collect();
@@ -222,12 +233,7 @@ pub fn run(args: &Args) -> Result<()> {
                 },
                 0.0,
             );
-            let line = StraightLine::new(r0, target.r, target.alpha).map_err(|e| {
-                input_err(format!(
-                    "{e} (α is measured clockwise from the start as seen from the stationary robot; \
-                     a target counter-clockwise of the start is not supported yet: mirror the coordinates)"
-                ))
-            })?;
+            let line = StraightLine::new(r0, target.r, target.alpha).map_err(bad)?;
             (Box::new(line), "straight", None)
         }
     };
@@ -311,7 +317,7 @@ pub fn run(args: &Args) -> Result<()> {
             e_phi: m.errors.e_phi,
             v_m_s: m.command.v,
             // Planner convention: clockwise positive.
-            w_deg_s: -m.command.w.to_degrees(),
+            w_deg_s: -frame.world_rate(m.command.w).to_degrees(),
         })
         .collect();
     let mut out = Outputs::default();
@@ -393,7 +399,7 @@ pub fn run(args: &Args) -> Result<()> {
                         points: res
                             .series
                             .iter()
-                            .map(|m| (m.t, m.command.w.to_degrees()))
+                            .map(|m| (m.t, frame.world_rate(m.command.w).to_degrees()))
                             .collect(),
                     }],
                 ),

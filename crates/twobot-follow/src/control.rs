@@ -97,7 +97,8 @@ pub fn errors(path: &dyn DesiredPath, s: &PolarState) -> Errors {
 pub struct Command {
     /// Speed, m/s (≤ the requested speed).
     pub v: f64,
-    /// Angular rate, rad/s, counter-clockwise.
+    /// Angular rate in the polar frame, rad/s (counter-clockwise in the world for the thesis'
+    /// clockwise-α frame; see [`crate::PolarFrame::world_rate`]).
     pub w: f64,
     /// The singularity guard of eq. 77-78 was active.
     pub near_singular: bool,

@@ -52,8 +52,13 @@ pub struct PolarState {
     pub phi: f64,
 }
 
-/// The polar frame: the stationary robot's position and the world bearing `β_0` of the initial
-/// radius.
+/// The polar frame: the stationary robot's position, the world bearing `β_0` of the initial
+/// radius, and the sense in which α is counted.
+///
+/// The thesis counts α clockwise (`dir = +1`). A target counter-clockwise of the start is handled
+/// by the mirror image (`dir = −1`): α counter-clockwise, `φ = π/2 − ψ + β`, and the frame's ω is
+/// the world's ω with the sign flipped ([`PolarFrame::world_rate`]); eq. 62 holds unchanged in
+/// the frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PolarFrame {
     /// Stationary robot, world x, m.
@@ -62,21 +67,42 @@ pub struct PolarFrame {
     pub yr: f64,
     /// World bearing of `P_0` from `P_r`, rad.
     pub beta0: f64,
+    /// `+1`: α clockwise (the thesis); `−1`: counter-clockwise (mirror image).
+    pub dir: f64,
 }
 
 impl PolarFrame {
-    /// The frame of a step: stationary robot at `(xr, yr)`, mover starting at `(x0, y0)`.
+    /// The thesis' frame of a step (α clockwise): stationary robot at `(xr, yr)`, mover
+    /// starting at `(x0, y0)`.
     pub fn new(xr: f64, yr: f64, x0: f64, y0: f64) -> Self {
         Self {
             xr,
             yr,
             beta0: (y0 - yr).atan2(x0 - xr),
+            dir: 1.0,
         }
+    }
+
+    /// The frame whose α runs from the start towards the target `(xe, ye)`: clockwise as in the
+    /// thesis when the target is clockwise of the start (seen from the stationary robot),
+    /// counter-clockwise (mirrored) otherwise.
+    pub fn towards(xr: f64, yr: f64, x0: f64, y0: f64, xe: f64, ye: f64) -> Self {
+        let mut f = Self::new(xr, yr, x0, y0);
+        let be = (ye - yr).atan2(xe - xr);
+        if wrap(f.beta0 - be) < 0.0 {
+            f.dir = -1.0;
+        }
+        f
+    }
+
+    /// World ω (counter-clockwise) of the frame's ω.
+    pub fn world_rate(&self, w_frame: f64) -> f64 {
+        self.dir * w_frame
     }
 
     /// World position of a polar point `(α, r)`.
     pub fn point(&self, alpha: f64, r: f64) -> (f64, f64) {
-        let b = self.beta0 - alpha;
+        let b = self.beta0 - self.dir * alpha;
         (self.xr + r * b.cos(), self.yr + r * b.sin())
     }
 
@@ -86,22 +112,22 @@ impl PolarFrame {
         let dx = p.x - self.xr;
         let dy = p.y - self.yr;
         let beta = dy.atan2(dx);
-        let a = wrap(self.beta0 - beta);
+        let a = wrap(self.dir * (self.beta0 - beta));
         let alpha = a + 2.0 * PI * ((alpha_hint - a) / (2.0 * PI)).round();
         PolarState {
             alpha,
             r: dx.hypot(dy),
-            phi: wrap(FRAC_PI_2 + p.psi - beta),
+            phi: wrap(FRAC_PI_2 + self.dir * (p.psi - beta)),
         }
     }
 
     /// World pose of a polar state.
     pub fn to_world(&self, s: &PolarState) -> Pose {
-        let beta = self.beta0 - s.alpha;
+        let beta = self.beta0 - self.dir * s.alpha;
         Pose {
             x: self.xr + s.r * beta.cos(),
             y: self.yr + s.r * beta.sin(),
-            psi: wrap(s.phi - FRAC_PI_2 + beta),
+            psi: wrap(beta + self.dir * (s.phi - FRAC_PI_2)),
         }
     }
 }
@@ -164,5 +190,20 @@ mod tests {
         assert!(((s1.alpha - s0.alpha) / h - da).abs() < 1e-5);
         assert!(((s1.r - s0.r) / h - dr).abs() < 1e-5);
         assert!((wrap(s1.phi - s0.phi) / h - dp).abs() < 1e-5);
+        // The mirrored frame: the same equations with the frame's ω = −(world ω).
+        let m = PolarFrame { dir: -1.0, ..f };
+        let s0 = m.to_polar(&p, 0.0);
+        let s1 = m.to_polar(&p1, s0.alpha);
+        let (da, dr, dp) = polar_rates(&s0, v, -w);
+        assert!(((s1.alpha - s0.alpha) / h - da).abs() < 1e-5);
+        assert!(((s1.r - s0.r) / h - dr).abs() < 1e-5);
+        assert!((wrap(s1.phi - s0.phi) / h - dp).abs() < 1e-5);
+        let q = m.to_world(&s0);
+        assert!(
+            (q.x - p.x).abs() < 1e-12
+                && (q.y - p.y).abs() < 1e-12
+                && wrap(q.psi - p.psi).abs() < 1e-12
+        );
+        assert!((m.world_rate(0.3) + 0.3).abs() < 1e-15);
     }
 }

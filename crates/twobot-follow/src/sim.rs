@@ -243,7 +243,7 @@ pub fn simulate(
                 command: cmd,
             });
         }
-        pose = rk4(&pose, cmd.v, cmd.w, dt);
+        pose = rk4(&pose, cmd.v, frame.world_rate(cmd.w), dt);
         t += dt;
         s += cmd.v * dt;
         tick += 1;

@@ -242,3 +242,53 @@ fn noisy_measurements_still_reach_the_target_and_are_seeded() {
         a.summary.final_position_error_m
     );
 }
+
+#[test]
+fn a_counter_clockwise_target_is_followed_as_the_mirror_image() {
+    // Table 7.8 and its mirror about the x axis (target at (−14.99, −14.99)), both 30° off the
+    // path towards the stationary robot: the runs are mirror images.
+    let run = |sign: f64| {
+        let (xe, ye) = PolarFrame::new(0.0, 0.0, -15.0, 0.0).point(45f64.to_radians(), 21.2);
+        let ye = sign * ye;
+        let frame = PolarFrame::towards(0.0, 0.0, -15.0, 0.0, xe, ye);
+        let target = frame.to_polar(
+            &Pose {
+                x: xe,
+                y: ye,
+                psi: 0.0,
+            },
+            0.0,
+        );
+        let line = StraightLine::new(15.0, target.r, target.alpha).expect("line");
+        let along = ye.atan2(xe + 15.0);
+        let start = Pose {
+            x: -15.0,
+            y: 0.0,
+            psi: along - sign * 30f64.to_radians(),
+        };
+        let ctl = Controller {
+            gains: Gains::thesis(line.length()),
+            v: 1.0,
+            w_max: f64::INFINITY,
+            min_denominator: 1e-3,
+        };
+        let cfg = SimConfig {
+            rate_per_m: 2e3,
+            ..SimConfig::default()
+        };
+        (
+            frame.dir,
+            simulate(&frame, &start, &line, &ctl, &cfg).expect("run"),
+        )
+    };
+    let (d1, a) = run(1.0);
+    let (d2, b) = run(-1.0);
+    assert_eq!((d1, d2), (1.0, -1.0));
+    assert!(a.summary.reached && b.summary.reached);
+    assert!((a.summary.max_cross_track_m - b.summary.max_cross_track_m).abs() < 1e-9);
+    assert!((a.summary.overshoot_pct - b.summary.overshoot_pct).abs() < 1e-6);
+    assert_eq!(a.series.len(), b.series.len());
+    for (p, q) in a.series.iter().zip(&b.series) {
+        assert!((p.pose.x - q.pose.x).abs() < 1e-9 && (p.pose.y + q.pose.y).abs() < 1e-9);
+    }
+}
