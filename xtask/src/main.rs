@@ -4,6 +4,7 @@
 //!   tests, rustdoc `-D warnings`, and `reproduce-tables --check`.
 //! * `cargo xtask reproduce-tables [--check]` — the thesis' tables regenerated as golden tests.
 //! * `cargo xtask fit-geometry` — reconstructs the paths the thesis does not specify.
+//! * `cargo xtask mrclam [DIR]` — the method on real robots' measurements (MRCLAM).
 #![forbid(unsafe_code)]
 
 use std::env;
@@ -14,6 +15,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 
 mod geometry;
+mod mrclam;
 mod reproduce;
 mod thesis;
 
@@ -22,6 +24,7 @@ fn main() -> Result<()> {
     match args.first().map(String::as_str) {
         Some("ci") => ci(),
         Some("fit-geometry") => fit_geometry(),
+        Some("mrclam") => mrclam::run(&workspace_root(), args.get(1).map(String::as_str)),
         Some("reproduce-tables") => {
             let check = args.iter().skip(1).any(|a| a == "--check");
             if let Some(bad) = args.iter().skip(1).find(|a| *a != "--check") {
@@ -47,7 +50,8 @@ fn print_help() {
          ci                        rustfmt check, clippy -D warnings, all tests and doc tests,\n                            \
          rustdoc -D warnings, reproduce-tables --check\n  \
          reproduce-tables [--check] the thesis' tables as golden tests; writes docs/reproduction.*\n  \
-         fit-geometry              reconstruct the 'S'/square geometries (fixtures/thesis/geometry.csv)"
+         fit-geometry              reconstruct the 'S'/square geometries (fixtures/thesis/geometry.csv)\n  \
+         mrclam [DIR]              the method on real robots (MRCLAM tables); writes docs/mrclam.md"
     );
 }
 
