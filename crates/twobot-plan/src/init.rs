@@ -1,0 +1,281 @@
+//! Global initialisation: shortest paths on a grid of the feasible region, one per homotopy
+//! class (which side of each obstacle the path passes), each turned into an initial trajectory.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+use crate::scenario::Scenario;
+use crate::sqp::Layout;
+
+/// Grid resolution, m.
+const RES: f64 = 0.2;
+/// Clearance the grid path keeps, m.
+const MARGIN: f64 = 0.15;
+
+struct Grid {
+    x0: f64,
+    y0: f64,
+    nx: usize,
+    ny: usize,
+    free: Vec<bool>,
+}
+
+impl Grid {
+    fn new(s: &Scenario) -> Option<Grid> {
+        let r = s.r_max;
+        let x0 = (s.stationary[0] - r).max(s.x_bounds[0] + s.eps) - RES;
+        let x1 = (s.stationary[0] + r).min(s.x_bounds[1] - s.eps) + RES;
+        let y0 = (s.stationary[1] - r).max(s.y_bounds[0]) - RES;
+        let y1 = (s.stationary[1] + r).min(s.y_bounds[1]) + RES;
+        if !(x1 > x0 && y1 > y0) {
+            return None;
+        }
+        let nx = ((x1 - x0) / RES).ceil() as usize + 1;
+        let ny = ((y1 - y0) / RES).ceil() as usize + 1;
+        let mut free = vec![false; nx * ny];
+        for j in 0..ny {
+            for i in 0..nx {
+                let p = [x0 + RES * i as f64, y0 + RES * j as f64];
+                let near_end = [[s.start[0], s.start[1]], s.target]
+                    .iter()
+                    .any(|e| (e[0] - p[0]).hypot(e[1] - p[1]) < 1.0);
+                let need = if near_end { -0.05 } else { MARGIN };
+                free[j * nx + i] = s.margins(p).iter().all(|(m, _)| *m >= need);
+            }
+        }
+        Some(Grid {
+            x0,
+            y0,
+            nx,
+            ny,
+            free,
+        })
+    }
+
+    fn cell(&self, p: [f64; 2]) -> usize {
+        let i = (((p[0] - self.x0) / RES).round().max(0.0) as usize).min(self.nx - 1);
+        let j = (((p[1] - self.y0) / RES).round().max(0.0) as usize).min(self.ny - 1);
+        j * self.nx + i
+    }
+
+    fn pos(&self, c: usize) -> [f64; 2] {
+        [
+            self.x0 + RES * (c % self.nx) as f64,
+            self.y0 + RES * (c / self.nx) as f64,
+        ]
+    }
+
+    /// Dijkstra distances and parents from `src` over free cells (8-connected).
+    fn dijkstra(&self, src: usize) -> (Vec<f64>, Vec<usize>) {
+        let n = self.nx * self.ny;
+        let mut dist = vec![f64::INFINITY; n];
+        let mut parent = vec![usize::MAX; n];
+        let mut heap = BinaryHeap::new();
+        dist[src] = 0.0;
+        heap.push(Node(0.0, src));
+        while let Some(Node(d, c)) = heap.pop() {
+            if d > dist[c] {
+                continue;
+            }
+            let (i, j) = ((c % self.nx) as i64, (c / self.nx) as i64);
+            for (di, dj) in [
+                (-1, 0),
+                (1, 0),
+                (0, -1),
+                (0, 1),
+                (-1, -1),
+                (-1, 1),
+                (1, -1),
+                (1, 1),
+            ] {
+                let (a, b) = (i + di, j + dj);
+                if a < 0 || b < 0 || a >= self.nx as i64 || b >= self.ny as i64 {
+                    continue;
+                }
+                let nc = b as usize * self.nx + a as usize;
+                if !self.free[nc] {
+                    continue;
+                }
+                let nd = d + RES
+                    * if di != 0 && dj != 0 {
+                        std::f64::consts::SQRT_2
+                    } else {
+                        1.0
+                    };
+                if nd < dist[nc] {
+                    dist[nc] = nd;
+                    parent[nc] = c;
+                    heap.push(Node(nd, nc));
+                }
+            }
+        }
+        (dist, parent)
+    }
+}
+
+#[derive(PartialEq)]
+struct Node(f64, usize);
+impl Eq for Node {}
+impl PartialOrd for Node {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Node {
+    fn cmp(&self, o: &Self) -> Ordering {
+        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
+    }
+}
+
+fn chain(parent: &[usize], mut c: usize) -> Vec<usize> {
+    let mut out = vec![c];
+    while parent[c] != usize::MAX {
+        c = parent[c];
+        out.push(c);
+    }
+    out
+}
+
+/// Winding of a polyline around a point (sum of angle increments, rad).
+fn winding(path: &[[f64; 2]], c: [f64; 2]) -> f64 {
+    let mut w = 0.0;
+    for s in path.windows(2) {
+        let a = (s[0][1] - c[1]).atan2(s[0][0] - c[0]);
+        let b = (s[1][1] - c[1]).atan2(s[1][0] - c[0]);
+        let mut d = b - a;
+        while d > std::f64::consts::PI {
+            d -= 2.0 * std::f64::consts::PI;
+        }
+        while d < -std::f64::consts::PI {
+            d += 2.0 * std::f64::consts::PI;
+        }
+        w += d;
+    }
+    w
+}
+
+/// Up to `k` geometric paths from start to target, shortest first, in distinct homotopy classes
+/// (the sign of their winding around each obstacle and around the stationary robot).
+pub(crate) fn candidate_paths(s: &Scenario, k: usize) -> Vec<Vec<[f64; 2]>> {
+    let Some(g) = Grid::new(s) else {
+        return Vec::new();
+    };
+    let (a, b) = (g.cell([s.start[0], s.start[1]]), g.cell(s.target));
+    let (da, pa) = g.dijkstra(a);
+    let (db, pb) = g.dijkstra(b);
+    if !da[b].is_finite() {
+        return Vec::new();
+    }
+    let mut centres: Vec<[f64; 2]> = vec![s.stationary];
+    centres.extend(s.ellipses.iter().map(|e| [e.cx, e.cy]));
+    centres.extend(s.rectangles.iter().map(|r| [r.cx, r.cy]));
+    // Via cells on a coarse lattice; path = start → via → target.
+    let mut found: Vec<(f64, Vec<bool>, Vec<[f64; 2]>)> = Vec::new();
+    let step = 5;
+    for j in (0..g.ny).step_by(step) {
+        for i in (0..g.nx).step_by(step) {
+            let c = j * g.nx + i;
+            if !g.free[c] || !da[c].is_finite() || !db[c].is_finite() {
+                continue;
+            }
+            let len = da[c] + db[c];
+            let mut cells = chain(&pa, c);
+            cells.reverse();
+            cells.extend(chain(&pb, c).into_iter().skip(1));
+            let pts: Vec<[f64; 2]> = cells.iter().map(|&c| g.pos(c)).collect();
+            let sig: Vec<bool> = centres.iter().map(|&cc| winding(&pts, cc) > 0.0).collect();
+            match found.iter_mut().find(|f| f.1 == sig) {
+                Some(f) if len < f.0 => *f = (len, sig, pts),
+                Some(_) => {}
+                None => found.push((len, sig, pts)),
+            }
+        }
+    }
+    found.sort_by(|x, y| x.0.total_cmp(&y.0));
+    found
+        .into_iter()
+        .take(k)
+        .map(|(_, _, mut pts)| {
+            pts[0] = [s.start[0], s.start[1]];
+            let last = pts.len() - 1;
+            pts[last] = s.target;
+            shortcut(s, &pts)
+        })
+        .collect()
+}
+
+/// String pulling: drop intermediate points while the straight segment keeps the grid margin.
+fn shortcut(s: &Scenario, pts: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let clear = |a: [f64; 2], b: [f64; 2]| {
+        let n = ((a[0] - b[0]).hypot(a[1] - b[1]) / (RES * 0.5))
+            .ceil()
+            .max(1.0) as usize;
+        (0..=n).all(|i| {
+            let t = i as f64 / n as f64;
+            let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+            s.margins(p).iter().all(|(m, _)| *m >= -0.05)
+        })
+    };
+    let mut out = vec![pts[0]];
+    let mut i = 0;
+    while i < pts.len() - 1 {
+        let mut j = pts.len() - 1;
+        while j > i + 1 && !clear(pts[i], pts[j]) {
+            j -= 1;
+        }
+        out.push(pts[j]);
+        i = j;
+    }
+    out
+}
+
+/// An initial trajectory along a polyline: N + 1 nodes evenly spaced in arc length, heading
+/// along the path (planner convention), speed constant, time from the length and the turns.
+pub(crate) fn trajectory(s: &Scenario, n: usize, path: &[[f64; 2]]) -> Vec<f64> {
+    let l = Layout { n };
+    let mut cum = vec![0.0];
+    for w in path.windows(2) {
+        let d = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+        cum.push(cum[cum.len() - 1] + d);
+    }
+    let total = cum[cum.len() - 1].max(1e-6);
+    let at = |sdist: f64| {
+        let i = cum.partition_point(|&c| c < sdist).clamp(1, path.len() - 1);
+        let (a, b) = (path[i - 1], path[i]);
+        let seg = (cum[i] - cum[i - 1]).max(1e-12);
+        let t = ((sdist - cum[i - 1]) / seg).clamp(0.0, 1.0);
+        [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+    };
+    let mut z = vec![0.0; l.len()];
+    let pts: Vec<[f64; 2]> = (0..=n).map(|k| at(total * k as f64 / n as f64)).collect();
+    let mut th_prev = s.start[2];
+    for k in 0..=n {
+        z[l.x(k)] = pts[k][0];
+        z[l.y(k)] = pts[k][1];
+        let (a, b) = if k < n {
+            (pts[k], pts[k + 1])
+        } else {
+            (pts[k - 1], pts[k])
+        };
+        let mut th = (b[0] - a[0]).atan2(b[1] - a[1]);
+        // Unwrap next to the previous heading.
+        while th - th_prev > std::f64::consts::PI {
+            th -= 2.0 * std::f64::consts::PI;
+        }
+        while th - th_prev < -std::f64::consts::PI {
+            th += 2.0 * std::f64::consts::PI;
+        }
+        z[l.th(k)] = if k == 0 { s.start[2] } else { th };
+        th_prev = z[l.th(k)];
+    }
+    let turn: f64 = (0..n).map(|k| (z[l.th(k + 1)] - z[l.th(k)]).abs()).sum();
+    let t = (total / (0.9 * s.v_max)).max(turn / (0.9 * s.w_max));
+    z[l.t()] = t;
+    let h = t / n as f64;
+    for k in 0..=n {
+        z[l.v(k)] = total / t;
+        let kk = k.min(n - 1);
+        z[l.w(k)] = ((z[l.th(kk + 1)] - z[l.th(kk)]) / h).clamp(-s.w_max, s.w_max);
+    }
+    z
+}

@@ -1,0 +1,252 @@
+//! # twobot-plan
+//!
+//! The moving robot's minimum-time step (Shalev thesis sec. 7.1): from a fixed start pose to a
+//! fixed final position (free final heading) under speed and turn-rate limits (eq. 54), tunnel
+//! bounds (eq. 55-56), the visibility ring `ε ≤ r ≤ r_max` around the stationary robot
+//! (eq. 57-58) and any number of ellipse (eq. 60) and rectangle (eq. 61) obstacles.
+//!
+//! Method: direct transcription with the trapezoidal rule on N intervals and free `t_f`
+//! (position constraints at every node and every segment midpoint, so segments cannot cut
+//! corners unseen), solved by an ℓ1-penalty SQP with a trust region whose QPs go to Clarabel.
+//! The rectangle's non-smooth eq. 61 is used in its equivalent form `max(|u|, |w|) ≥ 1`, the
+//! active face chosen from the current iterate at each SQP iteration. Several initial
+//! trajectories — grid shortest paths in distinct homotopy classes (which side of each obstacle
+//! and of the stationary robot they pass) — are solved in parallel and the fastest verified
+//! solution is kept. Every result is re-integrated with RK4 on a fine grid and checked against
+//! every constraint.
+//!
+//! Convention: the planner's (eq. 50) — heading θ clockwise from +y, ω clockwise positive.
+//!
+//! ```
+//! use twobot_plan::{Scenario, plan, PlanOptions};
+//! // Thesis scenario (a), Tables 7.2-7.3: straight tunnel, no obstacle.
+//! let s = Scenario::from_toml(r#"
+//! [robot]
+//! start = [0.0, 0.0, 0.0]
+//! v_max = 5.0
+//! w_max_deg_s = 22.5
+//! [stationary]
+//! position = [8.0, 6.0]
+//! [visibility]
+//! r_max = 10.0
+//! eps = 0.5
+//! [bounds]
+//! x = [-2.0, 10.0]
+//! y = [0.0, inf]
+//! [target]
+//! position = [8.0, 16.0]
+//! "#)?;
+//! let p = plan(&s, &PlanOptions { intervals: 60, ..PlanOptions::default() })?;
+//! assert!(p.converged && (p.t_f - 3.635).abs() < 0.05 && p.min_clearance_m > -1e-3);
+//! # Ok::<(), twobot_plan::PlanError>(())
+//! ```
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+mod init;
+mod scenario;
+mod sqp;
+
+pub use scenario::{Ellipse, Rectangle, Scenario, ellipse_level, rectangle_level};
+
+use sqp::Layout;
+
+/// Errors of the planner.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    /// The scenario file could not be read.
+    #[error("scenario: {0}")]
+    Parse(String),
+    /// An ill-posed problem (non-finite or inconsistent numbers).
+    #[error("scenario: {0}")]
+    Invalid(String),
+    /// Start or target violate a constraint, or no path exists.
+    #[error("infeasible: {0}")]
+    Infeasible(String),
+}
+
+/// Solver options.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanOptions {
+    /// Transcription intervals N.
+    pub intervals: usize,
+    /// Initial trajectories (homotopy classes) tried.
+    pub candidates: usize,
+    /// SQP iteration limit per candidate.
+    pub max_iterations: usize,
+    /// RK4 substeps per interval in the verification.
+    pub verify_substeps: usize,
+}
+
+impl Default for PlanOptions {
+    fn default() -> Self {
+        Self {
+            intervals: 100,
+            candidates: 4,
+            max_iterations: 100,
+            verify_substeps: 20,
+        }
+    }
+}
+
+/// A planned step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// The SQP met its feasibility and optimality tolerances and the re-integration verified.
+    pub converged: bool,
+    /// Final time, s.
+    pub t_f: f64,
+    /// Node times, s.
+    pub t: Vec<f64>,
+    /// States `(x, y, θ)` at the nodes (θ clockwise from +y).
+    pub states: Vec<[f64; 3]>,
+    /// Controls `(v, ω)` at the nodes (ω clockwise positive).
+    pub controls: Vec<[f64; 2]>,
+    /// SQP iterations of the kept candidate.
+    pub iterations: usize,
+    /// Largest constraint violation of the transcription at the solution.
+    pub max_violation: f64,
+    /// Smallest signed clearance (m) of the RK4 re-integration against every constraint.
+    pub min_clearance_m: f64,
+    /// The constraint with the smallest clearance.
+    pub tightest: String,
+    /// Distance of the re-integrated end point from the target, m.
+    pub final_position_error_m: f64,
+    /// Path length, m.
+    pub path_length_m: f64,
+    /// Wall time of the whole solve (all candidates), ms.
+    pub solve_ms: f64,
+    /// `t_f` of every candidate tried (`NaN` when it did not converge).
+    pub candidate_t_f: Vec<f64>,
+}
+
+/// Plans the step.
+pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
+    let t0 = Instant::now();
+    s.validate()?;
+    if o.intervals < 4 {
+        return Err(PlanError::Invalid("at least 4 intervals".into()));
+    }
+    let mut paths = init::candidate_paths(s, o.candidates.max(1));
+    if paths.is_empty() {
+        return Err(PlanError::Infeasible(
+            "no path from the start to the target keeps the clearances inside the visibility ring"
+                .into(),
+        ));
+    }
+    paths.truncate(o.candidates.max(1));
+    let n = o.intervals;
+    let results: Vec<(sqp::SqpResult, Verification)> = paths
+        .par_iter()
+        .map(|p| {
+            let z0 = init::trajectory(s, n, p);
+            let r = sqp::solve(s, n, z0, o.max_iterations);
+            let v = verify(s, n, &r.z, o.verify_substeps);
+            (r, v)
+        })
+        .collect();
+    let l = Layout { n };
+    let ok = |r: &sqp::SqpResult, v: &Verification| {
+        r.converged && v.min_clearance >= -1e-3 && v.final_error < 1e-2
+    };
+    let candidate_t_f = results
+        .iter()
+        .map(|(r, v)| if ok(r, v) { r.z[l.t()] } else { f64::NAN })
+        .collect();
+    let best = results
+        .iter()
+        .filter(|(r, v)| ok(r, v))
+        .min_by(|a, b| a.0.z[l.t()].total_cmp(&b.0.z[l.t()]))
+        .or_else(|| {
+            results
+                .iter()
+                .min_by(|a, b| a.0.max_violation.total_cmp(&b.0.max_violation))
+        });
+    let Some((r, v)) = best else {
+        return Err(PlanError::Infeasible("no candidate trajectory".into()));
+    };
+    let z = &r.z;
+    let t_f = z[l.t()];
+    let mut length = 0.0;
+    for k in 0..n {
+        length += (z[l.x(k + 1)] - z[l.x(k)]).hypot(z[l.y(k + 1)] - z[l.y(k)]);
+    }
+    Ok(Plan {
+        converged: ok(r, v),
+        t_f,
+        t: (0..=n).map(|k| t_f * k as f64 / n as f64).collect(),
+        states: (0..=n)
+            .map(|k| [z[l.x(k)], z[l.y(k)], z[l.th(k)]])
+            .collect(),
+        controls: (0..=n).map(|k| [z[l.v(k)], z[l.w(k)]]).collect(),
+        iterations: r.iterations,
+        max_violation: r.max_violation,
+        min_clearance_m: v.min_clearance,
+        tightest: v.tightest.clone(),
+        final_position_error_m: v.final_error,
+        path_length_m: length,
+        solve_ms: t0.elapsed().as_secs_f64() * 1e3,
+        candidate_t_f,
+    })
+}
+
+struct Verification {
+    min_clearance: f64,
+    tightest: String,
+    final_error: f64,
+}
+
+/// Re-integrates the controls (linear between nodes) with RK4 from the start and measures the
+/// clearance against every constraint.
+fn verify(s: &Scenario, n: usize, z: &[f64], sub: usize) -> Verification {
+    let l = Layout { n };
+    let h = z[l.t()] / n as f64 / sub as f64;
+    let mut st = s.start;
+    let mut min_clearance = f64::INFINITY;
+    let mut tightest = String::new();
+    let f = |st: [f64; 3], v: f64, w: f64| [v * st[2].sin(), v * st[2].cos(), w];
+    for k in 0..n {
+        let (v0, v1) = (z[l.v(k)], z[l.v(k + 1)]);
+        let (w0, w1) = (z[l.w(k)], z[l.w(k + 1)]);
+        for i in 0..sub {
+            let a = i as f64 / sub as f64;
+            let u = |t: f64| (v0 + (v1 - v0) * t, w0 + (w1 - w0) * t);
+            let (va, wa) = u(a);
+            let (vm, wm) = u(a + 0.5 / sub as f64);
+            let (vb, wb) = u(a + 1.0 / sub as f64);
+            let k1 = f(st, va, wa);
+            let s2 = [
+                st[0] + 0.5 * h * k1[0],
+                st[1] + 0.5 * h * k1[1],
+                st[2] + 0.5 * h * k1[2],
+            ];
+            let k2 = f(s2, vm, wm);
+            let s3 = [
+                st[0] + 0.5 * h * k2[0],
+                st[1] + 0.5 * h * k2[1],
+                st[2] + 0.5 * h * k2[2],
+            ];
+            let k3 = f(s3, vm, wm);
+            let s4 = [st[0] + h * k3[0], st[1] + h * k3[1], st[2] + h * k3[2]];
+            let k4 = f(s4, vb, wb);
+            for j in 0..3 {
+                st[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+            }
+            for (m, name) in s.margins([st[0], st[1]]) {
+                if m < min_clearance {
+                    min_clearance = m;
+                    tightest = name;
+                }
+            }
+        }
+    }
+    Verification {
+        min_clearance,
+        tightest,
+        final_error: (st[0] - s.target[0]).hypot(st[1] - s.target[1]),
+    }
+}

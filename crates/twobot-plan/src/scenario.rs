@@ -1,0 +1,347 @@
+//! The single-step planning problem (sec. 7.1.3) and its TOML file.
+//!
+//! Convention (the planner's, eq. 50): heading θ clockwise from +y, ω clockwise positive;
+//! `ẋ = v sin θ`, `ẏ = v cos θ`, `θ̇ = ω`. Metres, radians and seconds inside; degrees only in
+//! the file's `*_deg` fields.
+
+use serde::Deserialize;
+
+use crate::PlanError;
+
+/// An ellipse obstacle (eq. 60): centre, semi-axes `a`, `b`, and `rho`, the direction of `a`
+/// counter-clockwise from +x (rad).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ellipse {
+    /// Centre x, m.
+    pub cx: f64,
+    /// Centre y, m.
+    pub cy: f64,
+    /// Semi-axis along `rho`, m.
+    pub a: f64,
+    /// The other semi-axis, m.
+    pub b: f64,
+    /// Orientation, rad.
+    pub rho: f64,
+}
+
+/// A rectangle obstacle (eq. 61): centre and half sizes `p` (along x) and `q` (along y).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rectangle {
+    /// Centre x, m.
+    pub cx: f64,
+    /// Centre y, m.
+    pub cy: f64,
+    /// Half size along x, m.
+    pub p: f64,
+    /// Half size along y, m.
+    pub q: f64,
+}
+
+/// A validated single-step problem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Start `(x, y, θ)`, θ clockwise from +y.
+    pub start: [f64; 3],
+    /// Largest speed, m/s.
+    pub v_max: f64,
+    /// Largest |ω|, rad/s.
+    pub w_max: f64,
+    /// Stationary robot `(x, y)`.
+    pub stationary: [f64; 2],
+    /// Visibility range, m.
+    pub r_max: f64,
+    /// Clearance margin ε, m (ring inner radius, obstacle and x-wall margin).
+    pub eps: f64,
+    /// Tunnel x bounds (the robot keeps ε from them), m; infinite allowed.
+    pub x_bounds: [f64; 2],
+    /// Tunnel y bounds (as given), m; infinite allowed.
+    pub y_bounds: [f64; 2],
+    /// Optional heading bounds, rad.
+    pub heading_bounds: Option<[f64; 2]>,
+    /// Target position.
+    pub target: [f64; 2],
+    /// Ellipse obstacles.
+    pub ellipses: Vec<Ellipse>,
+    /// Rectangle obstacles.
+    pub rectangles: Vec<Rectangle>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileRobot {
+    start: [f64; 3],
+    v_max: f64,
+    w_max_deg_s: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FilePoint {
+    position: [f64; 2],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileVisibility {
+    r_max: f64,
+    eps: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileBounds {
+    x: [f64; 2],
+    y: [f64; 2],
+    heading_deg: Option<[f64; 2]>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileEllipse {
+    center: [f64; 2],
+    semi_axes: [f64; 2],
+    angle_deg: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileRectangle {
+    center: [f64; 2],
+    half_sizes: [f64; 2],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    robot: FileRobot,
+    stationary: FilePoint,
+    visibility: FileVisibility,
+    bounds: FileBounds,
+    target: FilePoint,
+    #[serde(default)]
+    ellipse: Vec<FileEllipse>,
+    #[serde(default)]
+    rectangle: Vec<FileRectangle>,
+}
+
+impl Scenario {
+    /// Parses and validates a scenario file (see the crate docs for the format).
+    pub fn from_toml(text: &str) -> Result<Self, PlanError> {
+        let f: File = toml::from_str(text).map_err(|e| PlanError::Parse(e.to_string()))?;
+        let s = Scenario {
+            start: [
+                f.robot.start[0],
+                f.robot.start[1],
+                f.robot.start[2].to_radians(),
+            ],
+            v_max: f.robot.v_max,
+            w_max: f.robot.w_max_deg_s.to_radians(),
+            stationary: f.stationary.position,
+            r_max: f.visibility.r_max,
+            eps: f.visibility.eps,
+            x_bounds: f.bounds.x,
+            y_bounds: f.bounds.y,
+            heading_bounds: f
+                .bounds
+                .heading_deg
+                .map(|h| [h[0].to_radians(), h[1].to_radians()]),
+            target: f.target.position,
+            ellipses: f
+                .ellipse
+                .iter()
+                .map(|e| Ellipse {
+                    cx: e.center[0],
+                    cy: e.center[1],
+                    a: e.semi_axes[0],
+                    b: e.semi_axes[1],
+                    rho: e.angle_deg.to_radians(),
+                })
+                .collect(),
+            rectangles: f
+                .rectangle
+                .iter()
+                .map(|r| Rectangle {
+                    cx: r.center[0],
+                    cy: r.center[1],
+                    p: r.half_sizes[0],
+                    q: r.half_sizes[1],
+                })
+                .collect(),
+        };
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// Checks the problem is well posed: finite numbers, positive limits, a non-empty ring, and
+    /// start and target satisfying every constraint (1 mm tolerance). The error names the
+    /// violated constraint.
+    pub fn validate(&self) -> Result<(), PlanError> {
+        let finite = [
+            ("robot.start", self.start.iter().all(|v| v.is_finite())),
+            ("robot.v_max", self.v_max.is_finite()),
+            ("robot.w_max_deg_s", self.w_max.is_finite()),
+            (
+                "stationary.position",
+                self.stationary.iter().all(|v| v.is_finite()),
+            ),
+            ("visibility.r_max", self.r_max.is_finite()),
+            ("visibility.eps", self.eps.is_finite()),
+            ("target.position", self.target.iter().all(|v| v.is_finite())),
+            ("bounds.x", self.x_bounds.iter().all(|v| !v.is_nan())),
+            ("bounds.y", self.y_bounds.iter().all(|v| !v.is_nan())),
+        ];
+        for (what, ok) in finite {
+            if !ok {
+                return Err(PlanError::Invalid(format!(
+                    "{what} must be finite (bounds may be ±inf)"
+                )));
+            }
+        }
+        if self.v_max <= 0.0 || self.w_max <= 0.0 {
+            return Err(PlanError::Invalid(
+                "robot.v_max and robot.w_max_deg_s must be positive".into(),
+            ));
+        }
+        if self.eps < 0.0 || self.r_max <= self.eps {
+            return Err(PlanError::Invalid(format!(
+                "empty visibility ring: need 0 ≤ eps < r_max, got eps = {}, r_max = {}",
+                self.eps, self.r_max
+            )));
+        }
+        for (i, e) in self.ellipses.iter().enumerate() {
+            if !(e.a > 0.0 && e.b > 0.0 && [e.cx, e.cy, e.rho].iter().all(|v| v.is_finite())) {
+                return Err(PlanError::Invalid(format!(
+                    "ellipse {}: needs positive finite semi-axes",
+                    i + 1
+                )));
+            }
+        }
+        for (i, r) in self.rectangles.iter().enumerate() {
+            if !(r.p > 0.0 && r.q > 0.0 && r.cx.is_finite() && r.cy.is_finite()) {
+                return Err(PlanError::Invalid(format!(
+                    "rectangle {}: needs positive finite half sizes",
+                    i + 1
+                )));
+            }
+        }
+        if (self.start[0] - self.target[0]).hypot(self.start[1] - self.target[1]) < 1e-6 {
+            return Err(PlanError::Invalid("the target equals the start".into()));
+        }
+        for (what, p) in [
+            ("start", [self.start[0], self.start[1]]),
+            ("target", self.target),
+        ] {
+            if let Some(c) = self.violated(p, 1e-3) {
+                return Err(PlanError::Infeasible(format!(
+                    "the {what} ({}, {}) violates {c}",
+                    p[0], p[1]
+                )));
+            }
+        }
+        if let Some([lo, hi]) = self.heading_bounds {
+            if !(lo <= self.start[2] && self.start[2] <= hi) {
+                return Err(PlanError::Infeasible(
+                    "the start heading is outside bounds.heading_deg".into(),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The first constraint a point violates by more than `tol` (metres, approximately), named.
+    pub fn violated(&self, p: [f64; 2], tol: f64) -> Option<String> {
+        let mut worst: Option<(f64, String)> = None;
+        for (margin, name) in self.margins(p) {
+            if margin < -tol && worst.as_ref().is_none_or(|w| margin < w.0) {
+                worst = Some((margin, name));
+            }
+        }
+        worst.map(|(m, n)| format!("{n} (by {:.3} m)", -m))
+    }
+
+    /// Signed clearances (m, ≥ 0 is feasible) of a point against every constraint, named. For the
+    /// ellipse and rectangle the value is the level-set value scaled by the smaller half axis, a
+    /// close approximation of the distance near the boundary.
+    pub fn margins(&self, p: [f64; 2]) -> Vec<(f64, String)> {
+        let mut out = Vec::new();
+        let d = (p[0] - self.stationary[0]).hypot(p[1] - self.stationary[1]);
+        out.push((self.r_max - d, "the visibility range r ≤ r_max".to_owned()));
+        out.push((
+            d - self.eps,
+            "the clearance r ≥ eps from the stationary robot".to_owned(),
+        ));
+        let [xl, xu] = self.x_bounds;
+        let [yl, yu] = self.y_bounds;
+        out.push((
+            p[0] - (xl + self.eps),
+            "the x lower bound (+ eps)".to_owned(),
+        ));
+        out.push((
+            (xu - self.eps) - p[0],
+            "the x upper bound (− eps)".to_owned(),
+        ));
+        out.push((p[1] - yl, "the y lower bound".to_owned()));
+        out.push((yu - p[1], "the y upper bound".to_owned()));
+        for (i, e) in self.ellipses.iter().enumerate() {
+            let (q, _) = ellipse_level(e, self.eps, p);
+            out.push((
+                (q.sqrt() - 1.0) * (e.a.min(e.b) + self.eps),
+                format!("ellipse {} (with margin eps)", i + 1),
+            ));
+        }
+        for (i, r) in self.rectangles.iter().enumerate() {
+            let (m, _) = rectangle_level(r, self.eps, p);
+            out.push((
+                (m - 1.0) * (r.p.min(r.q) + self.eps),
+                format!("rectangle {} (with margin eps)", i + 1),
+            ));
+        }
+        out
+    }
+
+    /// A one-line description.
+    pub fn describe(&self) -> String {
+        format!(
+            "start ({}, {}), target ({}, {}), stationary ({}, {}), r_max {} m, eps {} m, {} ellipse(s), {} rectangle(s)",
+            self.start[0],
+            self.start[1],
+            self.target[0],
+            self.target[1],
+            self.stationary[0],
+            self.stationary[1],
+            self.r_max,
+            self.eps,
+            self.ellipses.len(),
+            self.rectangles.len()
+        )
+    }
+}
+
+/// The ellipse's quadratic form of eq. 60 (≥ 1 outside) and its gradient.
+pub fn ellipse_level(e: &Ellipse, eps: f64, p: [f64; 2]) -> (f64, [f64; 2]) {
+    let (s, c) = e.rho.sin_cos();
+    let (dx, dy) = (p[0] - e.cx, p[1] - e.cy);
+    let u = dx * c + dy * s;
+    let w = dx * s - dy * c;
+    let (a2, b2) = ((e.a + eps).powi(2), (e.b + eps).powi(2));
+    let q = u * u / a2 + w * w / b2;
+    let g = [
+        2.0 * u * c / a2 + 2.0 * w * s / b2,
+        2.0 * u * s / a2 - 2.0 * w * c / b2,
+    ];
+    (q, g)
+}
+
+/// Eq. 61 in its equivalent form `max(|u|, |w|) ≥ 1` (`|u + w| + |u − w| = 2 max(|u|, |w|)`),
+/// with `u = (x − R_x)/(p + ε)`, `w = (y − R_y)/(q + ε)`; returns the value and the gradient of the
+/// active piece (the face the point is nearest to leaving through).
+pub fn rectangle_level(r: &Rectangle, eps: f64, p: [f64; 2]) -> (f64, [f64; 2]) {
+    let (sp, sq) = (r.p + eps, r.q + eps);
+    let u = (p[0] - r.cx) / sp;
+    let w = (p[1] - r.cy) / sq;
+    if u.abs() >= w.abs() {
+        (u.abs(), [u.signum() / sp, 0.0])
+    } else {
+        (w.abs(), [0.0, w.signum() / sq])
+    }
+}

@@ -1,0 +1,124 @@
+//! The thesis' single-step scenarios (a)-(d) against an independent solution, and ill-posed
+//! problems.
+
+use twobot_plan::{PlanError, PlanOptions, Scenario, plan};
+
+fn fixture(name: &str) -> Scenario {
+    let path = format!(
+        "{}/../../fixtures/plan/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    Scenario::from_toml(&std::fs::read_to_string(path).expect("fixture")).expect("valid fixture")
+}
+
+/// t_f of an independent CasADi + IPOPT solution of the same transcribed problem (trapezoidal,
+/// grid-extrapolated), written in each fixture's header: (a) 3.635, (b) 3.7235, (c) 4.657,
+/// (d) 4.813 s.
+const REFERENCE: [(&str, f64); 4] = [("a", 3.635), ("b", 3.7235), ("c", 4.657), ("d", 4.813)];
+
+#[test]
+fn scenarios_a_to_d_reach_the_independent_optimum_within_1_percent() {
+    for (name, reference) in REFERENCE {
+        let p = plan(&fixture(name), &PlanOptions::default()).expect("plan");
+        assert!(
+            p.converged,
+            "({name}) did not converge: violation {}",
+            p.max_violation
+        );
+        let rel = p.t_f / reference - 1.0;
+        assert!(rel.abs() < 0.01, "({name}) t_f {} vs {reference}", p.t_f);
+        // Re-integrated with RK4 on a fine grid: every constraint cleared to 1 mm, end on target.
+        assert!(
+            p.min_clearance_m >= -1e-3,
+            "({name}) clearance {} ({})",
+            p.min_clearance_m,
+            p.tightest
+        );
+        assert!(
+            p.final_position_error_m < 1e-2,
+            "({name}) end error {}",
+            p.final_position_error_m
+        );
+        // Controls within their limits at every node.
+        assert!(
+            p.controls
+                .iter()
+                .all(|u| u[0] >= -1e-9 && u[0] <= 5.0 + 1e-9)
+        );
+        assert!(
+            p.controls
+                .iter()
+                .all(|u| u[1].abs() <= std::f64::consts::PI / 8.0 + 1e-9)
+        );
+        eprintln!(
+            "({name}) t_f {:.4} s ({:+.3} %), {} iterations, {:.0} ms",
+            p.t_f,
+            100.0 * rel,
+            p.iterations,
+            p.solve_ms
+        );
+    }
+}
+
+const BASE: &str = r#"
+[robot]
+start = [0.0, 0.0, 0.0]
+v_max = 5.0
+w_max_deg_s = 22.5
+[stationary]
+position = [8.0, 6.0]
+[visibility]
+r_max = 10.0
+eps = 0.5
+[bounds]
+x = [-2.0, 10.0]
+y = [0.0, inf]
+"#;
+
+fn with(extra: &str) -> Result<Scenario, PlanError> {
+    Scenario::from_toml(&format!("{BASE}{extra}"))
+}
+
+#[test]
+fn ill_posed_problems_name_the_violated_constraint() {
+    let cases: [(&str, &str); 6] = [
+        ("[target]\nposition = [8.0, 17.0]\n", "visibility range"),
+        (
+            "[target]\nposition = [8.0, 16.0]\n[[ellipse]]\ncenter = [8.0, 15.5]\nsemi_axes = [1.0, 1.0]\nangle_deg = 0.0\n",
+            "ellipse 1",
+        ),
+        (
+            "[target]\nposition = [8.0, 16.0]\n[[rectangle]]\ncenter = [0.0, 0.5]\nhalf_sizes = [1.0, 1.0]\n",
+            "rectangle 1",
+        ),
+        ("[target]\nposition = [8.0, 6.2]\n", "clearance r ≥ eps"),
+        ("[target]\nposition = [9.8, 12.0]\n", "x upper bound"),
+        ("[target]\nposition = [0.0, 0.0]\n", "equals the start"),
+    ];
+    for (extra, expect) in cases {
+        let e = with(extra).expect_err(expect);
+        assert!(e.to_string().contains(expect), "{e} (expected '{expect}')");
+    }
+    let nan = BASE.replace("r_max = 10.0", "r_max = nan");
+    assert!(Scenario::from_toml(&format!("{nan}[target]\nposition = [8.0, 16.0]\n")).is_err());
+    let empty = BASE.replace("eps = 0.5", "eps = 12.0");
+    let e = Scenario::from_toml(&format!("{empty}[target]\nposition = [8.0, 16.0]\n"))
+        .expect_err("empty ring");
+    assert!(e.to_string().contains("empty visibility ring"), "{e}");
+    let unknown = format!("{BASE}[target]\nposition = [8.0, 16.0]\ncolour = 3\n");
+    assert!(matches!(
+        Scenario::from_toml(&unknown),
+        Err(PlanError::Parse(_))
+    ));
+}
+
+#[test]
+fn a_walled_off_target_is_reported_infeasible() {
+    // A rectangle spanning the tunnel between start and target leaves no path.
+    let s = with(
+        "[target]\nposition = [8.0, 16.0]\n[[rectangle]]\ncenter = [4.0, 8.0]\nhalf_sizes = [8.0, 0.5]\n",
+    )
+    .expect("start and target themselves are clear");
+    let e = plan(&s, &PlanOptions::default()).expect_err("no path");
+    assert!(matches!(e, PlanError::Infeasible(_)), "{e}");
+}
