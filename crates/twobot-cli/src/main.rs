@@ -4,6 +4,7 @@
 //! * `twobot path --shape … --advance …` — the thesis' path families as pose and step files.
 //! * `twobot simulate POSES.csv --sigma-d … --sigma-alpha-deg …` — Monte Carlo accuracy.
 //! * `twobot follow …` — closed-loop polar path following (twobot-follow).
+//! * `twobot plan SCENARIO.toml` — minimum-time step planning (twobot-plan).
 //!
 //! Exit codes: 0 success, 2 bad input (the message names the file, line and field), 1 any other
 //! failure. Output files are written only when everything succeeded, each atomically.
@@ -19,6 +20,7 @@ mod follow_cmd;
 mod io;
 mod localize;
 mod path_cmd;
+mod plan_cmd;
 mod simulate;
 
 use twobot_cli::plot;
@@ -42,6 +44,8 @@ enum Command {
     Simulate(simulate::Args),
     /// Closed-loop polar path following about the stationary robot (sec. 7.2).
     Follow(follow_cmd::Args),
+    /// Minimum-time step planning with bounds, visibility ring and obstacles (sec. 7.1).
+    Plan(plan_cmd::Args),
 }
 
 fn main() -> ExitCode {
@@ -51,6 +55,7 @@ fn main() -> ExitCode {
         Command::Path(a) => path_cmd::run(&a),
         Command::Simulate(a) => simulate::run(&a),
         Command::Follow(a) => follow_cmd::run(&a),
+        Command::Plan(a) => plan_cmd::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,272 @@
+//! `twobot plan`: the minimum-time step planner (twobot-plan) on a scenario TOML.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use serde::Serialize;
+use twobot_plan::{PlanError, PlanOptions, Scenario, plan};
+
+use crate::io::{Outputs, csv_bytes, input_err};
+use crate::plot::{self, Series};
+
+/// Arguments of `twobot plan`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scenario TOML (`[robot]`, `[stationary]`, `[visibility]`, `[bounds]`, `[target]`,
+    /// `[[ellipse]]`, `[[rectangle]]`; see fixtures/plan/). Headings clockwise from +y.
+    pub scenario: PathBuf,
+    /// Transcription intervals N.
+    #[arg(long, default_value_t = 100)]
+    pub intervals: usize,
+    /// Initial trajectories (homotopy classes) tried.
+    #[arg(long, default_value_t = 4)]
+    pub candidates: usize,
+    /// Trajectory CSV `t_s,x_m,y_m,heading_deg,v_m_s,w_deg_s` (default: standard output).
+    #[arg(long, short, value_name = "TRAJ.csv")]
+    pub out: Option<PathBuf>,
+    /// Summary JSON.
+    #[arg(long, value_name = "SUMMARY.json")]
+    pub json: Option<PathBuf>,
+    /// Figure: bounds, obstacles, ring, robots and path; states and controls over time (SVG).
+    #[arg(long, value_name = "FIG.svg")]
+    pub plot: Option<PathBuf>,
+}
+
+#[derive(Serialize)]
+struct Row {
+    t_s: f64,
+    x_m: f64,
+    y_m: f64,
+    heading_deg: f64,
+    v_m_s: f64,
+    w_deg_s: f64,
+}
+
+#[derive(Serialize)]
+struct Summary {
+    status: &'static str,
+    t_f_s: f64,
+    path_length_m: f64,
+    iterations: usize,
+    max_violation: f64,
+    min_clearance_m: f64,
+    tightest_constraint: String,
+    final_position_error_m: f64,
+    solve_ms: f64,
+    intervals: usize,
+    candidate_t_f_s: Vec<Option<f64>>,
+}
+
+/// Runs the subcommand.
+pub fn run(args: &Args) -> Result<()> {
+    let shown = args.scenario.display().to_string();
+    let text = std::fs::read_to_string(&args.scenario)
+        .map_err(|e| input_err(format!("{shown}: cannot read: {e}")))?;
+    let s = Scenario::from_toml(&text).map_err(|e| input_err(format!("{shown}: {e}")))?;
+    if args.intervals < 4 || args.candidates == 0 {
+        return Err(input_err("--intervals must be ≥ 4 and --candidates ≥ 1"));
+    }
+    let opts = PlanOptions {
+        intervals: args.intervals,
+        candidates: args.candidates,
+        ..PlanOptions::default()
+    };
+    let p = plan(&s, &opts).map_err(|e| match e {
+        PlanError::Parse(_) | PlanError::Invalid(_) | PlanError::Infeasible(_) => {
+            input_err(format!("{shown}: {e}"))
+        }
+    })?;
+    let rows: Vec<Row> =
+        p.t.iter()
+            .zip(&p.states)
+            .zip(&p.controls)
+            .map(|((t, x), u)| Row {
+                t_s: *t,
+                x_m: x[0],
+                y_m: x[1],
+                heading_deg: x[2].to_degrees(),
+                v_m_s: u[0],
+                w_deg_s: u[1].to_degrees(),
+            })
+            .collect();
+    eprintln!(
+        "twobot plan: {}: t_f = {:.4} s, {} iterations, violation {:.1e}, min clearance {:+.4} m ({}), {:.0} ms",
+        if p.converged {
+            "converged"
+        } else {
+            "NOT converged"
+        },
+        p.t_f,
+        p.iterations,
+        p.max_violation,
+        p.min_clearance_m,
+        p.tightest,
+        p.solve_ms
+    );
+    let mut out = Outputs::default();
+    out.add(args.out.as_deref(), csv_bytes(&rows)?);
+    if let Some(j) = &args.json {
+        let sum = Summary {
+            status: if p.converged {
+                "converged"
+            } else {
+                "not_converged"
+            },
+            t_f_s: p.t_f,
+            path_length_m: p.path_length_m,
+            iterations: p.iterations,
+            max_violation: p.max_violation,
+            min_clearance_m: p.min_clearance_m,
+            tightest_constraint: p.tightest.clone(),
+            final_position_error_m: p.final_position_error_m,
+            solve_ms: p.solve_ms,
+            intervals: args.intervals,
+            candidate_t_f_s: p
+                .candidate_t_f
+                .iter()
+                .map(|t| t.is_finite().then_some(*t))
+                .collect(),
+        };
+        out.add(Some(j), serde_json::to_vec_pretty(&sum)?);
+    }
+    if let Some(f) = &args.plot {
+        out.add(Some(f), figure(&s, &p)?.into_bytes());
+    }
+    out.commit()?;
+    if !p.converged {
+        anyhow::bail!(
+            "the solve did not converge (best violation {:.2e}, min clearance {:+.4} m): the written path is not verified",
+            p.max_violation,
+            p.min_clearance_m
+        );
+    }
+    Ok(())
+}
+
+fn circle(c: [f64; 2], r: f64) -> Vec<(f64, f64)> {
+    (0..=120)
+        .map(|i| {
+            let a = 2.0 * std::f64::consts::PI * f64::from(i) / 120.0;
+            (c[0] + r * a.cos(), c[1] + r * a.sin())
+        })
+        .collect()
+}
+
+fn figure(s: &Scenario, p: &twobot_plan::Plan) -> Result<String> {
+    let mut geo = vec![Series {
+        name: "path".into(),
+        points: p.states.iter().map(|x| (x[0], x[1])).collect(),
+    }];
+    geo.push(Series {
+        name: "visibility ring r_max".into(),
+        points: circle(s.stationary, s.r_max),
+    });
+    geo.push(Series {
+        name: "stationary robot (ε)".into(),
+        points: circle(s.stationary, s.eps),
+    });
+    // Tunnel walls (finite ones), drawn across the ring's extent.
+    let (xr, yr) = (
+        [s.stationary[0] - s.r_max, s.stationary[0] + s.r_max],
+        [s.stationary[1] - s.r_max, s.stationary[1] + s.r_max],
+    );
+    for (k, x) in s.x_bounds.iter().enumerate().filter(|(_, x)| x.is_finite()) {
+        geo.push(Series {
+            name: format!("x {} bound", ["lower", "upper"][k]),
+            points: vec![(*x, yr[0]), (*x, yr[1])],
+        });
+    }
+    for (k, y) in s.y_bounds.iter().enumerate().filter(|(_, y)| y.is_finite()) {
+        geo.push(Series {
+            name: format!("y {} bound", ["lower", "upper"][k]),
+            points: vec![(xr[0], *y), (xr[1], *y)],
+        });
+    }
+    for (i, e) in s.ellipses.iter().enumerate() {
+        let (sr, cr) = e.rho.sin_cos();
+        let pts = (0..=120)
+            .map(|k| {
+                let a = 2.0 * std::f64::consts::PI * f64::from(k) / 120.0;
+                let (u, w) = ((e.a + s.eps) * a.cos(), (e.b + s.eps) * a.sin());
+                (e.cx + u * cr - w * sr, e.cy + u * sr + w * cr)
+            })
+            .collect();
+        geo.push(Series {
+            name: format!("ellipse {} + ε", i + 1),
+            points: pts,
+        });
+    }
+    for (i, r) in s.rectangles.iter().enumerate() {
+        let (a, b) = (r.p + s.eps, r.q + s.eps);
+        geo.push(Series {
+            name: format!("rectangle {} + ε", i + 1),
+            points: vec![
+                (r.cx - a, r.cy - b),
+                (r.cx + a, r.cy - b),
+                (r.cx + a, r.cy + b),
+                (r.cx - a, r.cy + b),
+                (r.cx - a, r.cy - b),
+            ],
+        });
+    }
+    let t = &p.t;
+    let time = |f: &dyn Fn(usize) -> f64| {
+        t.iter()
+            .enumerate()
+            .map(|(k, tk)| (*tk, f(k)))
+            .collect::<Vec<_>>()
+    };
+    plot::render_lines(
+        &format!(
+            "twobot plan: t_f = {:.3} s ({})",
+            p.t_f,
+            if p.converged {
+                "converged"
+            } else {
+                "NOT converged"
+            }
+        ),
+        &[
+            (
+                "trajectory and constraints".into(),
+                "x [m]".into(),
+                "y [m]".into(),
+                geo,
+            ),
+            (
+                "states".into(),
+                "t [s]".into(),
+                "x, y [m]; θ [rad]".into(),
+                vec![
+                    Series {
+                        name: "x".into(),
+                        points: time(&|k| p.states[k][0]),
+                    },
+                    Series {
+                        name: "y".into(),
+                        points: time(&|k| p.states[k][1]),
+                    },
+                    Series {
+                        name: "θ (cw from +y)".into(),
+                        points: time(&|k| p.states[k][2]),
+                    },
+                ],
+            ),
+            (
+                "controls".into(),
+                "t [s]".into(),
+                "v [m/s]; ω [rad/s]".into(),
+                vec![
+                    Series {
+                        name: "v".into(),
+                        points: time(&|k| p.controls[k][0]),
+                    },
+                    Series {
+                        name: "ω (cw)".into(),
+                        points: time(&|k| p.controls[k][1]),
+                    },
+                ],
+            ),
+        ],
+    )
+}
