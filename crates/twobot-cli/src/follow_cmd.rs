@@ -199,8 +199,9 @@ pub fn run(args: &Args) -> Result<()> {
     // α runs from the start towards the target (clockwise as in the thesis, or mirrored).
     let frame = match (&traj, &args.target) {
         (Some(t), _) => {
-            let e = t[t.len() - 1];
-            PolarFrame::towards(st[0], st[1], x0, y0, e.0, e.1)
+            let mut xy: Vec<(f64, f64)> = t.iter().map(|p| (p.0, p.1)).collect();
+            xy[0] = (x0, y0);
+            PolarFrame::along(st[0], st[1], &xy)
         }
         (None, Some(s)) => {
             let v = numbers("--target", s, 2)?;

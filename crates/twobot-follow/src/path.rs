@@ -100,7 +100,9 @@ pub struct PolyPath {
 
 impl PolyPath {
     /// Least-squares fit (QR, faer) of order `order` to the trajectory `points` (world poses,
-    /// first = start, last = target) seen from `frame`. α must increase along the trajectory.
+    /// first = start, last = target) seen from `frame`, with the end points weighted 10³ so the
+    /// path starts at the robot and ends at the target. α must not decrease along the trajectory
+    /// (choose the frame with [`PolarFrame::along`]).
     pub fn fit(frame: &PolarFrame, points: &[Pose], order: usize) -> Result<Self, FollowError> {
         if points.len() < 2 {
             return Err(FollowError::Invalid(
@@ -141,10 +143,14 @@ impl PolyPath {
             return Err(FollowError::TargetIsStart);
         }
         let n = samples.len();
+        // The end points carry a large weight, so that the path starts at the robot and ends at
+        // the target (a plain fit misses them by its residual, which the controller would then
+        // have to correct as an initial error).
+        let weight = |i: usize| if i == 0 || i + 1 == n { 1e3 } else { 1.0 };
         let a = Mat::<f64>::from_fn(n, order + 1, |i, k| {
-            (2.0 * samples[i].0 / alpha_e - 1.0).powi(k as i32)
+            weight(i) * (2.0 * samples[i].0 / alpha_e - 1.0).powi(k as i32)
         });
-        let b = Mat::<f64>::from_fn(n, 1, |i, _| samples[i].1);
+        let b = Mat::<f64>::from_fn(n, 1, |i, _| weight(i) * samples[i].1);
         let x = a.qr().solve_lstsq(&b);
         let coef: Vec<f64> = (0..=order).map(|k| x[(k, 0)]).collect();
         if coef.iter().any(|c| !c.is_finite()) {

@@ -95,6 +95,25 @@ impl PolarFrame {
         f
     }
 
+    /// The frame whose α runs along a path given by its points (first = start): clockwise when
+    /// the path sweeps clockwise around the stationary robot (its total winding), as in the
+    /// thesis, counter-clockwise otherwise. Unlike [`PolarFrame::towards`] this also settles a
+    /// target diametrically opposite the start.
+    pub fn along(xr: f64, yr: f64, points: &[(f64, f64)]) -> Self {
+        let (x0, y0) = points.first().copied().unwrap_or((xr + 1.0, yr));
+        let mut f = Self::new(xr, yr, x0, y0);
+        let mut winding = 0.0;
+        for w in points.windows(2) {
+            let a = (w[0].1 - yr).atan2(w[0].0 - xr);
+            let b = (w[1].1 - yr).atan2(w[1].0 - xr);
+            winding += wrap(b - a);
+        }
+        if winding > 0.0 {
+            f.dir = -1.0;
+        }
+        f
+    }
+
     /// World ω (counter-clockwise) of the frame's ω.
     pub fn world_rate(&self, w_frame: f64) -> f64 {
         self.dir * w_frame
