@@ -6,8 +6,8 @@
 //! (eq. 57-58) and any number of ellipse (eq. 60) and rectangle (eq. 61) obstacles.
 //!
 //! Method: direct transcription with the trapezoidal rule on N intervals and free `t_f`
-//! (position constraints at every node and every segment midpoint, so segments cannot cut
-//! corners unseen), solved by an ℓ1-penalty SQP with a trust region whose QPs go to Clarabel.
+//! (position constraints at every node and at a quarter, half and three quarters of every
+//! segment, so segments do not cut corners unseen), solved by an ℓ1-penalty SQP with a trust region whose QPs go to Clarabel.
 //! The rectangle's non-smooth eq. 61 is used in its equivalent form `max(|u|, |w|) ≥ 1`, the
 //! active face chosen from the current iterate at each SQP iteration. Several initial
 //! trajectories — grid shortest paths in distinct homotopy classes (which side of each obstacle
@@ -87,7 +87,7 @@ impl Default for PlanOptions {
         Self {
             intervals: 100,
             candidates: 4,
-            max_iterations: 100,
+            max_iterations: 200,
             verify_substeps: 20,
         }
     }

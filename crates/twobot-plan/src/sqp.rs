@@ -59,14 +59,16 @@ struct Eval {
 
 /// Where a position-based inequality is evaluated: node `k`, or the midpoint of segment `k`.
 fn points(n: usize) -> Vec<(usize, usize, f64)> {
-    // (index a, index b, weight of b): p = (1 − wb) p_a + wb p_b. Interior nodes and all
-    // segment midpoints (nodes 0 and N are fixed and checked by validation).
-    let mut p = Vec::with_capacity(2 * n);
+    // (index a, index b, weight of b): p = (1 − wb) p_a + wb p_b. Interior nodes and three
+    // points inside every segment (nodes 0 and N are fixed and checked by validation).
+    let mut p = Vec::with_capacity(4 * n);
     for k in 1..n {
         p.push((k, k, 0.0));
     }
     for k in 0..n {
-        p.push((k, k + 1, 0.5));
+        for w in [0.25, 0.5, 0.75] {
+            p.push((k, k + 1, w));
+        }
     }
     p
 }
