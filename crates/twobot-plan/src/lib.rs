@@ -43,6 +43,7 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -140,19 +141,28 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     }
     paths.truncate(o.candidates.max(1));
     let n = o.intervals;
-    let results: Vec<(sqp::SqpResult, Verification)> = paths
-        .par_iter()
-        .map(|p| {
-            let z0 = init::trajectory(s, n, p);
-            let r = sqp::solve(s, n, z0, o.max_iterations);
-            let v = verify(s, n, &r.z, o.verify_substeps);
-            (r, v)
-        })
-        .collect();
     let l = Layout { n };
     let ok = |r: &sqp::SqpResult, v: &Verification| {
         r.converged && v.min_clearance >= -1e-3 && v.final_error < 1e-2
     };
+    // The best verified t_f so far (f64 bits); a candidate still 5 % slower than it after 20
+    // iterations, from a nearly feasible point, is abandoned (it would have to improve by more
+    // than 5 % from there to win). Which candidate finishes first depends on the thread
+    // schedule; the cut only ever removes such clearly slower candidates.
+    let best_bits = AtomicU64::new(f64::INFINITY.to_bits());
+    let hopeless = |t: f64| t > 1.05 * f64::from_bits(best_bits.load(Ordering::Relaxed));
+    let results: Vec<(sqp::SqpResult, Verification)> = paths
+        .par_iter()
+        .map(|p| {
+            let z0 = init::trajectory(s, n, p);
+            let r = sqp::solve(s, n, z0, o.max_iterations, &hopeless);
+            let v = verify(s, n, &r.z, o.verify_substeps);
+            if ok(&r, &v) {
+                best_bits.fetch_min(r.z[l.t()].to_bits(), Ordering::Relaxed);
+            }
+            (r, v)
+        })
+        .collect();
     let candidate_t_f = results
         .iter()
         .map(|(r, v)| if ok(r, v) { r.z[l.t()] } else { f64::NAN })

@@ -239,8 +239,16 @@ pub(crate) struct SqpResult {
     pub converged: bool,
 }
 
-/// Runs the SQP from `z0` (clipped into the bounds first).
-pub(crate) fn solve(s: &Scenario, n: usize, mut z: Vec<f64>, max_iter: usize) -> SqpResult {
+/// Runs the SQP from `z0` (clipped into the bounds first). `hopeless(t_f)` is asked after every
+/// accepted step from a nearly feasible point; when it answers true (another candidate already
+/// verified a clearly faster solution) the run stops unconverged.
+pub(crate) fn solve(
+    s: &Scenario,
+    n: usize,
+    mut z: Vec<f64>,
+    max_iter: usize,
+    hopeless: &(dyn Fn(f64) -> bool + Sync),
+) -> SqpResult {
     let l = Layout { n };
     let nv = l.len();
     let (lo, hi) = bounds(s, &l);
@@ -397,6 +405,9 @@ pub(crate) fn solve(s: &Scenario, n: usize, mut z: Vec<f64>, max_iter: usize) ->
             }
             if violation(&ev) < 1e-7 && step < 1e-6 {
                 converged = true;
+                break;
+            }
+            if it >= 20 && violation(&ev) < 1e-4 && hopeless(z[l.t()]) {
                 break;
             }
         } else {
