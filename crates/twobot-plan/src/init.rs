@@ -40,7 +40,7 @@ impl Grid {
                     .iter()
                     .any(|e| (e[0] - p[0]).hypot(e[1] - p[1]) < 1.0);
                 let need = if near_end { -0.05 } else { MARGIN };
-                free[j * nx + i] = s.margins(p).iter().all(|(m, _)| *m >= need);
+                free[j * nx + i] = s.min_margin(p).0 >= need;
             }
         }
         Some(Grid {
@@ -213,7 +213,7 @@ fn shortcut(s: &Scenario, pts: &[[f64; 2]]) -> Vec<[f64; 2]> {
         (0..=n).all(|i| {
             let t = i as f64 / n as f64;
             let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
-            s.margins(p).iter().all(|(m, _)| *m >= -0.05)
+            s.min_margin(p).0 >= -0.05
         })
     };
     let mut out = vec![pts[0]];

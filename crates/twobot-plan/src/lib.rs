@@ -217,7 +217,7 @@ fn verify(s: &Scenario, n: usize, z: &[f64], sub: usize) -> Verification {
     let h = z[l.t()] / n as f64 / sub as f64;
     let mut st = s.start;
     let mut min_clearance = f64::INFINITY;
-    let mut tightest = String::new();
+    let mut tightest = 0;
     let f = |st: [f64; 3], v: f64, w: f64| [v * st[2].sin(), v * st[2].cos(), w];
     for k in 0..n {
         let (v0, v1) = (z[l.v(k)], z[l.v(k + 1)]);
@@ -246,17 +246,16 @@ fn verify(s: &Scenario, n: usize, z: &[f64], sub: usize) -> Verification {
             for j in 0..3 {
                 st[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
             }
-            for (m, name) in s.margins([st[0], st[1]]) {
-                if m < min_clearance {
-                    min_clearance = m;
-                    tightest = name;
-                }
+            let (m, i) = s.min_margin([st[0], st[1]]);
+            if m < min_clearance {
+                min_clearance = m;
+                tightest = i;
             }
         }
     }
     Verification {
         min_clearance,
-        tightest,
+        tightest: s.constraint_name(tightest),
         final_error: (st[0] - s.target[0]).hypot(st[1] - s.target[1]),
     }
 }

@@ -250,53 +250,68 @@ impl Scenario {
 
     /// The first constraint a point violates by more than `tol` (metres, approximately), named.
     pub fn violated(&self, p: [f64; 2], tol: f64) -> Option<String> {
-        let mut worst: Option<(f64, String)> = None;
-        for (margin, name) in self.margins(p) {
-            if margin < -tol && worst.as_ref().is_none_or(|w| margin < w.0) {
-                worst = Some((margin, name));
-            }
-        }
-        worst.map(|(m, n)| format!("{n} (by {:.3} m)", -m))
+        let (m, i) = self.min_margin(p);
+        (m < -tol).then(|| format!("{} (by {:.3} m)", self.constraint_name(i), -m))
     }
 
-    /// Signed clearances (m, ≥ 0 is feasible) of a point against every constraint, named. For the
-    /// ellipse and rectangle the value is the level-set value scaled by the smaller half axis, a
-    /// close approximation of the distance near the boundary.
+    /// Number of constraints a position is checked against (see [`Scenario::margin`]).
+    pub fn constraint_count(&self) -> usize {
+        6 + self.ellipses.len() + self.rectangles.len()
+    }
+
+    /// Signed clearance (m, ≥ 0 is feasible) of a point against constraint `i`: 0 the visibility
+    /// range, 1 the clearance from the stationary robot, 2-5 the x/y bounds, then the ellipses,
+    /// then the rectangles. For the ellipse and rectangle the value is the level-set value scaled
+    /// by the smaller half axis, a close approximation of the distance near the boundary.
+    pub fn margin(&self, i: usize, p: [f64; 2]) -> f64 {
+        let d = || (p[0] - self.stationary[0]).hypot(p[1] - self.stationary[1]);
+        let ne = self.ellipses.len();
+        match i {
+            0 => self.r_max - d(),
+            1 => d() - self.eps,
+            2 => p[0] - (self.x_bounds[0] + self.eps),
+            3 => (self.x_bounds[1] - self.eps) - p[0],
+            4 => p[1] - self.y_bounds[0],
+            5 => self.y_bounds[1] - p[1],
+            k if k < 6 + ne => {
+                let e = &self.ellipses[k - 6];
+                (ellipse_level(e, self.eps, p).0.sqrt() - 1.0) * (e.a.min(e.b) + self.eps)
+            }
+            k => {
+                let r = &self.rectangles[k - 6 - ne];
+                (rectangle_level(r, self.eps, p).0 - 1.0) * (r.p.min(r.q) + self.eps)
+            }
+        }
+    }
+
+    /// The name of constraint `i`, for messages.
+    pub fn constraint_name(&self, i: usize) -> String {
+        let ne = self.ellipses.len();
+        match i {
+            0 => "the visibility range r ≤ r_max".to_owned(),
+            1 => "the clearance r ≥ eps from the stationary robot".to_owned(),
+            2 => "the x lower bound (+ eps)".to_owned(),
+            3 => "the x upper bound (− eps)".to_owned(),
+            4 => "the y lower bound".to_owned(),
+            5 => "the y upper bound".to_owned(),
+            k if k < 6 + ne => format!("ellipse {} (with margin eps)", k - 5),
+            k => format!("rectangle {} (with margin eps)", k - 5 - ne),
+        }
+    }
+
+    /// The smallest clearance of a point and the constraint it belongs to (no allocation: this
+    /// runs for every grid cell and every verification substep).
+    pub fn min_margin(&self, p: [f64; 2]) -> (f64, usize) {
+        (0..self.constraint_count())
+            .map(|i| (self.margin(i, p), i))
+            .fold((f64::INFINITY, 0), |a, b| if b.0 < a.0 { b } else { a })
+    }
+
+    /// Every constraint's clearance of a point, named (see [`Scenario::margin`]).
     pub fn margins(&self, p: [f64; 2]) -> Vec<(f64, String)> {
-        let mut out = Vec::new();
-        let d = (p[0] - self.stationary[0]).hypot(p[1] - self.stationary[1]);
-        out.push((self.r_max - d, "the visibility range r ≤ r_max".to_owned()));
-        out.push((
-            d - self.eps,
-            "the clearance r ≥ eps from the stationary robot".to_owned(),
-        ));
-        let [xl, xu] = self.x_bounds;
-        let [yl, yu] = self.y_bounds;
-        out.push((
-            p[0] - (xl + self.eps),
-            "the x lower bound (+ eps)".to_owned(),
-        ));
-        out.push((
-            (xu - self.eps) - p[0],
-            "the x upper bound (− eps)".to_owned(),
-        ));
-        out.push((p[1] - yl, "the y lower bound".to_owned()));
-        out.push((yu - p[1], "the y upper bound".to_owned()));
-        for (i, e) in self.ellipses.iter().enumerate() {
-            let (q, _) = ellipse_level(e, self.eps, p);
-            out.push((
-                (q.sqrt() - 1.0) * (e.a.min(e.b) + self.eps),
-                format!("ellipse {} (with margin eps)", i + 1),
-            ));
-        }
-        for (i, r) in self.rectangles.iter().enumerate() {
-            let (m, _) = rectangle_level(r, self.eps, p);
-            out.push((
-                (m - 1.0) * (r.p.min(r.q) + self.eps),
-                format!("rectangle {} (with margin eps)", i + 1),
-            ));
-        }
-        out
+        (0..self.constraint_count())
+            .map(|i| (self.margin(i, p), self.constraint_name(i)))
+            .collect()
     }
 
     /// A one-line description.
