@@ -1,0 +1,134 @@
+//! # twobot-vision
+//!
+//! The turret camera pipeline of the Shalev thesis (sec. 6.1, eq. 46-49, Appendix C): find the
+//! other robot's green ball and the top surface of its dark body in a frame, turn the ball's
+//! column into a bearing (eq. 47) and the pixel height `N_L` from the top surface to the ball's
+//! top into a range (eq. 48-49, or an exact pinhole inversion), add the turret angle (eq. 46),
+//! and combine both robots' frames of a step into a [`twobot_geom::StepMeasurement`].
+//!
+//! - [`Camera`], [`Target`], [`RangeModel`], [`bearing_and_range`]: geometry; `Thesis` is
+//!   eq. 47-49 as printed, `Pinhole` the exact inversion (see `docs/vision.md` for the
+//!   difference: eq. 49's constant angle per pixel over-estimates range by 5-15 % on this camera).
+//! - [`Detector`]: one trait, two backends — [`RustDetector`] (pure Rust, the default) and, with
+//!   the `opencv` cargo feature, `OpenCvDetector` (cvtColor, inRange, findContours, fitEllipse).
+//! - [`synth`]: deterministic synthetic frames with ground truth.
+//! - [`steps`]: frames + turret angles → step measurements.
+//!
+//! Conventions: radians and metres; bearings counter-clockwise (left of the image centre is
+//! positive), as in `twobot-geom`; image `u` right, `v` down, pixel centres at integers.
+//!
+//! ```
+//! use twobot_vision::{synth, Detector, RustDetector, VisionConfig, RangeModel, measure};
+//! // A clean synthetic frame: target 2.5 m away, 5° left of the optical axis.
+//! let scene = synth::Scene::clean(2.5, 5f64.to_radians());
+//! let (frame, _truth) = synth::render(&scene)?;
+//! let config = VisionConfig::default();
+//! let detector = RustDetector::new(&config)?;
+//! let m = measure(&detector, &config, RangeModel::Pinhole, &frame)?;
+//! assert!((m.alpha_image.to_degrees() - 5.0).abs() < 0.02);
+//! assert!((m.range_m - 2.5).abs() < 0.025);
+//! # Ok::<(), twobot_vision::VisionError>(())
+//! ```
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+mod camera;
+mod config;
+mod detect;
+#[cfg(feature = "opencv")]
+mod opencv_backend;
+pub mod quality;
+pub mod steps;
+pub mod synth;
+
+pub use camera::{Camera, Features, RangeModel, Target, bearing_and_range};
+pub use config::{CameraSpec, ColorMask, DetectorSpec, VisionConfig};
+pub use detect::{Detection, Detector, RustDetector};
+#[cfg(feature = "opencv")]
+pub use opencv_backend::OpenCvDetector;
+
+use thiserror::Error;
+
+/// Errors of the vision pipeline.
+#[derive(Debug, Error)]
+pub enum VisionError {
+    /// A configuration value is out of range.
+    #[error("invalid camera configuration: {0}")]
+    Config(String),
+    /// The frame could not be decoded.
+    #[error("cannot decode image: {0}")]
+    Decode(String),
+    /// The frame's size differs from the camera's.
+    #[error("frame is {got_w} x {got_h} px but the camera is {want_w} x {want_h} px")]
+    FrameSize {
+        /// Frame width.
+        got_w: u32,
+        /// Frame height.
+        got_h: u32,
+        /// Camera width.
+        want_w: u32,
+        /// Camera height.
+        want_h: u32,
+    },
+    /// No target in the frame.
+    #[error("target not found: {0}")]
+    NotFound(String),
+    /// Features found but they give no bearing/range.
+    #[error("no range from the detected features: {0}")]
+    Geometry(String),
+    /// A backend's own failure (OpenCV).
+    #[error("backend error: {0}")]
+    Backend(String),
+}
+
+/// Decodes an encoded frame (PNG or JPEG) into 8-bit RGB.
+pub fn decode(bytes: &[u8]) -> Result<image::RgbImage, VisionError> {
+    if bytes.is_empty() {
+        return Err(VisionError::Decode("empty file".into()));
+    }
+    let format = image::guess_format(bytes).map_err(|e| VisionError::Decode(e.to_string()))?;
+    if !matches!(format, image::ImageFormat::Png | image::ImageFormat::Jpeg) {
+        return Err(VisionError::Decode(format!("unsupported format {format:?} (PNG or JPEG)")));
+    }
+    let mut reader = image::ImageReader::with_format(std::io::Cursor::new(bytes), format);
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(16_384);
+    limits.max_image_height = Some(16_384);
+    limits.max_alloc = Some(1 << 30);
+    reader.limits(limits);
+    let img = reader.decode().map_err(|e| VisionError::Decode(e.to_string()))?;
+    Ok(img.to_rgb8())
+}
+
+/// Bearing and range from one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameMeasurement {
+    /// The detection it came from.
+    pub detection: Detection,
+    /// `α_image` (eq. 47 or the pinhole bisector), rad, counter-clockwise.
+    pub alpha_image: f64,
+    /// Horizontal range to the target's axis, m.
+    pub range_m: f64,
+}
+
+/// Detects the target in a frame and converts it with the chosen model.
+pub fn measure(
+    detector: &dyn Detector,
+    config: &VisionConfig,
+    model: RangeModel,
+    frame: &image::RgbImage,
+) -> Result<FrameMeasurement, VisionError> {
+    let camera = config.camera.camera()?;
+    if frame.width() != camera.width || frame.height() != camera.height {
+        return Err(VisionError::FrameSize {
+            got_w: frame.width(),
+            got_h: frame.height(),
+            want_w: camera.width,
+            want_h: camera.height,
+        });
+    }
+    let detection = detector.detect(frame)?;
+    let (alpha_image, range_m) =
+        bearing_and_range(&camera, &config.target, model, &detection.features)?;
+    Ok(FrameMeasurement { detection, alpha_image, range_m })
+}
