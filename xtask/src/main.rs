@@ -5,6 +5,7 @@
 //! * `cargo xtask reproduce-tables [--check]` — the thesis' tables regenerated as golden tests.
 //! * `cargo xtask fit-geometry` — reconstructs the paths the thesis does not specify.
 //! * `cargo xtask mrclam [DIR]` — the method on real robots' measurements (MRCLAM).
+//! * `cargo xtask vision` — regenerates the vision fixtures and the eq. 49 model-error table.
 #![forbid(unsafe_code)]
 
 use std::env;
@@ -18,12 +19,14 @@ mod geometry;
 mod mrclam;
 mod reproduce;
 mod thesis;
+mod vision;
 
 fn main() -> Result<()> {
     let args: Vec<String> = env::args().skip(1).collect();
     match args.first().map(String::as_str) {
         Some("ci") => ci(),
         Some("fit-geometry") => fit_geometry(),
+        Some("vision") => vision::run(&workspace_root()),
         Some("mrclam") => mrclam::run(&workspace_root(), args.get(1).map(String::as_str)),
         Some("reproduce-tables") => {
             let check = args.iter().skip(1).any(|a| a == "--check");
@@ -51,7 +54,8 @@ fn print_help() {
          rustdoc -D warnings, reproduce-tables --check\n  \
          reproduce-tables [--check] the thesis' tables as golden tests; writes docs/reproduction.*\n  \
          fit-geometry              reconstruct the 'S'/square geometries (fixtures/thesis/geometry.csv)\n  \
-         mrclam [DIR]              the method on real robots (MRCLAM tables); writes docs/mrclam.md"
+         mrclam [DIR]              the method on real robots (MRCLAM tables); writes docs/mrclam.md\n  \
+         vision                    regenerate fixtures/vision/ and the eq. 49 model-error table"
     );
 }
 

@@ -101,6 +101,11 @@ impl Table {
         }
     }
 
+    /// The raw text of a field (trimmed).
+    pub fn text<'a>(&self, row: &'a Row, col: usize) -> &'a str {
+        row.record.get(col).unwrap_or("")
+    }
+
     /// An integer from `row`, column `col` named `name`.
     pub fn integer(&self, row: &Row, col: usize, name: &str) -> Result<i64> {
         let raw = row.record.get(col).unwrap_or("");

@@ -5,6 +5,8 @@
 //! * `twobot simulate POSES.csv --sigma-d … --sigma-alpha-deg …` — Monte Carlo accuracy.
 //! * `twobot follow …` — closed-loop polar path following (twobot-follow).
 //! * `twobot plan SCENARIO.toml` — minimum-time step planning (twobot-plan).
+//! * `twobot vision FRAME…` — ball, bearing and range from turret frames (twobot-vision).
+//! * `twobot vision-steps --frames DIR --turret TURRET.csv` — an experiment's frames to steps.
 //!
 //! Exit codes: 0 success, 2 bad input (the message names the file, line and field), 1 any other
 //! failure. Output files are written only when everything succeeded, each atomically.
@@ -22,6 +24,7 @@ mod localize;
 mod path_cmd;
 mod plan_cmd;
 mod simulate;
+mod vision_cmd;
 
 use twobot_cli::plot;
 
@@ -46,6 +49,11 @@ enum Command {
     Follow(follow_cmd::Args),
     /// Minimum-time step planning with bounds, visibility ring and obstacles (sec. 7.1).
     Plan(plan_cmd::Args),
+    /// Find the target ball in turret frames: bearing (eq. 46-47) and range (eq. 48-49 or
+    /// pinhole).
+    Vision(vision_cmd::Args),
+    /// An experiment folder of per-step frame pairs + turret angles -> steps CSV for `localize`.
+    VisionSteps(vision_cmd::StepsArgs),
 }
 
 fn main() -> ExitCode {
@@ -56,6 +64,8 @@ fn main() -> ExitCode {
         Command::Simulate(a) => simulate::run(&a),
         Command::Follow(a) => follow_cmd::run(&a),
         Command::Plan(a) => plan_cmd::run(&a),
+        Command::Vision(a) => vision_cmd::run(&a),
+        Command::VisionSteps(a) => vision_cmd::run_steps(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

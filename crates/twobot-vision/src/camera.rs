@@ -79,7 +79,12 @@ impl Camera {
 
     /// Image point of a camera-frame point `(X, Y, Z)`, `None` behind the camera.
     pub fn project(&self, p: [f64; 3]) -> Option<(f64, f64)> {
-        (p[2] > 1e-9).then(|| (self.cx + self.fx * p[0] / p[2], self.cy + self.fy * p[1] / p[2]))
+        (p[2] > 1e-9).then(|| {
+            (
+                self.cx + self.fx * p[0] / p[2],
+                self.cy + self.fy * p[1] / p[2],
+            )
+        })
     }
 
     /// Bearing of image column `u`, counter-clockwise positive (eq. 47 with `b_x = c_x − u`):
@@ -97,7 +102,7 @@ impl Camera {
 
 /// The target carried by the other robot's turret: a ball above a dark body.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Target {
     /// Ball diameter, m (thesis: 6.2 cm tennis ball).
     pub ball_diameter_m: f64,
@@ -111,7 +116,11 @@ pub struct Target {
 
 impl Default for Target {
     fn default() -> Self {
-        Self { ball_diameter_m: 0.062, l_m: 0.21, body_radius_m: 0.05 }
+        Self {
+            ball_diameter_m: 0.062,
+            l_m: 0.21,
+            body_radius_m: 0.05,
+        }
     }
 }
 
@@ -286,7 +295,11 @@ mod tests {
             let dv = (r_ball / dist).asin();
             let row = |el: f64| cam.cy + cam.fy * el.tan() / co;
             let (vt, vb) = (row(e - dv), row(e + dv));
-            let rim = if h >= 0.0 { d * co + t.body_radius_m } else { d * co - t.body_radius_m };
+            let rim = if h >= 0.0 {
+                d * co + t.body_radius_m
+            } else {
+                d * co - t.body_radius_m
+            };
             let vs = cam.cy + cam.fy * h / rim;
             let f = Features {
                 center_u: 0.5 * (ul + ur),

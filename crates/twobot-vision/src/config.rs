@@ -56,7 +56,9 @@ impl CameraSpec {
         let positive = |name: &str, x: Option<f64>, dflt: f64| match x {
             None => Ok(dflt),
             Some(v) if v.is_finite() && v > 0.0 => Ok(v),
-            Some(v) => Err(VisionError::Config(format!("camera.{name} must be positive, got {v}"))),
+            Some(v) => Err(VisionError::Config(format!(
+                "camera.{name} must be positive, got {v}"
+            ))),
         };
         c.fx = positive("fx_px", self.fx_px, c.fx)?;
         c.fy = positive("fy_px", self.fy_px, c.fy)?;
@@ -95,7 +97,11 @@ impl ColorMask {
     pub fn validate(&self) -> Result<(), VisionError> {
         let [h0, h1] = self.hue_deg;
         let [s0, s1] = self.saturation;
-        if !(h0.is_finite() && h1.is_finite() && (0.0..=360.0).contains(&h0) && h0 < h1 && h1 <= 360.0)
+        if !(h0.is_finite()
+            && h1.is_finite()
+            && (0.0..=360.0).contains(&h0)
+            && h0 < h1
+            && h1 <= 360.0)
         {
             return Err(VisionError::Config(format!(
                 "color.hue_deg must be an increasing pair in [0, 360], got [{h0}, {h1}]"
@@ -157,7 +163,12 @@ pub struct DetectorSpec {
 
 impl Default for DetectorSpec {
     fn default() -> Self {
-        Self { min_radius_px: 3.0, max_radius_px: 260.0, min_confidence: 0.5, min_chroma: 0.4 }
+        Self {
+            min_radius_px: 3.0,
+            max_radius_px: 260.0,
+            min_confidence: 0.5,
+            min_chroma: 0.4,
+        }
     }
 }
 
@@ -189,7 +200,9 @@ impl VisionConfig {
         self.target.validate()?;
         self.color.validate()?;
         let d = &self.detector;
-        if !(d.min_radius_px.is_finite() && d.min_radius_px >= 1.0 && d.max_radius_px > d.min_radius_px)
+        if !(d.min_radius_px.is_finite()
+            && d.min_radius_px >= 1.0
+            && d.max_radius_px > d.min_radius_px)
         {
             return Err(VisionError::Config(format!(
                 "detector radii must satisfy 1 <= min_radius_px < max_radius_px, got {} and {}",

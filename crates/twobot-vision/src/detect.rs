@@ -66,13 +66,22 @@ pub(crate) struct View<'a> {
 
 impl<'a> View<'a> {
     pub(crate) fn new(frame: &'a RgbImage, lut: &'a [f32; 256]) -> Self {
-        Self { img: frame.as_raw(), w: frame.width() as usize, h: frame.height() as usize, lut }
+        Self {
+            img: frame.as_raw(),
+            w: frame.width() as usize,
+            h: frame.height() as usize,
+            lut,
+        }
     }
 
     #[inline]
     fn rgb(&self, u: usize, v: usize) -> [f32; 3] {
         let i = 3 * (v * self.w + u);
-        [self.lut[self.img[i] as usize], self.lut[self.img[i + 1] as usize], self.lut[self.img[i + 2] as usize]]
+        [
+            self.lut[self.img[i] as usize],
+            self.lut[self.img[i + 1] as usize],
+            self.lut[self.img[i + 2] as usize],
+        ]
     }
 
     #[inline]
@@ -154,7 +163,9 @@ fn fit_ellipse(pts: &[(f64, f64)], aspect: Option<f64>) -> Option<(f64, f64, f64
         return None;
     }
     let n = pts.len() as f64;
-    let (mu, mv) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
+    let (mu, mv) = pts
+        .iter()
+        .fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
     let scale = pts.iter().map(|p| (p.0 - mu).hypot(p.1 - mv)).sum::<f64>() / n;
     if !(scale > 1e-6) {
         return None;
@@ -181,7 +192,12 @@ fn fit_ellipse(pts: &[(f64, f64)], aspect: Option<f64>) -> Option<(f64, f64, f64
             return None;
         }
         let r = r2.sqrt();
-        return Some((mu + xc * k * scale, mv + yc * scale, r * k * scale, r * scale));
+        return Some((
+            mu + xc * k * scale,
+            mv + yc * scale,
+            r * k * scale,
+            r * scale,
+        ));
     }
     // A x² + B y² + C x + D y = 1.
     let mut ata = [[0.0; 4]; 4];
@@ -205,7 +221,12 @@ fn fit_ellipse(pts: &[(f64, f64)], aspect: Option<f64>) -> Option<(f64, f64, f64
     if !(g > 0.0) {
         return None;
     }
-    Some((mu + xc * scale, mv + yc * scale, (g / a).sqrt() * scale, (g / b).sqrt() * scale))
+    Some((
+        mu + xc * scale,
+        mv + yc * scale,
+        (g / a).sqrt() * scale,
+        (g / b).sqrt() * scale,
+    ))
 }
 
 /// Approximate geometric distance of a point from an axis-aligned ellipse, px.
@@ -213,12 +234,23 @@ fn residual(e: (f64, f64, f64, f64), p: (f64, f64)) -> f64 {
     let (du, dv) = (p.0 - e.0, p.1 - e.1);
     let q = ((du / e.2).powi(2) + (dv / e.3).powi(2)).sqrt();
     let d = du.hypot(dv);
-    if q < 1e-12 { e.2.min(e.3) } else { (d * (1.0 - 1.0 / q)).abs() }
+    if q < 1e-12 {
+        e.2.min(e.3)
+    } else {
+        (d * (1.0 - 1.0 / q)).abs()
+    }
 }
 
 /// Edge crossings along rays from `(uc, vc)`: `r_lo..r_hi` are the search limits in units of
 /// the nominal radii `(ru, rv)`.
-fn edge_points(view: &View, uc: f64, vc: f64, ru: f64, rv: f64, first: bool) -> (Vec<(f64, f64)>, usize) {
+fn edge_points(
+    view: &View,
+    uc: f64,
+    vc: f64,
+    ru: f64,
+    rv: f64,
+    first: bool,
+) -> (Vec<(f64, f64)>, usize) {
     let r = ru.max(rv);
     let rays = ((std::f64::consts::TAU * r / 1.5) as usize).clamp(24, 240);
     let (lo, hi) = if first { (0.35, 1.9) } else { (0.6, 1.45) };
@@ -250,12 +282,20 @@ fn edge_points(view: &View, uc: f64, vc: f64, ru: f64, rv: f64, first: bool) -> 
         // Levels: inside just within the nominal edge, outside beyond it.
         let idx = |s: f64| (((s - lo * r) / step).round().max(0.0) as usize).min(profile.len() - 1);
         let inside: Vec<f32> = {
-            let (a, b) = if r >= 10.0 { (idx(0.62 * r), idx(0.85 * r)) } else { (0, idx(0.75 * r)) };
+            let (a, b) = if r >= 10.0 {
+                (idx(0.62 * r), idx(0.85 * r))
+            } else {
+                (0, idx(0.75 * r))
+            };
             let mut v = profile[a..=b.max(a)].to_vec();
             v.sort_by(f32::total_cmp);
             v
         };
-        let f_in = if r >= 10.0 { inside[inside.len() / 2] } else { inside[inside.len() - 1] };
+        let f_in = if r >= 10.0 {
+            inside[inside.len() / 2]
+        } else {
+            inside[inside.len() - 1]
+        };
         let mut outside = profile[idx(1.22 * r)..].to_vec();
         if outside.is_empty() {
             continue;
@@ -281,8 +321,29 @@ fn edge_points(view: &View, uc: f64, vc: f64, ru: f64, rv: f64, first: bool) -> 
 }
 
 /// Sub-pixel ball fit from a coarse candidate.
-pub(crate) fn refine_ball(view: &View, cand: Candidate, aspect: f64, seed: u64) -> Option<BallFit> {
-    let (mut uc, mut vc, mut ru, mut rv) = (cand.uc, cand.vc, cand.r * aspect.sqrt(), cand.r / aspect.sqrt());
+/// The aspect `r_u/r_v` of a ball's image centred at `(u, v)`: `(f_x/f_y) cos²e / cos α` (the
+/// horizontal tangent planes stretch by `sec²α`, the vertical tangents in the column plane by
+/// `sec²e / cos α`).
+pub(crate) fn predicted_aspect(camera: &Camera, u: f64, v: f64) -> f64 {
+    let alpha = camera.bearing_of_column(u);
+    let e = ((v - camera.cy) * alpha.cos() / camera.fy).atan();
+    camera.fx / camera.fy * e.cos().powi(2) / alpha.cos()
+}
+
+pub(crate) fn refine_ball(
+    view: &View,
+    cand: Candidate,
+    camera: &Camera,
+    seed: u64,
+) -> Option<BallFit> {
+    let aspect0 = predicted_aspect(camera, cand.uc, cand.vc);
+    let (mut uc, mut vc, mut ru, mut rv) = (
+        cand.uc,
+        cand.vc,
+        cand.r * aspect0.sqrt(),
+        cand.r / aspect0.sqrt(),
+    );
+    let mut partial = false;
     let mut best: Option<BallFit> = None;
     for pass in 0..3 {
         let (pts, valid) = edge_points(view, uc, vc, ru, rv, pass == 0);
@@ -290,7 +351,9 @@ pub(crate) fn refine_ball(view: &View, cand: Candidate, aspect: f64, seed: u64) 
             return best;
         }
         let small = ru.max(rv) < 8.0;
-        let fixed = small.then_some(aspect);
+        // Small, occluded or cut-off balls: the aspect from the camera model, centre and
+        // radius free; otherwise all four ellipse parameters free.
+        let fixed = (small || partial).then(|| predicted_aspect(camera, uc, vc));
         let minimal = if small { 3 } else { 4 };
         let tol = |e: (f64, f64, f64, f64)| (0.05 * e.2.max(e.3)).clamp(0.6, 3.0);
         // RANSAC (deterministic).
@@ -306,7 +369,9 @@ pub(crate) fn refine_ball(view: &View, cand: Candidate, aspect: f64, seed: u64) 
                     sample.push(p);
                 }
             }
-            let Some(m) = fit_ellipse(&sample, fixed) else { continue };
+            let Some(m) = fit_ellipse(&sample, fixed) else {
+                continue;
+            };
             let ratio = m.2 / m.3;
             if !(ratio > 0.6 && ratio < 1.8) || !(m.2 > 1.0) {
                 continue;
@@ -322,7 +387,11 @@ pub(crate) fn refine_ball(view: &View, cand: Candidate, aspect: f64, seed: u64) 
         let mut inliers: Vec<(f64, f64)> = Vec::new();
         for _ in 0..3 {
             let t = tol(model);
-            inliers = pts.iter().copied().filter(|p| residual(model, *p) < t).collect();
+            inliers = pts
+                .iter()
+                .copied()
+                .filter(|p| residual(model, *p) < t)
+                .collect();
             model = fit_ellipse(&inliers, fixed)?;
         }
         let t = tol(model);
@@ -342,6 +411,7 @@ pub(crate) fn refine_ball(view: &View, cand: Candidate, aspect: f64, seed: u64) 
             coverage: sectors.iter().filter(|s| **s).count() as f64 / 16.0,
         };
         (uc, vc, ru, rv) = (fit.uc, fit.vc, fit.ru, fit.rv);
+        partial = partial || fit.coverage < 0.8 || fit.inlier_fraction < 0.8;
         best = Some(fit);
     }
     best
@@ -349,7 +419,11 @@ pub(crate) fn refine_ball(view: &View, cand: Candidate, aspect: f64, seed: u64) 
 
 /// The body's top surface row below a ball, the below/above luminance ratio and the body's
 /// luminance.
-pub(crate) fn find_surface(view: &View, target: &Target, ball: (f64, f64, f64, f64)) -> Option<(f64, f64, f64)> {
+pub(crate) fn find_surface(
+    view: &View,
+    target: &Target,
+    ball: (f64, f64, f64, f64),
+) -> Option<(f64, f64, f64)> {
     let (uc, vc, ru, rv) = ball;
     let k = (target.l_m - target.ball_radius()) / target.ball_radius();
     let expected = vc + k * rv;
@@ -357,7 +431,8 @@ pub(crate) fn find_surface(view: &View, target: &Target, ball: (f64, f64, f64, f
     // Columns beside the stick, within the body.
     let inner = 0.35 * ru + 1.5;
     let outer = (1.25 * ru).max(inner + 2.0);
-    let cols: Vec<usize> = (((uc - outer).ceil() as isize).max(0)..=((uc + outer).floor() as isize).min(w - 1))
+    let cols: Vec<usize> = (((uc - outer).ceil() as isize).max(0)
+        ..=((uc + outer).floor() as isize).min(w - 1))
         .filter(|&u| (u as f64 - uc).abs() >= inner)
         .map(|u| u as usize)
         .collect();
@@ -374,14 +449,22 @@ pub(crate) fn find_surface(view: &View, target: &Target, ball: (f64, f64, f64, f
         return None;
     }
     let rows: Vec<f64> = (row_lo..=row_hi)
-        .map(|v| cols.iter().map(|&u| view.luminance(u, v as usize) as f64).sum::<f64>() / cols.len() as f64)
+        .map(|v| {
+            cols.iter()
+                .map(|&u| view.luminance(u, v as usize) as f64)
+                .sum::<f64>()
+                / cols.len() as f64
+        })
         .collect();
     let mut prefix = vec![0.0; rows.len() + 1];
     for (i, y) in rows.iter().enumerate() {
         prefix[i + 1] = prefix[i] + y;
     }
     let mean = |a: f64, b: f64| -> Option<f64> {
-        let (a, b) = ((a - row_lo as f64).ceil().max(0.0) as usize, ((b - row_lo as f64).floor() as usize).min(rows.len() - 1));
+        let (a, b) = (
+            (a - row_lo as f64).ceil().max(0.0) as usize,
+            ((b - row_lo as f64).floor() as usize).min(rows.len() - 1),
+        );
         (b >= a).then(|| (prefix[b + 1] - prefix[a]) / (b + 1 - a) as f64)
     };
     let mut best: Option<(f64, f64)> = None;
@@ -407,13 +490,19 @@ pub(crate) fn find_surface(view: &View, target: &Target, ball: (f64, f64, f64, f
     if probe >= h {
         return None;
     }
-    let dark_cols = cols.iter().filter(|&&u| (view.luminance(u, probe as usize) as f64) < 0.5 * above).count();
+    let dark_cols = cols
+        .iter()
+        .filter(|&&u| (view.luminance(u, probe as usize) as f64) < 0.5 * above)
+        .count();
     if (dark_cols as f64) < 0.8 * cols.len() as f64 {
         return None;
     }
     // Sub-pixel: the 50 % crossing between both levels near v0.
     let thr = 0.5 * (above + below);
-    let (s0, s1) = (((v0 - gap - 2.0) as isize).max(row_lo), ((v0 + gap + 2.0) as isize).min(row_hi));
+    let (s0, s1) = (
+        ((v0 - gap - 2.0) as isize).max(row_lo),
+        ((v0 + gap + 2.0) as isize).min(row_hi),
+    );
     let mut edge = v0;
     for v in s0..s1 {
         let (y0, y1) = (rows[(v - row_lo) as usize], rows[(v + 1 - row_lo) as usize]);
@@ -434,7 +523,10 @@ pub(crate) fn ball_colour(view: &View, fit: &BallFit) -> (f64, f64) {
     let n = 9;
     for j in 0..n {
         for i in 0..n {
-            let (x, z) = (2.0 * i as f64 / (n - 1) as f64 - 1.0, 2.0 * j as f64 / (n - 1) as f64 - 1.0);
+            let (x, z) = (
+                2.0 * i as f64 / (n - 1) as f64 - 1.0,
+                2.0 * j as f64 / (n - 1) as f64 - 1.0,
+            );
             if x * x + z * z > 1.0 {
                 continue;
             }
@@ -511,16 +603,32 @@ impl RustDetector {
     /// A detector for a configuration.
     pub fn new(config: &VisionConfig) -> Result<Self, VisionError> {
         config.validate()?;
-        Ok(Self { config: *config, camera: config.camera.camera()?, lut: srgb_lut() })
+        Ok(Self {
+            config: *config,
+            camera: config.camera.camera()?,
+            lut: srgb_lut(),
+        })
     }
 
     fn candidates(&self, frame: &RgbImage) -> Vec<Candidate> {
-        blobs(frame, &self.config.color, 2, self.config.detector.min_radius_px, self.config.detector.max_radius_px)
+        blobs(
+            frame,
+            &self.config.color,
+            2,
+            self.config.detector.min_radius_px,
+            self.config.detector.max_radius_px,
+        )
     }
 }
 
 /// Connected components of the colour mask sampled every `step` pixels.
-fn blobs(frame: &RgbImage, mask: &ColorMask, step: usize, min_r: f64, max_r: f64) -> Vec<Candidate> {
+fn blobs(
+    frame: &RgbImage,
+    mask: &ColorMask,
+    step: usize,
+    min_r: f64,
+    max_r: f64,
+) -> Vec<Candidate> {
     let (w, h) = (frame.width() as usize, frame.height() as usize);
     let raw = frame.as_raw();
     let (dw, dh) = (w.div_ceil(step), h.div_ceil(step));
@@ -541,11 +649,16 @@ fn blobs(frame: &RgbImage, mask: &ColorMask, step: usize, min_r: f64, max_r: f64
         let mut du = 0;
         while du < dw {
             let i = 3 * (v * w + du * step);
-            if raw[i + 1] > raw[i] && raw[i + 1] > raw[i + 2] && mask.contains(raw[i], raw[i + 1], raw[i + 2]) {
+            if raw[i + 1] > raw[i]
+                && raw[i + 1] > raw[i + 2]
+                && mask.contains(raw[i], raw[i + 1], raw[i + 2])
+            {
                 let s = du;
                 while du < dw && {
                     let i = 3 * (v * w + du * step);
-                    raw[i + 1] > raw[i] && raw[i + 1] > raw[i + 2] && mask.contains(raw[i], raw[i + 1], raw[i + 2])
+                    raw[i + 1] > raw[i]
+                        && raw[i + 1] > raw[i + 2]
+                        && mask.contains(raw[i], raw[i + 1], raw[i + 2])
                 } {
                     du += 1;
                 }
@@ -581,7 +694,11 @@ fn blobs(frame: &RgbImage, mask: &ColorMask, step: usize, min_r: f64, max_r: f64
     let mut moments: std::collections::HashMap<usize, M> = std::collections::HashMap::new();
     for &(dy, s, e, l) in &runs {
         let root = find(&mut parent, l);
-        let m = moments.entry(root).or_insert(M { u0: usize::MAX, v0: usize::MAX, ..M::default() });
+        let m = moments.entry(root).or_insert(M {
+            u0: usize::MAX,
+            v0: usize::MAX,
+            ..M::default()
+        });
         let len = (e - s) as f64;
         m.n += len;
         m.su += len * (s + e - 1) as f64 / 2.0;
@@ -598,13 +715,28 @@ fn blobs(frame: &RgbImage, mask: &ColorMask, step: usize, min_r: f64, max_r: f64
             let area = m.n * st * st;
             let half_w = ((m.u1 - m.u0 + 1) as f64) * st / 2.0;
             let half_h = ((m.v1 - m.v0 + 1) as f64) * st / 2.0;
-            let r = (area / std::f64::consts::PI).sqrt().max(half_w.max(half_h) * 0.8);
+            let r = (area / std::f64::consts::PI)
+                .sqrt()
+                .max(half_w.max(half_h) * 0.8);
             // Compact blobs only: a disc fills π/4 of its box, a half disc as much; speckle
             // and thin strokes much less.
             let fill = m.n / (((m.u1 - m.u0 + 1) * (m.v1 - m.v0 + 1)) as f64);
             let elongation = half_w.max(half_h) / half_w.min(half_h);
-            (m.n >= 3.0 && fill >= 0.45 && elongation <= 3.0 && r >= min_r * 0.7 && r <= max_r * 1.3)
-                .then(|| (area, Candidate { uc: m.su / m.n * st, vc: m.sv / m.n * st, r }))
+            (m.n >= 3.0
+                && fill >= 0.45
+                && elongation <= 3.0
+                && r >= min_r * 0.7
+                && r <= max_r * 1.3)
+                .then(|| {
+                    (
+                        area,
+                        Candidate {
+                            uc: m.su / m.n * st,
+                            vc: m.sv / m.n * st,
+                            r,
+                        },
+                    )
+                })
         })
         .collect();
     out.sort_by(|a, b| b.0.total_cmp(&a.0));
@@ -619,7 +751,6 @@ pub(crate) fn verify(
     camera: &Camera,
     fits: impl IntoIterator<Item = BallFit>,
 ) -> Result<Detection, VisionError> {
-    let expected_aspect = camera.fx / camera.fy;
     let mut best: Option<Detection> = None;
     let mut reasons = Vec::new();
     for fit in fits {
@@ -628,8 +759,13 @@ pub(crate) fn verify(
             reasons.push(format!("ball radius {r:.1} px out of range"));
             continue;
         }
-        let Some((surface_v, body_ratio, body_lum)) = find_surface(view, &config.target, (fit.uc, fit.vc, fit.ru, fit.rv)) else {
-            reasons.push(format!("no dark body below the green blob at ({:.0}, {:.0})", fit.uc, fit.vc));
+        let Some((surface_v, body_ratio, body_lum)) =
+            find_surface(view, &config.target, (fit.uc, fit.vc, fit.ru, fit.rv))
+        else {
+            reasons.push(format!(
+                "no dark body below the green blob at ({:.0}, {:.0})",
+                fit.uc, fit.vc
+            ));
             continue;
         };
         let (green, lum) = ball_colour(view, &fit);
@@ -637,7 +773,7 @@ pub(crate) fn verify(
             fit.inlier_fraction,
             fit.coverage,
             fit.ru / fit.rv,
-            expected_aspect,
+            predicted_aspect(camera, fit.uc, fit.vc),
             body_ratio,
             body_lum / lum.max(1e-6),
             green / lum.max(1e-6),
@@ -645,11 +781,20 @@ pub(crate) fn verify(
         );
         let conf = scores.confidence();
         if conf < config.detector.min_confidence {
-            reasons.push(format!("blob at ({:.0}, {:.0}) has confidence {conf:.2}", fit.uc, fit.vc));
+            reasons.push(format!(
+                "blob at ({:.0}, {:.0}) has confidence {conf:.2}",
+                fit.uc, fit.vc
+            ));
             continue;
         }
         let d = Detection {
-            features: Features { center_u: fit.uc, center_v: fit.vc, radius_u: fit.ru, radius_v: fit.rv, surface_v },
+            features: Features {
+                center_u: fit.uc,
+                center_v: fit.vc,
+                radius_u: fit.ru,
+                radius_v: fit.rv,
+                surface_v,
+            },
             confidence: conf,
             inlier_fraction: fit.inlier_fraction,
             arc_coverage: fit.coverage,
@@ -675,12 +820,11 @@ impl Detector for RustDetector {
 
     fn detect(&self, frame: &RgbImage) -> Result<Detection, VisionError> {
         let view = View::new(frame, &self.lut);
-        let aspect = self.camera.fx / self.camera.fy;
         let fits: Vec<BallFit> = self
             .candidates(frame)
             .into_iter()
             .enumerate()
-            .filter_map(|(i, c)| refine_ball(&view, c, aspect, i as u64))
+            .filter_map(|(i, c)| refine_ball(&view, c, &self.camera, i as u64))
             .collect();
         verify(&view, &self.config, &self.camera, fits)
     }
@@ -702,6 +846,11 @@ mod tests {
         assert!((u - 300.0).abs() < 1e-9 && (v - 200.0).abs() < 1e-9);
         assert!((ru - 21.0).abs() < 1e-9 && (rv - 19.0).abs() < 1e-9);
         let (u, v, ru, rv) = fit_ellipse(&pts[..10], Some(21.0 / 19.0)).unwrap();
-        assert!((u - 300.0).abs() < 1e-9 && (v - 200.0).abs() < 1e-9 && (ru - 21.0).abs() < 1e-9 && (rv - 19.0).abs() < 1e-9);
+        assert!(
+            (u - 300.0).abs() < 1e-9
+                && (v - 200.0).abs() < 1e-9
+                && (ru - 21.0).abs() < 1e-9
+                && (rv - 19.0).abs() < 1e-9
+        );
     }
 }

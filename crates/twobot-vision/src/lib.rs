@@ -88,7 +88,19 @@ pub fn decode(bytes: &[u8]) -> Result<image::RgbImage, VisionError> {
     }
     let format = image::guess_format(bytes).map_err(|e| VisionError::Decode(e.to_string()))?;
     if !matches!(format, image::ImageFormat::Png | image::ImageFormat::Jpeg) {
-        return Err(VisionError::Decode(format!("unsupported format {format:?} (PNG or JPEG)")));
+        return Err(VisionError::Decode(format!(
+            "unsupported format {format:?} (PNG or JPEG)"
+        )));
+    }
+    // JPEG decoders fill a truncated scan with grey instead of failing; a complete file ends
+    // with the end-of-image marker (allowing a little trailing padding).
+    if format == image::ImageFormat::Jpeg {
+        let tail = &bytes[bytes.len().saturating_sub(1024)..];
+        if !tail.windows(2).any(|w| w == [0xFF, 0xD9]) {
+            return Err(VisionError::Decode(
+                "truncated JPEG (no end-of-image marker)".into(),
+            ));
+        }
     }
     let mut reader = image::ImageReader::with_format(std::io::Cursor::new(bytes), format);
     let mut limits = image::Limits::default();
@@ -96,7 +108,9 @@ pub fn decode(bytes: &[u8]) -> Result<image::RgbImage, VisionError> {
     limits.max_image_height = Some(16_384);
     limits.max_alloc = Some(1 << 30);
     reader.limits(limits);
-    let img = reader.decode().map_err(|e| VisionError::Decode(e.to_string()))?;
+    let img = reader
+        .decode()
+        .map_err(|e| VisionError::Decode(e.to_string()))?;
     Ok(img.to_rgb8())
 }
 
@@ -130,5 +144,9 @@ pub fn measure(
     let detection = detector.detect(frame)?;
     let (alpha_image, range_m) =
         bearing_and_range(&camera, &config.target, model, &detection.features)?;
-    Ok(FrameMeasurement { detection, alpha_image, range_m })
+    Ok(FrameMeasurement {
+        detection,
+        alpha_image,
+        range_m,
+    })
 }

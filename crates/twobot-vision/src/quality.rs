@@ -34,7 +34,11 @@ pub fn quantile(sorted: &[f64], q: f64) -> f64 {
 impl QualityReport {
     /// Found fraction among frames with a target (1 when there are none).
     pub fn found_fraction(&self) -> f64 {
-        if self.with_target == 0 { 1.0 } else { self.found as f64 / self.with_target as f64 }
+        if self.with_target == 0 {
+            1.0
+        } else {
+            self.found as f64 / self.with_target as f64
+        }
     }
 }
 
@@ -47,7 +51,10 @@ pub fn evaluate(
     n: usize,
     seed: u64,
 ) -> Result<QualityReport, VisionError> {
-    let mut rep = QualityReport { frames: n, ..QualityReport::default() };
+    let mut rep = QualityReport {
+        frames: n,
+        ..QualityReport::default()
+    };
     for i in 0..n {
         let scene = random_scene(difficulty, i, seed);
         let (frame, truth) = render(&scene)?;
@@ -69,17 +76,28 @@ pub fn evaluate(
                     let off = (d.center_u - f.center_u).hypot(d.center_v - f.center_v);
                     if off <= (0.5 * f.radius_u).max(3.0) {
                         rep.found += 1;
-                        rep.bearing_err_deg.push((m.alpha_image - truth.bearing).to_degrees().abs());
-                        rep.range_rel_err.push((m.range_m - truth.range_m).abs() / truth.range_m);
+                        rep.bearing_err_deg
+                            .push((m.alpha_image - truth.bearing).to_degrees().abs());
+                        rep.range_rel_err
+                            .push((m.range_m - truth.range_m).abs() / truth.range_m);
                     } else {
                         rep.wrong += 1;
-                        rep.failures.push((i, format!(
-                            "wrong object at ({:.1}, {:.1}), target at ({:.1}, {:.1})",
-                            d.center_u, d.center_v, f.center_u, f.center_v
-                        )));
+                        rep.failures.push((
+                            i,
+                            format!(
+                                "wrong object at ({:.1}, {:.1}), target at ({:.1}, {:.1})",
+                                d.center_u, d.center_v, f.center_u, f.center_v
+                            ),
+                        ));
                     }
                 } else if let Err(e) = r {
-                    rep.failures.push((i, format!("missed target at ({:.1}, {:.1}) r {:.1}: {e}", f.center_u, f.center_v, f.radius_u)));
+                    rep.failures.push((
+                        i,
+                        format!(
+                            "missed target at ({:.1}, {:.1}) r {:.1}: {e}",
+                            f.center_u, f.center_v, f.radius_u
+                        ),
+                    ));
                 }
             }
         }

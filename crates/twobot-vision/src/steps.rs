@@ -27,12 +27,16 @@ pub fn frame_stem(step: u32, robot: Robot) -> String {
 /// any case). Two files for the same frame are an error.
 pub fn find_frame(dir: &Path, step: u32, robot: Robot) -> Result<Option<PathBuf>, VisionError> {
     let stem = frame_stem(step, robot);
-    let entries = std::fs::read_dir(dir)
-        .map_err(|e| VisionError::Config(format!("cannot read frame folder {}: {e}", dir.display())))?;
+    let entries = std::fs::read_dir(dir).map_err(|e| {
+        VisionError::Config(format!("cannot read frame folder {}: {e}", dir.display()))
+    })?;
     let mut found = Vec::new();
     for entry in entries.flatten() {
         let path = entry.path();
-        let (Some(s), Some(ext)) = (path.file_stem().and_then(|s| s.to_str()), path.extension().and_then(|e| e.to_str())) else {
+        let (Some(s), Some(ext)) = (
+            path.file_stem().and_then(|s| s.to_str()),
+            path.extension().and_then(|e| e.to_str()),
+        ) else {
             continue;
         };
         if s == stem && EXTENSIONS.contains(&ext.to_ascii_lowercase().as_str()) {
@@ -46,7 +50,11 @@ pub fn find_frame(dir: &Path, step: u32, robot: Robot) -> Result<Option<PathBuf>
         _ => Err(VisionError::Config(format!(
             "several frames for {stem} in {}: {}",
             dir.display(),
-            found.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+            found
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         ))),
     }
 }
@@ -60,8 +68,12 @@ pub fn step_measurement(
     turret_mover: f64,
 ) -> Result<StepMeasurement, VisionError> {
     let r = 0.5 * (stationary.range_m + mover.range_m);
-    StepMeasurement::new(r, turret_stationary + stationary.alpha_image, turret_mover + mover.alpha_image)
-        .map_err(|e| VisionError::Geometry(e.to_string()))
+    StepMeasurement::new(
+        r,
+        turret_stationary + stationary.alpha_image,
+        turret_mover + mover.alpha_image,
+    )
+    .map_err(|e| VisionError::Geometry(e.to_string()))
 }
 
 #[cfg(test)]
@@ -70,9 +82,21 @@ mod tests {
     use crate::{Detection, Features};
 
     fn fm(alpha_image: f64, range_m: f64) -> FrameMeasurement {
-        let features = Features { center_u: 0.0, center_v: 0.0, radius_u: 1.0, radius_v: 1.0, surface_v: 5.0 };
+        let features = Features {
+            center_u: 0.0,
+            center_v: 0.0,
+            radius_u: 1.0,
+            radius_v: 1.0,
+            surface_v: 5.0,
+        };
         FrameMeasurement {
-            detection: Detection { features, confidence: 1.0, inlier_fraction: 1.0, arc_coverage: 1.0, body_ratio: 0.1 },
+            detection: Detection {
+                features,
+                confidence: 1.0,
+                inlier_fraction: 1.0,
+                arc_coverage: 1.0,
+                body_ratio: 0.1,
+            },
             alpha_image,
             range_m,
         }

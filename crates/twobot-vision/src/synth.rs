@@ -187,7 +187,11 @@ pub fn ideal_features(
     let row = |el: f64| camera.cy + camera.fy * el.tan() / c;
     let (vt, vb) = (row(e - dv), row(e + dv));
     let rho = target.body_radius_m;
-    let depth = if camera_height_m >= 0.0 { range_m * c + rho } else { range_m * c - rho };
+    let depth = if camera_height_m >= 0.0 {
+        range_m * c + rho
+    } else {
+        range_m * c - rho
+    };
     Features {
         center_u: 0.5 * (ul + ur),
         center_v: 0.5 * (vt + vb),
@@ -199,13 +203,21 @@ pub fn ideal_features(
 
 fn srgb_encode(x: f32) -> f32 {
     let x = x.clamp(0.0, 1.0);
-    if x <= 0.003_130_8 { 12.92 * x } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 }
+    if x <= 0.003_130_8 {
+        12.92 * x
+    } else {
+        1.055 * x.powf(1.0 / 2.4) - 0.055
+    }
 }
 
 /// sRGB (8-bit) to linear light.
 pub fn srgb_decode(c: u8) -> f32 {
     let x = c as f32 / 255.0;
-    if x <= 0.040_45 { x / 12.92 } else { ((x + 0.055) / 1.055).powf(2.4) }
+    if x <= 0.040_45 {
+        x / 12.92
+    } else {
+        ((x + 0.055) / 1.055).powf(2.4)
+    }
 }
 
 fn hash(mut x: u64) -> u64 {
@@ -225,11 +237,19 @@ fn palette(h: u64) -> Linear {
     let sat = 0.5 * unit(hash(h ^ 1));
     let val = 0.35 + 0.6 * unit(hash(h ^ 2));
     let rgb = hsv_to_rgb(hue, sat, val);
-    [srgb_to_lin(rgb[0]), srgb_to_lin(rgb[1]), srgb_to_lin(rgb[2])]
+    [
+        srgb_to_lin(rgb[0]),
+        srgb_to_lin(rgb[1]),
+        srgb_to_lin(rgb[2]),
+    ]
 }
 
 fn srgb_to_lin(x: f32) -> f32 {
-    if x <= 0.040_45 { x / 12.92 } else { ((x + 0.055) / 1.055).powf(2.4) }
+    if x <= 0.040_45 {
+        x / 12.92
+    } else {
+        ((x + 0.055) / 1.055).powf(2.4)
+    }
 }
 
 /// HSV (hue in degrees) to sRGB components in [0, 1].
@@ -274,7 +294,8 @@ impl Background {
                             ^ salt;
                         palette(hash(k))
                     };
-                    let (c00, c10, c01, c11) = (corner(0, 0), corner(1, 0), corner(0, 1), corner(1, 1));
+                    let (c00, c10, c01, c11) =
+                        (corner(0, 0), corner(1, 0), corner(0, 1), corner(1, 1));
                     [0, 1, 2].map(|i| {
                         let top = c00[i] + (c10[i] - c00[i]) * sx;
                         let bot = c01[i] + (c11[i] - c01[i]) * sx;
@@ -284,8 +305,12 @@ impl Background {
                 let coarse = noise(*scale_px * 5.0, 0xA5);
                 let fine = noise(*scale_px, 0x5A);
                 // Sharp-edged patches: cells of the fine grid, one in five.
-                let (cx, cy) = ((u / (scale_px * 1.7)).floor() as i64, (v / (scale_px * 1.3)).floor() as i64);
-                let cell = hash((cx as u64).wrapping_mul(0x2545_F491_4F6C_DD1D) ^ (cy as u64) ^ seed);
+                let (cx, cy) = (
+                    (u / (scale_px * 1.7)).floor() as i64,
+                    (v / (scale_px * 1.3)).floor() as i64,
+                );
+                let cell =
+                    hash((cx as u64).wrapping_mul(0x2545_F491_4F6C_DD1D) ^ (cy as u64) ^ seed);
                 if cell % 5 == 0 {
                     palette(hash(cell))
                 } else {
@@ -307,13 +332,23 @@ impl Distractor {
 
     fn contains(&self, u: f64, v: f64) -> bool {
         match self {
-            Distractor::Rect { center, half, angle, .. } => {
+            Distractor::Rect {
+                center,
+                half,
+                angle,
+                ..
+            } => {
                 let (s, c) = angle.sin_cos();
                 let (du, dv) = (u - center.0, v - center.1);
                 let (a, b) = (c * du + s * dv, -s * du + c * dv);
                 a.abs() <= half.0 && b.abs() <= half.1
             }
-            Distractor::Ellipse { center, semi, angle, .. } => {
+            Distractor::Ellipse {
+                center,
+                semi,
+                angle,
+                ..
+            } => {
                 let (s, c) = angle.sin_cos();
                 let (du, dv) = (u - center.0, v - center.1);
                 let (a, b) = (c * du + s * dv, -s * du + c * dv);
@@ -337,7 +372,12 @@ struct Buffer {
 }
 
 impl Buffer {
-    fn blend_coverage(&mut self, bbox: (f64, f64, f64, f64), ss: usize, f: impl Fn(f64, f64) -> Option<Linear>) {
+    fn blend_coverage(
+        &mut self,
+        bbox: (f64, f64, f64, f64),
+        ss: usize,
+        f: impl Fn(f64, f64) -> Option<Linear>,
+    ) {
         let (u0, v0, u1, v1) = bbox;
         let clampi = |x: f64, n: usize| (x.max(0.0) as usize).min(n);
         let (iu0, iu1) = (clampi(u0.floor(), self.w), clampi(u1.ceil() + 1.0, self.w));
@@ -432,7 +472,14 @@ impl TargetModel {
         }
     }
 
-    fn cylinder(&self, d: [f64; 3], radius: f64, y0: f64, y1: f64, cap_y: Option<f64>) -> Option<(f64, [f64; 3])> {
+    fn cylinder(
+        &self,
+        d: [f64; 3],
+        radius: f64,
+        y0: f64,
+        y1: f64,
+        cap_y: Option<f64>,
+    ) -> Option<(f64, [f64; 3])> {
         let (ax, az) = self.axis;
         let a = d[0] * d[0] + d[2] * d[2];
         let b = -2.0 * (d[0] * ax + d[2] * az);
@@ -452,7 +499,8 @@ impl TargetModel {
         {
             let t = cy / d[1];
             let (px, pz) = (t * d[0] - ax, t * d[2] - az);
-            if t > 0.0 && px * px + pz * pz <= radius * radius && best.is_none_or(|(tb, _)| t < tb) {
+            if t > 0.0 && px * px + pz * pz <= radius * radius && best.is_none_or(|(tb, _)| t < tb)
+            {
                 best = Some((t, [0.0, -1.0, 0.0]));
             }
         }
@@ -481,9 +529,15 @@ impl TargetModel {
                 best = Some((t, n, color));
             }
         };
-        consider(self.cylinder(d, self.stick_r, self.ball_c[1], self.surface_y, None), STICK);
+        consider(
+            self.cylinder(d, self.stick_r, self.ball_c[1], self.surface_y, None),
+            STICK,
+        );
         let cap = (self.surface_y > 0.0).then_some(self.surface_y);
-        consider(self.cylinder(d, self.body_r, self.surface_y, self.body_bottom_y, cap), BODY);
+        consider(
+            self.cylinder(d, self.body_r, self.surface_y, self.body_bottom_y, cap),
+            BODY,
+        );
         best.map(|(_, n, col)| {
             // Light from above, left and behind the camera; soft ambient.
             let l: [f64; 3] = [-0.35, -0.8, -0.48];
@@ -496,7 +550,12 @@ impl TargetModel {
 
     fn bbox(&self, cam: &Camera) -> (f64, f64, f64, f64) {
         let e = self.body_r.max(self.ball_r);
-        let mut b = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+        let mut b = (
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        );
         for x in [self.axis.0 - e, self.axis.0 + e] {
             for y in [self.ball_c[1] - self.ball_r, self.body_bottom_y] {
                 for z in [self.axis.1 - e, self.axis.1 + e] {
@@ -520,7 +579,9 @@ fn segment_fraction(t: f64) -> f64 {
 pub fn render(scene: &Scene) -> Result<(RgbImage, GroundTruth), VisionError> {
     let cam = &scene.camera;
     scene.target.validate()?;
-    if scene.present && !(scene.range_m.is_finite() && scene.range_m > 0.2 && scene.bearing.abs() < 1.4) {
+    if scene.present
+        && !(scene.range_m.is_finite() && scene.range_m > 0.2 && scene.bearing.abs() < 1.4)
+    {
         return Err(VisionError::Config(format!(
             "scene needs range > 0.2 m and |bearing| < 80°, got {} m, {}°",
             scene.range_m,
@@ -528,20 +589,36 @@ pub fn render(scene: &Scene) -> Result<(RgbImage, GroundTruth), VisionError> {
         )));
     }
     let (w, h) = (cam.width as usize, cam.height as usize);
-    let mut buf = Buffer { w, h, px: Vec::with_capacity(w * h) };
+    let mut buf = Buffer {
+        w,
+        h,
+        px: Vec::with_capacity(w * h),
+    };
     for v in 0..h {
         for u in 0..w {
-            buf.px.push(scene.background.at(u as f64, v as f64, h as f64));
+            buf.px
+                .push(scene.background.at(u as f64, v as f64, h as f64));
         }
     }
     for d in &scene.distractors {
         let col = d.color();
         buf.blend_coverage(d.bbox(), 4, |u, v| d.contains(u, v).then_some(col));
     }
-    let mut truth = GroundTruth { present: false, range_m: scene.range_m, bearing: scene.bearing, features: None };
+    let mut truth = GroundTruth {
+        present: false,
+        range_m: scene.range_m,
+        bearing: scene.bearing,
+        features: None,
+    };
     if scene.present {
         let model = TargetModel::new(scene);
-        let feats = ideal_features(cam, &scene.target, scene.range_m, scene.bearing, scene.camera_height_m);
+        let feats = ideal_features(
+            cam,
+            &scene.target,
+            scene.range_m,
+            scene.bearing,
+            scene.camera_height_m,
+        );
         let ss = if feats.radius_v > 30.0 { 2 } else { 4 };
         buf.blend_coverage(model.bbox(cam), ss, |u, v| {
             model.hit([(u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0])
@@ -552,10 +629,19 @@ pub fn render(scene: &Scene) -> Result<(RgbImage, GroundTruth), VisionError> {
             let (mut lo, mut hi) = (-1.0, 1.0);
             for _ in 0..60 {
                 let mid = 0.5 * (lo + hi);
-                if segment_fraction(mid) > o.fraction { lo = mid } else { hi = mid }
+                if segment_fraction(mid) > o.fraction {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
             }
             let t = 0.5 * (lo + hi);
-            let (cu, cv, ru, rv) = (feats.center_u, feats.center_v, feats.radius_u, feats.radius_v);
+            let (cu, cv, ru, rv) = (
+                feats.center_u,
+                feats.center_v,
+                feats.radius_u,
+                feats.radius_v,
+            );
             let reach = 1.6 * ru.max(rv);
             let bbox = (cu - reach, cv - reach, cu + reach, cv + reach);
             buf.blend_coverage(bbox, 4, |u, v| {
@@ -592,14 +678,30 @@ pub fn render(scene: &Scene) -> Result<(RgbImage, GroundTruth), VisionError> {
         }
     }
     if let Some(q) = scene.jpeg_quality {
-        let mut bytes = Vec::new();
-        let enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, q.clamp(1, 100));
-        img.write_with_encoder(enc).map_err(|e| VisionError::Config(format!("jpeg: {e}")))?;
+        let bytes = encode_jpeg(&img, q)?;
         img = image::load_from_memory(&bytes)
             .map_err(|e| VisionError::Config(format!("jpeg: {e}")))?
             .to_rgb8();
     }
     Ok((img, truth))
+}
+
+/// Encodes a frame as JPEG at `quality` (1-100).
+pub fn encode_jpeg(img: &RgbImage, quality: u8) -> Result<Vec<u8>, VisionError> {
+    let mut bytes = Vec::new();
+    let enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, quality.clamp(1, 100));
+    img.write_with_encoder(enc)
+        .map_err(|e| VisionError::Config(format!("jpeg: {e}")))?;
+    Ok(bytes)
+}
+
+/// Encodes a frame as PNG.
+pub fn encode_png(img: &RgbImage) -> Result<Vec<u8>, VisionError> {
+    let mut bytes = Vec::new();
+    let enc = image::codecs::png::PngEncoder::new(&mut bytes);
+    img.write_with_encoder(enc)
+        .map_err(|e| VisionError::Config(format!("png: {e}")))?;
+    Ok(bytes)
 }
 
 /// Difficulty classes of the quality bars (issue #4 / `docs/performance.md`).
@@ -618,14 +720,20 @@ pub enum Difficulty {
 }
 
 fn green(rng: &mut Xoshiro256PlusPlus) -> Linear {
-    let rgb = hsv_to_rgb(rng.random_range(85.0..130.0), rng.random_range(0.35..0.7), rng.random_range(0.45..0.85));
+    let rgb = hsv_to_rgb(
+        rng.random_range(85.0..130.0),
+        rng.random_range(0.35..0.7),
+        rng.random_range(0.45..0.85),
+    );
     rgb.map(srgb_to_lin)
 }
 
 /// A seeded random scene of a difficulty class; index `i` picks the hard frames' hardship.
 pub fn random_scene(difficulty: Difficulty, i: usize, seed: u64) -> Scene {
     let class = difficulty as u64 + 1;
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(hash(seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ hash(class)));
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(hash(
+        seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ hash(class),
+    ));
     let mut s = Scene::clean(2.0, 0.0);
     s.seed = rng.random();
     let cam = s.camera;
@@ -635,9 +743,19 @@ pub fn random_scene(difficulty: Difficulty, i: usize, seed: u64) -> Scene {
         (half_fov - e).max(0.0)
     };
     let textured = |rng: &mut Xoshiro256PlusPlus| match rng.random_range(0..4u32) {
-        0 => Background::Gradient { top: palette(rng.random()), bottom: palette(rng.random()) },
-        1 => Background::Checker { size_px: rng.random_range(20.0..120.0), a: palette(rng.random()), b: palette(rng.random()) },
-        _ => Background::Texture { seed: rng.random(), scale_px: rng.random_range(15.0..60.0) },
+        0 => Background::Gradient {
+            top: palette(rng.random()),
+            bottom: palette(rng.random()),
+        },
+        1 => Background::Checker {
+            size_px: rng.random_range(20.0..120.0),
+            a: palette(rng.random()),
+            b: palette(rng.random()),
+        },
+        _ => Background::Texture {
+            seed: rng.random(),
+            scale_px: rng.random_range(15.0..60.0),
+        },
     };
     match difficulty {
         Difficulty::Easy => {
@@ -665,23 +783,44 @@ pub fn random_scene(difficulty: Difficulty, i: usize, seed: u64) -> Scene {
     let distractors = |rng: &mut Xoshiro256PlusPlus, n: usize, avoid: Option<&Features>| {
         let mut out = Vec::new();
         while out.len() < n {
-            let center = (rng.random_range(60.0..cam.width as f64 - 60.0), rng.random_range(60.0..cam.height as f64 - 60.0));
+            let center = (
+                rng.random_range(60.0..cam.width as f64 - 60.0),
+                rng.random_range(60.0..cam.height as f64 - 60.0),
+            );
             let size = rng.random_range(10.0..70.0);
             if let Some(f) = avoid {
                 // Keep clear of the target (ball, stick and body).
                 let du = (center.0 - f.center_u).abs();
                 let top = f.center_v - f.radius_v - size;
                 let bottom = f.surface_v + 1.2 * (f.surface_v - f.center_v) + size;
-                if du < 2.0 * f.radius_u + size && center.1 > top - 1.5 * f.radius_v && center.1 < bottom {
+                if du < 2.0 * f.radius_u + size
+                    && center.1 > top - 1.5 * f.radius_v
+                    && center.1 < bottom
+                {
                     continue;
                 }
             }
             let angle = rng.random_range(0.0..std::f64::consts::PI);
             let color = green(rng);
             out.push(match rng.random_range(0..3u32) {
-                0 => Distractor::Rect { center, half: (size, size * rng.random_range(0.2..1.0)), angle, color },
-                1 => Distractor::Ellipse { center, semi: (size, size), angle, color },
-                _ => Distractor::Ellipse { center, semi: (size, size * rng.random_range(0.15..0.6)), angle, color },
+                0 => Distractor::Rect {
+                    center,
+                    half: (size, size * rng.random_range(0.2..1.0)),
+                    angle,
+                    color,
+                },
+                1 => Distractor::Ellipse {
+                    center,
+                    semi: (size, size),
+                    angle,
+                    color,
+                },
+                _ => Distractor::Ellipse {
+                    center,
+                    semi: (size, size * rng.random_range(0.15..0.6)),
+                    angle,
+                    color,
+                },
             });
         }
         out
@@ -703,7 +842,11 @@ pub fn random_scene(difficulty: Difficulty, i: usize, seed: u64) -> Scene {
                 // Ball centre within its radius of the left or right border.
                 let r_px = feats.radius_u;
                 let u = rng.random_range(0.0..r_px * 0.8);
-                let u = if rng.random() { u } else { cam.width as f64 - 1.0 - u };
+                let u = if rng.random() {
+                    u
+                } else {
+                    cam.width as f64 - 1.0 - u
+                };
                 s.bearing = cam.bearing_of_column(u);
             }
             3 => {

@@ -1,0 +1,150 @@
+//! The OpenCV backend (cargo feature `opencv`): `cvtColor` to HSV, `inRange` with the same
+//! Appendix C thresholds, `findContours` (external, full chain), `fitEllipse` per contour with
+//! two trimming passes (contour points off the ellipse, e.g. along an occluder, are dropped and
+//! the ellipse refitted). The body's top surface, the chroma check and the confidence are the
+//! stages shared with the pure-Rust backend, so both backends differ only in how the ball is
+//! found and fitted.
+
+use image::RgbImage;
+use opencv::core::{self, Mat, Point, Scalar, Vec3b, Vector};
+use opencv::imgproc;
+
+use crate::detect::{BallFit, View, srgb_lut, verify};
+use crate::{Camera, Detection, Detector, VisionConfig, VisionError};
+
+/// The OpenCV backend.
+#[derive(Debug, Clone)]
+pub struct OpenCvDetector {
+    config: VisionConfig,
+    camera: Camera,
+    lut: [f32; 256],
+}
+
+impl OpenCvDetector {
+    /// A detector for a configuration.
+    pub fn new(config: &VisionConfig) -> Result<Self, VisionError> {
+        config.validate()?;
+        Ok(Self {
+            config: *config,
+            camera: config.camera.camera()?,
+            lut: srgb_lut(),
+        })
+    }
+
+    fn fits(&self, frame: &RgbImage) -> opencv::Result<Vec<BallFit>> {
+        let (w, h) = (frame.width() as i32, frame.height() as i32);
+        let rgb = Mat::new_rows_cols_with_bytes::<Vec3b>(h, w, frame.as_raw())?;
+        let mut hsv = Mat::default();
+        imgproc::cvt_color_def(&rgb, &mut hsv, imgproc::COLOR_RGB2HSV)?;
+        // 8-bit OpenCV HSV: H = hue/2 in [0, 180), S and V in [0, 255].
+        let c = &self.config.color;
+        let lower = Scalar::new(
+            (c.hue_deg[0] / 2.0).ceil(),
+            (c.saturation[0] * 255.0).ceil(),
+            (c.value_min * 255.0).ceil(),
+            0.0,
+        );
+        let upper = Scalar::new(
+            (c.hue_deg[1] / 2.0).floor(),
+            (c.saturation[1] * 255.0).floor(),
+            255.0,
+            0.0,
+        );
+        let mut mask = Mat::default();
+        core::in_range(&hsv, &lower, &upper, &mut mask)?;
+        let mut contours: Vector<Vector<Point>> = Vector::new();
+        imgproc::find_contours(
+            &mask,
+            &mut contours,
+            imgproc::RETR_EXTERNAL,
+            imgproc::CHAIN_APPROX_NONE,
+            Point::new(0, 0),
+        )?;
+        let d = &self.config.detector;
+        let mut scored: Vec<(f64, Vector<Point>)> = Vec::new();
+        for contour in contours.iter() {
+            if contour.len() < 8 {
+                continue;
+            }
+            let area = imgproc::contour_area_def(&contour)?;
+            let r = (area / std::f64::consts::PI).sqrt();
+            if r < 0.7 * d.min_radius_px || r > 1.3 * d.max_radius_px {
+                continue;
+            }
+            scored.push((area, contour));
+        }
+        scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+        scored.truncate(32);
+        let mut fits = Vec::new();
+        for (area, contour) in scored {
+            // Points on the frame border are not the ball's outline.
+            let mut pts: Vector<Point> = contour
+                .iter()
+                .filter(|p| p.x > 0 && p.y > 0 && p.x < w - 1 && p.y < h - 1)
+                .collect();
+            let total = pts.len();
+            let mut model = None;
+            for _ in 0..3 {
+                if pts.len() < 6 {
+                    break;
+                }
+                let e = imgproc::fit_ellipse(&pts)?;
+                let (a, b) = (e.size.width as f64 / 2.0, e.size.height as f64 / 2.0);
+                let th = (e.angle as f64).to_radians();
+                // Contour points are the outermost mask pixel centres: the edge is half a pixel out.
+                let ru = (a * th.cos()).hypot(b * th.sin()) + 0.5;
+                let rv = (a * th.sin()).hypot(b * th.cos()) + 0.5;
+                let m = (e.center.x as f64, e.center.y as f64, ru, rv);
+                let tol = (0.05 * ru.max(rv)).clamp(1.0, 3.0);
+                let kept: Vector<Point> = pts
+                    .iter()
+                    .filter(|p| {
+                        let (du, dv) = (p.x as f64 - m.0, p.y as f64 - m.1);
+                        let q = ((du / (m.2 - 0.5)).powi(2) + (dv / (m.3 - 0.5)).powi(2)).sqrt();
+                        (du.hypot(dv) * (1.0 - 1.0 / q.max(1e-9))).abs() < tol
+                    })
+                    .collect();
+                model = Some((m, kept.len()));
+                pts = kept;
+            }
+            let Some(((uc, vc, ru, rv), inliers)) = model else {
+                continue;
+            };
+            if !(ru.is_finite() && rv.is_finite() && ru > 0.5 && rv > 0.5) {
+                continue;
+            }
+            // Arc covered: perimeter points kept against the ellipse's perimeter.
+            let perimeter = std::f64::consts::PI
+                * (3.0 * (ru + rv) - ((3.0 * ru + rv) * (ru + 3.0 * rv)).sqrt());
+            let coverage = (inliers as f64 / perimeter).min(1.0);
+            let filled = (area / (std::f64::consts::PI * ru * rv)).min(1.0);
+            fits.push(BallFit {
+                uc,
+                vc,
+                ru,
+                rv,
+                inlier_fraction: if total == 0 {
+                    0.0
+                } else {
+                    inliers as f64 / total as f64
+                },
+                coverage: coverage.min(filled.max(coverage)),
+            });
+        }
+        Ok(fits)
+    }
+}
+
+impl Detector for OpenCvDetector {
+    fn name(&self) -> &'static str {
+        "opencv"
+    }
+
+    fn detect(&self, frame: &RgbImage) -> Result<Detection, VisionError> {
+        let fits = self
+            .fits(frame)
+            .map_err(|e| VisionError::Backend(e.to_string()))?;
+        let view = View::new(frame, &self.lut);
+        verify(&view, &self.config, &self.camera, fits)
+    }
+}
