@@ -105,6 +105,33 @@ fn ci() -> Result<()> {
         &[],
     )?;
     cargo(&["test", "--workspace"], &[])?;
+    // The OpenCV backend: mandatory under CI=true (.ci/run installs libopencv-dev, clang and
+    // libclang-dev); elsewhere run when pkg-config finds OpenCV, skipped with a note otherwise.
+    let have_opencv = Command::new("pkg-config")
+        .args(["--exists", "opencv4"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if on_ci || have_opencv {
+        let feat = [
+            "-p",
+            "twobot-vision",
+            "-p",
+            "twobot-cli",
+            "--features",
+            "twobot-vision/opencv,twobot-cli/opencv",
+        ];
+        let mut clippy = vec!["clippy", "--all-targets"];
+        clippy.extend(feat);
+        clippy.extend(["--", "-D", "warnings"]);
+        cargo(&clippy, &[])?;
+        let mut test = vec!["test"];
+        test.extend(feat);
+        cargo(&test, &[])?;
+    } else {
+        eprintln!(
+            "note: OpenCV not found (pkg-config opencv4): the opencv backend's checks are skipped; CI=true makes them mandatory"
+        );
+    }
     cargo(
         &["doc", "--workspace", "--no-deps"],
         &[("RUSTDOCFLAGS", "-D warnings")],

@@ -90,10 +90,12 @@ impl<'a> View<'a> {
         g - 0.5 * (r + b)
     }
 
+    /// Brightness as the largest linear channel (HSV value in linear light): a dark body
+    /// against a saturated dark-blue wall differs little in luminance but much in this.
     #[inline]
     fn luminance(&self, u: usize, v: usize) -> f32 {
         let [r, g, b] = self.rgb(u, v);
-        0.2126 * r + 0.7152 * g + 0.0722 * b
+        r.max(g).max(b)
     }
 
     /// Bilinear greenness, `None` outside the frame.
@@ -132,6 +134,7 @@ pub(crate) struct BallFit {
 }
 
 /// Solves a small dense system by Gaussian elimination with partial pivoting.
+#[allow(clippy::needless_range_loop)]
 fn solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
     for col in 0..N {
         let piv = (col..N).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
@@ -167,7 +170,7 @@ fn fit_ellipse(pts: &[(f64, f64)], aspect: Option<f64>) -> Option<(f64, f64, f64
         .iter()
         .fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
     let scale = pts.iter().map(|p| (p.0 - mu).hypot(p.1 - mv)).sum::<f64>() / n;
-    if !(scale > 1e-6) {
+    if scale.is_nan() || scale <= 1e-6 {
         return None;
     }
     if let Some(k) = aspect {
@@ -188,7 +191,7 @@ fn fit_ellipse(pts: &[(f64, f64)], aspect: Option<f64>) -> Option<(f64, f64, f64
         let [c, d, e] = solve(ata, atb)?;
         let (xc, yc) = (-c / 2.0, -d / 2.0);
         let r2 = xc * xc + yc * yc - e;
-        if !(r2 > 0.0) {
+        if r2.is_nan() || r2 <= 0.0 {
             return None;
         }
         let r = r2.sqrt();
@@ -218,7 +221,7 @@ fn fit_ellipse(pts: &[(f64, f64)], aspect: Option<f64>) -> Option<(f64, f64, f64
     }
     let (xc, yc) = (-c / (2.0 * a), -d / (2.0 * b));
     let g = 1.0 + a * xc * xc + b * yc * yc;
-    if !(g > 0.0) {
+    if g.is_nan() || g <= 0.0 {
         return None;
     }
     Some((
@@ -373,7 +376,7 @@ pub(crate) fn refine_ball(
                 continue;
             };
             let ratio = m.2 / m.3;
-            if !(ratio > 0.6 && ratio < 1.8) || !(m.2 > 1.0) {
+            if !(0.6..1.8).contains(&ratio) || m.2.is_nan() || m.2 <= 1.0 {
                 continue;
             }
             let t = tol(m);
@@ -565,6 +568,7 @@ pub(crate) struct Scores {
 }
 
 impl Scores {
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn new(
         inlier_fraction: f64,
         coverage: f64,
@@ -643,29 +647,39 @@ fn blobs(
         x
     }
     let mut prev_row: (usize, usize) = (0, 0);
+    // The mask of each step × step block's mean colour: averaging halves sensor noise, which
+    // otherwise gives dark grey pixels random hues and saturations above Appendix C's 25/256.
+    let mut row_mask = vec![false; dw];
+    let n = (step * step) as u32;
     for dy in 0..dh {
-        let v = dy * step;
+        let v0 = dy * step;
+        for (du, m) in row_mask.iter_mut().enumerate() {
+            let u0 = du * step;
+            let (mut r, mut g, mut b, mut k) = (0u32, 0u32, 0u32, 0u32);
+            for v in v0..(v0 + step).min(h) {
+                let row = &raw[3 * (v * w + u0)..3 * (v * w + (u0 + step).min(w))];
+                for px in row.chunks_exact(3) {
+                    r += px[0] as u32;
+                    g += px[1] as u32;
+                    b += px[2] as u32;
+                    k += 1;
+                }
+            }
+            let k = if k == n { n } else { k.max(1) };
+            let (r, g, b) = ((r / k) as u8, (g / k) as u8, (b / k) as u8);
+            *m = g > r && g > b && mask.contains(r, g, b);
+        }
         let row_start = runs.len();
         let mut du = 0;
         while du < dw {
-            let i = 3 * (v * w + du * step);
-            if raw[i + 1] > raw[i]
-                && raw[i + 1] > raw[i + 2]
-                && mask.contains(raw[i], raw[i + 1], raw[i + 2])
-            {
+            if row_mask[du] {
                 let s = du;
-                while du < dw && {
-                    let i = 3 * (v * w + du * step);
-                    raw[i + 1] > raw[i]
-                        && raw[i + 1] > raw[i + 2]
-                        && mask.contains(raw[i], raw[i + 1], raw[i + 2])
-                } {
+                while du < dw && row_mask[du] {
                     du += 1;
                 }
                 let label = parent.len();
                 parent.push(label);
-                for j in prev_row.0..prev_row.1 {
-                    let (_, ps, pe, pl) = runs[j];
+                for &(_, ps, pe, pl) in &runs[prev_row.0..prev_row.1] {
                     if ps < du && s < pe {
                         let (a, b) = (find(&mut parent, pl), find(&mut parent, label));
                         if a != b {
@@ -740,7 +754,7 @@ fn blobs(
         })
         .collect();
     out.sort_by(|a, b| b.0.total_cmp(&a.0));
-    out.truncate(32);
+    out.truncate(40);
     out.into_iter().map(|(_, c)| c).collect()
 }
 
@@ -782,8 +796,8 @@ pub(crate) fn verify(
         let conf = scores.confidence();
         if conf < config.detector.min_confidence {
             reasons.push(format!(
-                "blob at ({:.0}, {:.0}) has confidence {conf:.2}",
-                fit.uc, fit.vc
+                "blob at ({:.0}, {:.0}) has confidence {conf:.2} (shape {:.2}, arc {:.2}, aspect {:.2}, body {:.2}, contrast {:.2}, chroma {:.2})",
+                fit.uc, fit.vc, scores.shape, scores.arc, scores.aspect, scores.body, scores.contrast, scores.chroma
             ));
             continue;
         }
@@ -808,7 +822,7 @@ pub(crate) fn verify(
         VisionError::NotFound(if reasons.is_empty() {
             "no green blob".into()
         } else {
-            reasons.into_iter().take(3).collect::<Vec<_>>().join("; ")
+            reasons.into_iter().take(12).collect::<Vec<_>>().join("; ")
         })
     })
 }

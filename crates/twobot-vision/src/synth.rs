@@ -657,8 +657,8 @@ pub fn render(scene: &Scene) -> Result<(RgbImage, GroundTruth), VisionError> {
     }
     let gain = scene.gain;
     for p in &mut buf.px {
-        for c in 0..3 {
-            p[c] *= gain * scene.cast[c];
+        for (x, cast) in p.iter_mut().zip(scene.cast) {
+            *x *= gain * cast;
         }
     }
     if scene.blur_px > 0.05 {

@@ -6,6 +6,8 @@
 //! the ball and the body's rim, computed from the scene, not from any detector), and the
 //! experiment's step truth from the poses via `twobot_geom::StepMeasurement::from_poses`.
 
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+
 use std::path::PathBuf;
 
 use proptest::prelude::*;
@@ -250,19 +252,6 @@ fn backends_agree_on_clean_frames() {
         assert!((c.center_u - t.center_u).hypot(c.center_v - t.center_v) < 1.0);
     }
     eprintln!("worst backend centre difference {worst:.3} px");
-}
-
-/// Under `CI=true` the OpenCV backend must have been built (`.ci/run` installs OpenCV).
-#[test]
-fn opencv_backend_present_on_ci() {
-    if std::env::var("CI").is_ok_and(|v| v == "true")
-        && std::env::var("TWOBOT_VISION_DEFAULT_ONLY").is_err()
-    {
-        assert!(
-            cfg!(feature = "opencv"),
-            "CI=true: run with --features opencv"
-        );
-    }
 }
 
 // Bad input.
