@@ -12,12 +12,11 @@ use twobot_vision::{Detector, RangeModel, RustDetector, VisionConfig, decode, me
 
 fn bench(c: &mut Criterion) {
     let config = VisionConfig::default();
-    let mut detectors: Vec<Box<dyn Detector>> =
-        vec![Box::new(RustDetector::new(&config).expect("config"))];
-    #[cfg(feature = "opencv")]
-    detectors.push(Box::new(
-        twobot_vision::OpenCvDetector::new(&config).expect("config"),
-    ));
+    let detectors: Vec<Box<dyn Detector>> = vec![
+        Box::new(RustDetector::new(&config).expect("config")) as Box<dyn Detector>,
+        #[cfg(feature = "opencv")]
+        Box::new(twobot_vision::OpenCvDetector::new(&config).expect("config")),
+    ];
     let mut g = c.benchmark_group("vision");
     g.sample_size(20);
     for (name, d, i) in [

@@ -26,12 +26,11 @@ fn fixtures() -> PathBuf {
 }
 
 fn detectors(config: &VisionConfig) -> Vec<Box<dyn Detector>> {
-    let mut v: Vec<Box<dyn Detector>> = vec![Box::new(RustDetector::new(config).unwrap())];
-    #[cfg(feature = "opencv")]
-    v.push(Box::new(
-        twobot_vision::OpenCvDetector::new(config).unwrap(),
-    ));
-    v
+    vec![
+        Box::new(RustDetector::new(config).unwrap()) as Box<dyn Detector>,
+        #[cfg(feature = "opencv")]
+        Box::new(twobot_vision::OpenCvDetector::new(config).unwrap()),
+    ]
 }
 
 fn report(d: Difficulty) -> QualityReport {
