@@ -5,6 +5,7 @@
 //! * `twobot simulate POSES.csv --sigma-d … --sigma-alpha-deg …` — Monte Carlo accuracy.
 //! * `twobot follow …` — closed-loop polar path following (twobot-follow).
 //! * `twobot plan SCENARIO.toml` — minimum-time step planning (twobot-plan).
+//! * `twobot explore [--config TUNNEL.toml] [--seed S] [--out DIR]` — multi-step tunnel run.
 //! * `twobot vision FRAME…` — ball, bearing and range from turret frames (twobot-vision).
 //! * `twobot vision-steps --frames DIR --turret TURRET.csv` — an experiment's frames to steps.
 //!
@@ -18,6 +19,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod common;
+mod explore_cmd;
 mod follow_cmd;
 mod io;
 mod localize;
@@ -49,6 +51,9 @@ enum Command {
     Follow(follow_cmd::Args),
     /// Minimum-time step planning with bounds, visibility ring and obstacles (sec. 7.1).
     Plan(plan_cmd::Args),
+    /// Multi-step tunnel exploration (sec. 7.1.4(2), Table 7.7): random obstacles, alternating
+    /// minimum-time steps to the most advanced point on the ring.
+    Explore(explore_cmd::Args),
     /// Find the target ball in turret frames: bearing (eq. 46-47) and range (eq. 48-49 or
     /// pinhole).
     Vision(vision_cmd::Args),
@@ -64,6 +69,7 @@ fn main() -> ExitCode {
         Command::Simulate(a) => simulate::run(&a),
         Command::Follow(a) => follow_cmd::run(&a),
         Command::Plan(a) => plan_cmd::run(&a),
+        Command::Explore(a) => explore_cmd::run(&a),
         Command::Vision(a) => vision_cmd::run(&a),
         Command::VisionSteps(a) => vision_cmd::run_steps(&a),
     };

@@ -48,6 +48,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
+pub mod explore;
 mod init;
 mod scenario;
 mod sqp;

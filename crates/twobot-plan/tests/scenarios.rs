@@ -122,3 +122,65 @@ fn a_walled_off_target_is_reported_infeasible() {
     let e = plan(&s, &PlanOptions::default()).expect_err("no path");
     assert!(matches!(e, PlanError::Infeasible(_)), "{e}");
 }
+
+/// Multi-step exploration (sec. 7.1.4(2)) on the Table 7.7 tunnel with two new obstacles per
+/// step, all kept, two steps: every completed step's path is re-integrated and clears every
+/// constraint by >= -1 mm, each step's problem holds every obstacle placed so far, targets are
+/// admissible ring points (Appendix E `finalPos`), movers alternate, and a seed gives the same
+/// run. (Reaching the tunnel's end with many obstacles is not asserted: the planner still fails
+/// some steps with thin ellipses — the run then stops and says which step and why.)
+#[test]
+fn explore_keeps_every_obstacle_and_verifies_every_step() {
+    use twobot_plan::explore::{TunnelConfig, explore, final_positions};
+    let cfg = TunnelConfig::from_toml("max_steps = 2\n[obstacles]\nper_step = 2\n").unwrap();
+    let o = PlanOptions {
+        intervals: 100,
+        ..PlanOptions::default()
+    };
+    let run = explore(&cfg, 5, &o, |_, _| {}).unwrap();
+    assert!(!run.steps.is_empty(), "{:?}", run.failure);
+    // Stopped early (two steps do not cross 30 m): the reason is given.
+    assert!(
+        !run.reached_end
+            && run
+                .failure
+                .as_deref()
+                .is_some_and(|f| f.contains("2 steps")),
+        "{:?}",
+        run.failure
+    );
+    for (k, st) in run.steps.iter().enumerate() {
+        assert_eq!(st.mover, if k % 2 == 0 { 2 } else { 1 });
+        assert_eq!(st.scenario.ellipses.len(), 2 * (k + 1));
+        assert_eq!(st.scenario.ellipses[..], run.obstacles[..2 * (k + 1)]);
+        assert!(
+            st.plan.min_clearance_m >= -1e-3,
+            "step {}: {}",
+            k + 1,
+            st.plan.min_clearance_m
+        );
+        let t = st.scenario.target;
+        assert!(final_positions(&cfg, st.scenario.stationary, &st.scenario.ellipses).contains(&t));
+        let r = (t[0] - st.scenario.stationary[0]).hypot(t[1] - st.scenario.stationary[1]);
+        assert!((r - cfg.visibility.r_max).abs() < 1e-9);
+        // The path ends at the target.
+        assert!(st.plan.final_position_error_m < 1e-3);
+    }
+    let again = explore(&cfg, 5, &o, |_, _| {}).unwrap();
+    assert_eq!(again.obstacles, run.obstacles);
+    assert_eq!(again.steps.len(), run.steps.len());
+}
+
+#[test]
+fn bad_tunnel_configs_are_rejected() {
+    use twobot_plan::explore::TunnelConfig;
+    for (text, needle) in [
+        ("[visibility]\neps = 3.0\n", "r_max"),
+        ("[robots]\nrobot1 = [50.0, 0.0, 0.0]\n", "apart"),
+        ("[tunnel]\nx = [0.0, 1.0]\n", "wider"),
+        ("[tunel]\n", "tunel"),
+    ] {
+        let e = TunnelConfig::from_toml(text).unwrap_err();
+        assert!(e.to_string().contains(needle), "{text}: {e}");
+    }
+}

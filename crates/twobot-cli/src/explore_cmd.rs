@@ -1,0 +1,317 @@
+//! `twobot explore`: the multi-step tunnel exploration (twobot-plan's `explore`).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, anyhow};
+use plotters::prelude::*;
+use serde::Serialize;
+use twobot_plan::explore::{Exploration, ExploreStep, TunnelConfig, explore};
+use twobot_plan::{Ellipse, PlanOptions};
+
+use crate::io::{Outputs, csv_bytes, input_err};
+
+/// Arguments of `twobot explore`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Tunnel, robots, visibility and obstacle settings (default: Table 7.7 / Appendix E).
+    #[arg(long, value_name = "TUNNEL.toml")]
+    pub config: Option<PathBuf>,
+    /// Seed of the random obstacles.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Transcription intervals per step.
+    #[arg(long, default_value_t = 100)]
+    pub intervals: usize,
+    /// Output folder: step_NN.csv, summary.json, run.svg, frames/frame_NN.svg.
+    #[arg(long, short, value_name = "DIR", default_value = "explore-out")]
+    pub out: PathBuf,
+}
+
+#[derive(Serialize)]
+struct Row {
+    t_s: f64,
+    x_m: f64,
+    y_m: f64,
+    heading_deg: f64,
+    v_m_s: f64,
+    w_deg_s: f64,
+}
+
+#[derive(Serialize)]
+struct StepSummary {
+    step: usize,
+    mover: u8,
+    start: [f64; 2],
+    target: [f64; 2],
+    stationary: [f64; 2],
+    obstacles: usize,
+    converged: bool,
+    t_f_s: f64,
+    path_length_m: f64,
+    iterations: usize,
+    max_violation: f64,
+    min_clearance_m: f64,
+    solve_ms: f64,
+}
+
+#[derive(Serialize)]
+struct Summary {
+    status: &'static str,
+    failure: Option<String>,
+    seed: u64,
+    steps: usize,
+    obstacles: usize,
+    obstacles_redrawn: usize,
+    total_time_s: f64,
+    total_solve_ms: f64,
+    final_y_m: [f64; 2],
+    per_step: Vec<StepSummary>,
+}
+
+const BLUE: RGBColor = RGBColor(51, 132, 230);
+const GREEN: RGBColor = RGBColor(80, 170, 60);
+
+fn robot_colour(r: u8) -> RGBColor {
+    if r == 1 { BLUE } else { GREEN }
+}
+
+/// The whole tunnel after `upto` steps; `ring` draws the last step's visibility ring.
+fn tunnel_svg(
+    cfg: &TunnelConfig,
+    run: &Exploration,
+    upto: usize,
+    obstacles: &[Ellipse],
+    ring: bool,
+) -> Result<String> {
+    let plot_err = |e: String| anyhow!("plot: {e}");
+    let (x, y) = (cfg.tunnel.x, cfg.tunnel.y);
+    let eps = cfg.visibility.eps;
+    let scale = 24.0;
+    let w = ((x[1] - x[0] + 2.0) * scale) as u32 + 80;
+    let h = ((y[1] - y[0] + 4.0) * scale) as u32 + 60;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_err(e.to_string()))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(format!("twobot explore: step {upto}"), ("sans-serif", 16))
+            .margin(8)
+            .x_label_area_size(28)
+            .y_label_area_size(36)
+            .build_cartesian_2d(x[0] - 1.0..x[1] + 1.0, y[0] - 2.0..y[1] + 2.0)
+            .map_err(|e| plot_err(e.to_string()))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x [m]")
+            .y_desc("y [m]")
+            .draw()
+            .map_err(|e| plot_err(e.to_string()))?;
+        for wx in x {
+            chart
+                .draw_series(LineSeries::new(
+                    [(wx, y[0]), (wx, y[1])],
+                    BLACK.stroke_width(3),
+                ))
+                .map_err(|e| plot_err(e.to_string()))?;
+        }
+        chart
+            .draw_series(LineSeries::new(
+                [(x[0], y[1]), (x[1], y[1])],
+                BLACK.mix(0.4).stroke_width(1),
+            ))
+            .map_err(|e| plot_err(e.to_string()))?;
+        let outline = |e: &Ellipse, grow: f64| -> Vec<(f64, f64)> {
+            let (sr, cr) = e.rho.sin_cos();
+            (0..=72)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * f64::from(k) / 72.0;
+                    let (u, v) = ((e.a + grow) * a.cos(), (e.b + grow) * a.sin());
+                    (e.cx + u * cr - v * sr, e.cy + u * sr + v * cr)
+                })
+                .collect()
+        };
+        for e in obstacles {
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    outline(e, 0.0),
+                    BLACK.mix(0.75).filled(),
+                )))
+                .map_err(|e| plot_err(e.to_string()))?;
+            chart
+                .draw_series(LineSeries::new(outline(e, eps), BLACK.mix(0.35)))
+                .map_err(|e| plot_err(e.to_string()))?;
+        }
+        let mut last = [None, None];
+        let starts = [cfg.robots.robot1, cfg.robots.robot2];
+        for (k, st) in run.steps.iter().take(upto).enumerate() {
+            let c = robot_colour(st.mover);
+            chart
+                .draw_series(LineSeries::new(
+                    st.plan.states.iter().map(|s| (s[0], s[1])),
+                    c.stroke_width(2),
+                ))
+                .map_err(|e| plot_err(e.to_string()))?;
+            last[st.mover as usize - 1] = st.plan.states.last().map(|s| (s[0], s[1]));
+            if ring && k + 1 == upto {
+                let (sx, sy) = (st.scenario.stationary[0], st.scenario.stationary[1]);
+                let r = st.scenario.r_max;
+                let pts: Vec<(f64, f64)> = (0..=120)
+                    .map(|i| {
+                        let a = std::f64::consts::TAU * f64::from(i) / 120.0;
+                        (sx + r * a.cos(), sy + r * a.sin())
+                    })
+                    .filter(|p| p.0 >= x[0] - 1.0 && p.0 <= x[1] + 1.0)
+                    .collect();
+                chart
+                    .draw_series(pts.iter().map(|p| Circle::new(*p, 1, BLACK.filled())))
+                    .map_err(|e| plot_err(e.to_string()))?;
+            }
+        }
+        for r in 0..2 {
+            let p = last[r].unwrap_or((starts[r][0], starts[r][1]));
+            let c = robot_colour(r as u8 + 1);
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(p.0 - 0.4, p.1 - 0.4), (p.0 + 0.4, p.1 + 0.4)],
+                    c.filled(),
+                )))
+                .map_err(|e| plot_err(e.to_string()))?;
+        }
+        root.present().map_err(|e| plot_err(e.to_string()))?;
+    }
+    Ok(svg)
+}
+
+fn trajectory_csv(st: &ExploreStep) -> Result<Vec<u8>> {
+    let p = &st.plan;
+    let rows: Vec<Row> = (0..p.t.len())
+        .map(|k| Row {
+            t_s: p.t[k],
+            x_m: p.states[k][0],
+            y_m: p.states[k][1],
+            heading_deg: p.states[k][2].to_degrees(),
+            v_m_s: p.controls[k][0],
+            w_deg_s: p.controls[k][1].to_degrees(),
+        })
+        .collect();
+    csv_bytes(&rows)
+}
+
+/// Runs the subcommand.
+pub fn run(a: &Args) -> Result<()> {
+    let cfg = match &a.config {
+        None => TunnelConfig::default(),
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| input_err(format!("{}: cannot read: {e}", p.display())))?;
+            TunnelConfig::from_toml(&text)
+                .map_err(|e| input_err(format!("{}: {e}", p.display())))?
+        }
+    };
+    if a.intervals < 10 {
+        return Err(input_err(format!(
+            "--intervals must be at least 10, got {}",
+            a.intervals
+        )));
+    }
+    let options = PlanOptions {
+        intervals: a.intervals,
+        ..PlanOptions::default()
+    };
+    let bar = indicatif::ProgressBar::new(cfg.max_steps as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} step {pos} {msg} [{elapsed}]")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+    );
+    let run = explore(&cfg, a.seed, &options, |k, st| {
+        bar.set_position(k as u64);
+        bar.set_message(format!(
+            "robot {} -> ({:.2}, {:.2}), t_f {:.3} s, {} obstacles",
+            st.mover,
+            st.scenario.target[0],
+            st.scenario.target[1],
+            st.plan.t_f,
+            st.scenario.ellipses.len()
+        ));
+    })
+    .map_err(|e| input_err(e.to_string()))?;
+    bar.finish_and_clear();
+    let dir: &Path = &a.out;
+    std::fs::create_dir_all(dir.join("frames"))
+        .map_err(|e| anyhow!("cannot create {}: {e}", dir.display()))?;
+    let mut out = Outputs::default();
+    let mut per_step = Vec::new();
+    for (k, st) in run.steps.iter().enumerate() {
+        out.add(
+            Some(&dir.join(format!("step_{:02}.csv", k + 1))),
+            trajectory_csv(st)?,
+        );
+        out.add(
+            Some(&dir.join("frames").join(format!("frame_{:02}.svg", k + 1))),
+            tunnel_svg(&cfg, &run, k + 1, &st.scenario.ellipses, true)?.into_bytes(),
+        );
+        let p = &st.plan;
+        per_step.push(StepSummary {
+            step: k + 1,
+            mover: st.mover,
+            start: [st.scenario.start[0], st.scenario.start[1]],
+            target: st.scenario.target,
+            stationary: st.scenario.stationary,
+            obstacles: st.scenario.ellipses.len(),
+            converged: p.converged,
+            t_f_s: p.t_f,
+            path_length_m: p.path_length_m,
+            iterations: p.iterations,
+            max_violation: p.max_violation,
+            min_clearance_m: p.min_clearance_m,
+            solve_ms: p.solve_ms,
+        });
+    }
+    out.add(
+        Some(&dir.join("run.svg")),
+        tunnel_svg(&cfg, &run, run.steps.len(), &run.obstacles, false)?.into_bytes(),
+    );
+    let summary = Summary {
+        status: if run.reached_end {
+            "reached_end"
+        } else {
+            "failed"
+        },
+        failure: run.failure.clone(),
+        seed: a.seed,
+        steps: run.steps.len(),
+        obstacles: run.obstacles.len(),
+        obstacles_redrawn: run.redrawn,
+        total_time_s: run.steps.iter().map(|s| s.plan.t_f).sum(),
+        total_solve_ms: run.steps.iter().map(|s| s.plan.solve_ms).sum(),
+        final_y_m: [run.robots[0][1], run.robots[1][1]],
+        per_step,
+    };
+    out.add(
+        Some(&dir.join("summary.json")),
+        serde_json::to_vec_pretty(&summary)?,
+    );
+    out.commit()?;
+    eprintln!(
+        "twobot explore: {} steps, {} obstacles, robots at y = {:.2} / {:.2} m, {:.2} s of driving, {:.0} ms solving{}",
+        summary.steps,
+        summary.obstacles,
+        summary.final_y_m[0],
+        summary.final_y_m[1],
+        summary.total_time_s,
+        summary.total_solve_ms,
+        run.failure
+            .as_ref()
+            .map(|f| format!(" — stopped: {f}"))
+            .unwrap_or_default()
+    );
+    if run.reached_end {
+        Ok(())
+    } else {
+        Err(anyhow!(
+            "exploration stopped: {}",
+            run.failure.unwrap_or_default()
+        ))
+    }
+}

@@ -1,0 +1,465 @@
+//! Multi-step tunnel exploration (thesis sec. 7.1.4(2), Fig. 7.7-7.8, Table 7.7, Appendix E).
+//!
+//! The robots alternate: the stationary robot stays, the mover plans a minimum-time step to the
+//! point of most advance in `y` on the stationary robot's visibility ring `r = r_max` that keeps
+//! ε from the tunnel's x walls and a clearance from every obstacle (Appendix E `finalPos`).
+//! Before each step new random ellipses (seeded) appear within `r_max` ahead of the stationary
+//! robot (Appendix E `singleObs`: `Cx` anywhere across the tunnel, `Cy ∈ [y_s, y_s + r_max]`,
+//! semi-axes in [0.5, 2] m, any orientation, not too close to either robot). Unlike the
+//! thesis, whose solver crashed with five obstacles and so kept only the previous and the new
+//! one, every obstacle seen so far stays in every step's problem. The run ends when a mover
+//! comes within ε of the tunnel's end (`y_ub`), or stops with the reason.
+
+use serde::Deserialize;
+
+use crate::{Ellipse, Plan, PlanError, PlanOptions, Scenario, plan};
+
+/// `TUNNEL.toml`; every table and field is optional, defaults are Table 7.7 and Appendix E.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TunnelConfig {
+    /// `[tunnel]`.
+    pub tunnel: TunnelSpec,
+    /// `[robots]`.
+    pub robots: RobotsSpec,
+    /// `[visibility]`.
+    pub visibility: VisibilitySpec,
+    /// `[obstacles]`.
+    pub obstacles: ObstacleSpec,
+    /// Largest number of steps before giving up.
+    pub max_steps: usize,
+}
+
+/// The tunnel (Table 7.7: x ∈ [−2, 7] m, y ∈ [0, 30] m).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TunnelSpec {
+    /// x walls, m (the robots keep ε from them).
+    pub x: [f64; 2],
+    /// y extent, m; the run ends at `y[1]`.
+    pub y: [f64; 2],
+}
+
+/// Initial poses and limits (Appendix E: stationary robot 1 at (5, 0), robot 2 at (0, 0)
+/// heading 0, i.e. along +y; Table 7.7: v_max 5 m/s, ω_max π/8 rad/s).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotsSpec {
+    /// Robot 1 (stationary in the first step) `[x_m, y_m, heading_deg]`.
+    pub robot1: [f64; 3],
+    /// Robot 2 (moves first) `[x_m, y_m, heading_deg]`, heading clockwise from +y.
+    pub robot2: [f64; 3],
+    /// m/s.
+    pub v_max: f64,
+    /// deg/s.
+    pub w_max_deg_s: f64,
+}
+
+/// Table 7.7: r_max 5 m, ε 1 m.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VisibilitySpec {
+    /// m.
+    pub r_max: f64,
+    /// m.
+    pub eps: f64,
+}
+
+/// Random obstacles.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObstacleSpec {
+    /// New ellipses per step (thesis: 1).
+    pub per_step: usize,
+    /// Semi-axis range, m (Appendix E: 0.5-2).
+    pub semi_axes: [f64; 2],
+    /// Clearance beyond ε a new obstacle keeps from both robots, m.
+    pub robot_clearance_m: f64,
+    /// Clearance beyond ε the chosen final position keeps from every obstacle, m.
+    pub target_clearance_m: f64,
+}
+
+impl Default for TunnelSpec {
+    fn default() -> Self {
+        Self {
+            x: [-2.0, 7.0],
+            y: [0.0, 30.0],
+        }
+    }
+}
+
+impl Default for RobotsSpec {
+    fn default() -> Self {
+        Self {
+            robot1: [5.0, 0.0, 0.0],
+            robot2: [0.0, 0.0, 0.0],
+            v_max: 5.0,
+            w_max_deg_s: 22.5,
+        }
+    }
+}
+
+impl Default for VisibilitySpec {
+    fn default() -> Self {
+        Self {
+            r_max: 5.0,
+            eps: 1.0,
+        }
+    }
+}
+
+impl Default for ObstacleSpec {
+    fn default() -> Self {
+        Self {
+            per_step: 1,
+            semi_axes: [0.5, 2.0],
+            robot_clearance_m: 0.5,
+            target_clearance_m: 0.5,
+        }
+    }
+}
+
+impl Default for TunnelConfig {
+    fn default() -> Self {
+        Self {
+            tunnel: TunnelSpec::default(),
+            robots: RobotsSpec::default(),
+            visibility: VisibilitySpec::default(),
+            obstacles: ObstacleSpec::default(),
+            max_steps: 40,
+        }
+    }
+}
+
+impl TunnelConfig {
+    /// Parses and validates a `TUNNEL.toml`.
+    pub fn from_toml(text: &str) -> Result<Self, PlanError> {
+        let c: Self = toml::from_str(text).map_err(|e| PlanError::Parse(e.to_string()))?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// Checks the numbers.
+    pub fn validate(&self) -> Result<(), PlanError> {
+        let bad = |m: String| Err(PlanError::Invalid(m));
+        let t = &self.tunnel;
+        let v = &self.visibility;
+        let all_finite =
+            t.x.iter()
+                .chain(&t.y)
+                .chain(&self.robots.robot1)
+                .chain(&self.robots.robot2)
+                .all(|x| x.is_finite());
+        if !all_finite {
+            return bad("tunnel bounds and robot poses must be finite".into());
+        }
+        if !(t.x[1] - t.x[0] > 2.0 * v.eps && t.y[1] > t.y[0]) {
+            return bad(format!(
+                "tunnel x {:?} must be wider than 2 eps and y {:?} increasing",
+                t.x, t.y
+            ));
+        }
+        if !(v.eps > 0.0 && v.r_max > 2.0 * v.eps && v.r_max.is_finite()) {
+            return bad(format!(
+                "visibility needs 0 < 2 eps < r_max, got eps {} and r_max {}",
+                v.eps, v.r_max
+            ));
+        }
+        let o = &self.obstacles;
+        if !(o.semi_axes[0] > 0.0 && o.semi_axes[1] >= o.semi_axes[0] && o.semi_axes[1].is_finite())
+        {
+            return bad(format!(
+                "obstacles.semi_axes must be 0 < min <= max, got {:?}",
+                o.semi_axes
+            ));
+        }
+        if !(o.robot_clearance_m >= 0.0 && o.target_clearance_m >= 0.0) {
+            return bad("obstacle clearances must be >= 0".into());
+        }
+        if self.max_steps == 0 {
+            return bad("max_steps must be at least 1".into());
+        }
+        let (r1, r2) = (self.robots.robot1, self.robots.robot2);
+        let d = (r1[0] - r2[0]).hypot(r1[1] - r2[1]);
+        if d > v.r_max || d < v.eps {
+            return bad(format!(
+                "the robots start {d:.3} m apart, outside [eps, r_max]"
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One step of an exploration.
+#[derive(Debug, Clone)]
+pub struct ExploreStep {
+    /// The moving robot, 1 or 2.
+    pub mover: u8,
+    /// The single-step problem solved (all obstacles so far).
+    pub scenario: Scenario,
+    /// Its solution.
+    pub plan: Plan,
+}
+
+/// The result of a run.
+#[derive(Debug, Clone)]
+pub struct Exploration {
+    /// Completed steps, in order.
+    pub steps: Vec<ExploreStep>,
+    /// Every obstacle placed (the last ones may belong to a failed step).
+    pub obstacles: Vec<Ellipse>,
+    /// Both robots' final poses `[x, y, heading]` (heading clockwise from +y, rad).
+    pub robots: [[f64; 3]; 2],
+    /// Whether a robot reached the tunnel's end.
+    pub reached_end: bool,
+    /// Why the run stopped early, if it did.
+    pub failure: Option<String>,
+    /// New obstacles drawn again because they walled a step off.
+    pub redrawn: usize,
+}
+
+/// SplitMix64: a tiny seeded generator (no dependency; every draw is a pure function of the
+/// seed and the draw index, so runs are reproducible).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+fn ellipse_margin(e: &Ellipse, eps: f64, p: [f64; 2]) -> f64 {
+    (crate::ellipse_level(e, eps, p).0.sqrt() - 1.0) * (e.a.min(e.b) + eps)
+}
+
+/// Appendix E `finalPos`: the point of the ring `r = r_max` around `s` with the largest `y`
+/// that keeps ε from the x walls, stays within the y extent and keeps `eps + clearance` from
+/// every obstacle. `None` if no point qualifies.
+pub fn final_position(cfg: &TunnelConfig, s: [f64; 2], obstacles: &[Ellipse]) -> Option<[f64; 2]> {
+    final_positions(cfg, s, obstacles).first().copied()
+}
+
+/// All admissible ring points, most advanced first, at least 1.5 m apart: the fall-backs when
+/// the most advanced one cannot be reached (Appendix E checks admissibility, not reachability).
+pub fn final_positions(cfg: &TunnelConfig, s: [f64; 2], obstacles: &[Ellipse]) -> Vec<[f64; 2]> {
+    let (r, eps) = (cfg.visibility.r_max, cfg.visibility.eps);
+    let (x, y) = (cfg.tunnel.x, cfg.tunnel.y);
+    let n = 4000;
+    let mut pts: Vec<[f64; 2]> = (0..n)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / n as f64;
+            [s[0] + r * a.cos(), s[1] + r * a.sin()]
+        })
+        .filter(|p| p[0] >= x[0] + eps && p[0] <= x[1] - eps && p[1] >= y[0] && p[1] <= y[1])
+        .filter(|p| {
+            obstacles
+                .iter()
+                .all(|e| ellipse_margin(e, eps, *p) >= cfg.obstacles.target_clearance_m)
+        })
+        .collect();
+    pts.sort_by(|a, b| b[1].total_cmp(&a[1]));
+    let mut out: Vec<[f64; 2]> = Vec::new();
+    for p in pts {
+        if out.iter().all(|q| (q[0] - p[0]).hypot(q[1] - p[1]) >= 1.5) {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// Runs the exploration. `on_step` sees each completed step (for progress output).
+pub fn explore(
+    cfg: &TunnelConfig,
+    seed: u64,
+    options: &PlanOptions,
+    mut on_step: impl FnMut(usize, &ExploreStep),
+) -> Result<Exploration, PlanError> {
+    cfg.validate()?;
+    let mut rng = Rng(seed);
+    let heading = |deg: f64| deg.to_radians();
+    let mut robots = [
+        [
+            cfg.robots.robot1[0],
+            cfg.robots.robot1[1],
+            heading(cfg.robots.robot1[2]),
+        ],
+        [
+            cfg.robots.robot2[0],
+            cfg.robots.robot2[1],
+            heading(cfg.robots.robot2[2]),
+        ],
+    ];
+    let (eps, r_max) = (cfg.visibility.eps, cfg.visibility.r_max);
+    let mut obstacles: Vec<Ellipse> = Vec::new();
+    let mut out = Exploration {
+        steps: Vec::new(),
+        obstacles: Vec::new(),
+        robots,
+        reached_end: false,
+        failure: None,
+        redrawn: 0,
+    };
+    let mut mover = 2usize;
+    for step in 0..cfg.max_steps {
+        let s = [robots[2 - mover][0], robots[2 - mover][1]];
+        let m = robots[mover - 1];
+        // New obstacles ahead of the stationary robot, clear of both robots and leaving a
+        // final position. New obstacles that wall the step off (the planner finds no path)
+        // are drawn again, as Appendix E's `singleObs` redraws obstacles too close to a robot.
+        let before = obstacles.len();
+        let mut attempt = 0;
+        let (scenario, p) = loop {
+            attempt += 1;
+            obstacles.truncate(before);
+            for _ in 0..cfg.obstacles.per_step {
+                let mut placed = false;
+                for _ in 0..500 {
+                    let [lo, hi] = cfg.obstacles.semi_axes;
+                    let e = Ellipse {
+                        cx: rng.range(cfg.tunnel.x[0], cfg.tunnel.x[1]),
+                        cy: rng.range(s[1], s[1] + r_max),
+                        a: rng.range(lo, hi),
+                        b: rng.range(lo, hi),
+                        rho: rng.range(0.0, std::f64::consts::PI),
+                    };
+                    let clear =
+                        |p: [f64; 2]| ellipse_margin(&e, eps, p) >= cfg.obstacles.robot_clearance_m;
+                    if !(clear(s) && clear([m[0], m[1]])) {
+                        continue;
+                    }
+                    let mut with = obstacles.clone();
+                    with.push(e);
+                    if final_position(cfg, s, &with).is_some() {
+                        obstacles = with;
+                        placed = true;
+                        break;
+                    }
+                }
+                if !placed {
+                    out.failure = Some(format!(
+                        "step {}: no room for another obstacle after 500 draws",
+                        step + 1
+                    ));
+                    out.obstacles = obstacles;
+                    return Ok(out);
+                }
+            }
+            // Not where the mover already is (that would be no step at all).
+            let targets: Vec<[f64; 2]> = final_positions(cfg, s, &obstacles)
+                .into_iter()
+                .filter(|t| (t[0] - m[0]).hypot(t[1] - m[1]) > eps)
+                .collect();
+            if targets.is_empty() {
+                out.failure = Some(format!(
+                    "step {}: no final position on the ring clear of walls and obstacles",
+                    step + 1
+                ));
+                out.obstacles = obstacles;
+                return Ok(out);
+            }
+            let mut result = None;
+            for &target in targets.iter().take(6) {
+                let scenario = Scenario {
+                    start: m,
+                    v_max: cfg.robots.v_max,
+                    w_max: cfg.robots.w_max_deg_s.to_radians(),
+                    stationary: s,
+                    r_max,
+                    eps,
+                    x_bounds: cfg.tunnel.x,
+                    y_bounds: cfg.tunnel.y,
+                    heading_bounds: None,
+                    target,
+                    ellipses: obstacles.clone(),
+                    rectangles: Vec::new(),
+                };
+                match scenario.validate().and_then(|()| plan(&scenario, options)) {
+                    Ok(p) => {
+                        result = Some(Ok((scenario, p)));
+                        break;
+                    }
+                    Err(e @ PlanError::Infeasible(_)) => result = Some(Err(e)),
+                    Err(e) => {
+                        result = Some(Err(e));
+                        break;
+                    }
+                }
+            }
+            match result {
+                Some(Ok(found)) => break found,
+                Some(Err(PlanError::Infeasible(_)))
+                    if attempt < 10 && cfg.obstacles.per_step > 0 =>
+                {
+                    out.redrawn += 1
+                }
+                Some(Err(e)) => {
+                    out.failure = Some(format!(
+                        "step {}: robot {mover} from ({:.2}, {:.2}) with robot {} at ({:.2}, {:.2}), {} obstacles: {e}",
+                        step + 1,
+                        m[0],
+                        m[1],
+                        3 - mover,
+                        s[0],
+                        s[1],
+                        obstacles.len()
+                    ));
+                    out.obstacles = obstacles;
+                    return Ok(out);
+                }
+                None => {
+                    out.failure = Some(format!("step {}: no final position tried", step + 1));
+                    out.obstacles = obstacles;
+                    return Ok(out);
+                }
+            }
+        };
+        let target = scenario.target;
+        // A verified feasible path is driven even when the optimality test did not pass within
+        // the iteration limit (reported per step as `converged = false`).
+        if p.max_violation > 1e-5 || p.min_clearance_m < -1e-3 {
+            out.failure = Some(format!(
+                "step {}: the planner did not converge (max violation {:.2e}, clearance {:+.4} m at {})",
+                step + 1,
+                p.max_violation,
+                p.min_clearance_m,
+                p.tightest
+            ));
+            out.obstacles = obstacles;
+            return Ok(out);
+        }
+        let end = p.states.last().copied().unwrap_or(m);
+        robots[mover - 1] = [target[0], target[1], end[2]];
+        // The end: a robot within ε of the tunnel's end (the walls may keep the ring from
+        // reaching y_ub itself).
+        let done = target[1] >= cfg.tunnel.y[1] - eps;
+        let st = ExploreStep {
+            mover: mover as u8,
+            scenario,
+            plan: p,
+        };
+        on_step(step + 1, &st);
+        out.steps.push(st);
+        out.robots = robots;
+        if done {
+            out.reached_end = true;
+            break;
+        }
+        mover = 3 - mover;
+    }
+    if !out.reached_end && out.failure.is_none() {
+        out.failure = Some(format!(
+            "the tunnel's end was not reached in {} steps",
+            cfg.max_steps
+        ));
+    }
+    out.obstacles = obstacles;
+    Ok(out)
+}
