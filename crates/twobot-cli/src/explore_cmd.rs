@@ -28,16 +28,6 @@ pub struct Args {
 }
 
 #[derive(Serialize)]
-struct Row {
-    t_s: f64,
-    x_m: f64,
-    y_m: f64,
-    heading_deg: f64,
-    v_m_s: f64,
-    w_deg_s: f64,
-}
-
-#[derive(Serialize)]
 struct StepSummary {
     step: usize,
     mover: u8,
@@ -184,18 +174,7 @@ fn tunnel_svg(
 }
 
 fn trajectory_csv(st: &ExploreStep) -> Result<Vec<u8>> {
-    let p = &st.plan;
-    let rows: Vec<Row> = (0..p.t.len())
-        .map(|k| Row {
-            t_s: p.t[k],
-            x_m: p.states[k][0],
-            y_m: p.states[k][1],
-            heading_deg: p.states[k][2].to_degrees(),
-            v_m_s: p.controls[k][0],
-            w_deg_s: p.controls[k][1].to_degrees(),
-        })
-        .collect();
-    csv_bytes(&rows)
+    csv_bytes(&crate::plan_cmd::trajectory_rows(&st.plan))
 }
 
 /// Runs the subcommand.

@@ -32,8 +32,9 @@ pub struct Args {
     pub plot: Option<PathBuf>,
 }
 
+/// One TRAJ.csv row.
 #[derive(Serialize)]
-struct Row {
+pub struct Row {
     t_s: f64,
     x_m: f64,
     y_m: f64,
@@ -57,6 +58,23 @@ struct Summary {
     candidate_t_f_s: Vec<Option<f64>>,
 }
 
+/// TRAJ.csv rows `t_s,x_m,y_m,heading_deg,v_m_s,w_deg_s` of a plan (also `twobot explore`'s
+/// per-step files).
+pub fn trajectory_rows(p: &twobot_plan::Plan) -> Vec<Row> {
+    p.t.iter()
+        .zip(&p.states)
+        .zip(&p.controls)
+        .map(|((t, x), u)| Row {
+            t_s: *t,
+            x_m: x[0],
+            y_m: x[1],
+            heading_deg: x[2].to_degrees(),
+            v_m_s: u[0],
+            w_deg_s: u[1].to_degrees(),
+        })
+        .collect()
+}
+
 /// Runs the subcommand.
 pub fn run(args: &Args) -> Result<()> {
     let shown = args.scenario.display().to_string();
@@ -76,19 +94,7 @@ pub fn run(args: &Args) -> Result<()> {
             input_err(format!("{shown}: {e}"))
         }
     })?;
-    let rows: Vec<Row> =
-        p.t.iter()
-            .zip(&p.states)
-            .zip(&p.controls)
-            .map(|((t, x), u)| Row {
-                t_s: *t,
-                x_m: x[0],
-                y_m: x[1],
-                heading_deg: x[2].to_degrees(),
-                v_m_s: u[0],
-                w_deg_s: u[1].to_degrees(),
-            })
-            .collect();
+    let rows = trajectory_rows(&p);
     eprintln!(
         "twobot plan: {}: t_f = {:.4} s, {} iterations, violation {:.1e}, min clearance {:+.4} m ({}), {:.0} ms",
         if p.converged {

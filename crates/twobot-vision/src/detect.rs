@@ -603,14 +603,37 @@ pub struct RustDetector {
     lut: [f32; 256],
 }
 
-impl RustDetector {
-    /// A detector for a configuration.
-    pub fn new(config: &VisionConfig) -> Result<Self, VisionError> {
+/// What every backend holds: the validated configuration, its camera and the sRGB table.
+#[derive(Debug, Clone)]
+pub(crate) struct Setup {
+    pub config: VisionConfig,
+    pub camera: Camera,
+    pub lut: [f32; 256],
+}
+
+impl Setup {
+    pub(crate) fn new(config: &VisionConfig) -> Result<Self, VisionError> {
         config.validate()?;
         Ok(Self {
             config: *config,
             camera: config.camera.camera()?,
             lut: srgb_lut(),
+        })
+    }
+}
+
+impl RustDetector {
+    /// A detector for a configuration.
+    pub fn new(config: &VisionConfig) -> Result<Self, VisionError> {
+        let Setup {
+            config,
+            camera,
+            lut,
+        } = Setup::new(config)?;
+        Ok(Self {
+            config,
+            camera,
+            lut,
         })
     }
 

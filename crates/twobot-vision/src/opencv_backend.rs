@@ -9,7 +9,7 @@ use image::RgbImage;
 use opencv::core::{self, Mat, Point, Scalar, Vec3b, Vector};
 use opencv::imgproc;
 
-use crate::detect::{BallFit, View, srgb_lut, verify};
+use crate::detect::{BallFit, Setup, View, verify};
 use crate::{Camera, Detection, Detector, VisionConfig, VisionError};
 
 /// The OpenCV backend.
@@ -23,11 +23,15 @@ pub struct OpenCvDetector {
 impl OpenCvDetector {
     /// A detector for a configuration.
     pub fn new(config: &VisionConfig) -> Result<Self, VisionError> {
-        config.validate()?;
+        let Setup {
+            config,
+            camera,
+            lut,
+        } = Setup::new(config)?;
         Ok(Self {
-            config: *config,
-            camera: config.camera.camera()?,
-            lut: srgb_lut(),
+            config,
+            camera,
+            lut,
         })
     }
 
