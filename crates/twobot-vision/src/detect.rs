@@ -598,9 +598,7 @@ impl Scores {
 /// The pure-Rust backend.
 #[derive(Debug, Clone)]
 pub struct RustDetector {
-    config: VisionConfig,
-    camera: Camera,
-    lut: [f32; 256],
+    setup: Setup,
 }
 
 /// What every backend holds: the validated configuration, its camera and the sRGB table.
@@ -625,25 +623,18 @@ impl Setup {
 impl RustDetector {
     /// A detector for a configuration.
     pub fn new(config: &VisionConfig) -> Result<Self, VisionError> {
-        let Setup {
-            config,
-            camera,
-            lut,
-        } = Setup::new(config)?;
         Ok(Self {
-            config,
-            camera,
-            lut,
+            setup: Setup::new(config)?,
         })
     }
 
     fn candidates(&self, frame: &RgbImage) -> Vec<Candidate> {
         blobs(
             frame,
-            &self.config.color,
+            &self.setup.config.color,
             2,
-            self.config.detector.min_radius_px,
-            self.config.detector.max_radius_px,
+            self.setup.config.detector.min_radius_px,
+            self.setup.config.detector.max_radius_px,
         )
     }
 }
@@ -856,14 +847,14 @@ impl Detector for RustDetector {
     }
 
     fn detect(&self, frame: &RgbImage) -> Result<Detection, VisionError> {
-        let view = View::new(frame, &self.lut);
+        let view = View::new(frame, &self.setup.lut);
         let fits: Vec<BallFit> = self
             .candidates(frame)
             .into_iter()
             .enumerate()
-            .filter_map(|(i, c)| refine_ball(&view, c, &self.camera, i as u64))
+            .filter_map(|(i, c)| refine_ball(&view, c, &self.setup.camera, i as u64))
             .collect();
-        verify(&view, &self.config, &self.camera, fits)
+        verify(&view, &self.setup.config, &self.setup.camera, fits)
     }
 }
 

@@ -10,28 +10,19 @@ use opencv::core::{self, Mat, Point, Scalar, Vec3b, Vector};
 use opencv::imgproc;
 
 use crate::detect::{BallFit, Setup, View, verify};
-use crate::{Camera, Detection, Detector, VisionConfig, VisionError};
+use crate::{Detection, Detector, VisionConfig, VisionError};
 
 /// The OpenCV backend.
 #[derive(Debug, Clone)]
 pub struct OpenCvDetector {
-    config: VisionConfig,
-    camera: Camera,
-    lut: [f32; 256],
+    setup: Setup,
 }
 
 impl OpenCvDetector {
     /// A detector for a configuration.
     pub fn new(config: &VisionConfig) -> Result<Self, VisionError> {
-        let Setup {
-            config,
-            camera,
-            lut,
-        } = Setup::new(config)?;
         Ok(Self {
-            config,
-            camera,
-            lut,
+            setup: Setup::new(config)?,
         })
     }
 
@@ -41,7 +32,7 @@ impl OpenCvDetector {
         let mut hsv = Mat::default();
         imgproc::cvt_color_def(&rgb, &mut hsv, imgproc::COLOR_RGB2HSV)?;
         // 8-bit OpenCV HSV: H = hue/2 in [0, 180), S and V in [0, 255].
-        let c = &self.config.color;
+        let c = &self.setup.config.color;
         let lower = Scalar::new(
             (c.hue_deg[0] / 2.0).ceil(),
             (c.saturation[0] * 255.0).ceil(),
@@ -64,7 +55,7 @@ impl OpenCvDetector {
             imgproc::CHAIN_APPROX_NONE,
             Point::new(0, 0),
         )?;
-        let d = &self.config.detector;
+        let d = &self.setup.config.detector;
         let mut scored: Vec<(f64, Vector<Point>)> = Vec::new();
         for contour in contours.iter() {
             if contour.len() < 8 {
@@ -148,7 +139,7 @@ impl Detector for OpenCvDetector {
         let fits = self
             .fits(frame)
             .map_err(|e| VisionError::Backend(e.to_string()))?;
-        let view = View::new(frame, &self.lut);
-        verify(&view, &self.config, &self.camera, fits)
+        let view = View::new(frame, &self.setup.lut);
+        verify(&view, &self.setup.config, &self.setup.camera, fits)
     }
 }
