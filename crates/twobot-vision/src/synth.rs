@@ -212,12 +212,7 @@ fn srgb_encode(x: f32) -> f32 {
 
 /// sRGB (8-bit) to linear light.
 pub fn srgb_decode(c: u8) -> f32 {
-    let x = c as f32 / 255.0;
-    if x <= 0.040_45 {
-        x / 12.92
-    } else {
-        ((x + 0.055) / 1.055).powf(2.4)
-    }
+    srgb_to_lin(c as f32 / 255.0)
 }
 
 fn hash(mut x: u64) -> u64 {
@@ -889,14 +884,11 @@ mod tests {
         assert_eq!(a.as_raw(), b.as_raw());
         let f = ta.features.unwrap();
         let p = a.get_pixel(f.center_u.round() as u32, f.center_v.round() as u32);
-        assert!(ColorMaskDefault::is_green(p.0), "{p:?} at the ball centre");
-    }
-
-    struct ColorMaskDefault;
-    impl ColorMaskDefault {
-        fn is_green(p: [u8; 3]) -> bool {
-            crate::ColorMask::default().contains(p[0], p[1], p[2])
-        }
+        let [pr, pg, pb] = p.0;
+        assert!(
+            crate::ColorMask::default().contains(pr, pg, pb),
+            "{p:?} at the ball centre"
+        );
     }
 
     #[test]
