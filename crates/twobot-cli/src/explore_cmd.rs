@@ -22,7 +22,9 @@ pub struct Args {
     /// Transcription intervals per step.
     #[arg(long, default_value_t = 100)]
     pub intervals: usize,
-    /// Output folder: step_NN.csv, summary.json, run.svg, frames/frame_NN.svg.
+    /// Output folder: step_NN.csv (trajectory), step_NN.toml (the step's problem, for
+    /// `twobot plan`), summary.json, run.svg, frames/frame_NN.svg, and failed_step.toml when a
+    /// step's plan failed.
     #[arg(long, short, value_name = "DIR", default_value = "explore-out")]
     pub out: PathBuf,
 }
@@ -230,6 +232,10 @@ pub fn run(a: &Args) -> Result<()> {
             Some(&dir.join("frames").join(format!("frame_{:02}.svg", k + 1))),
             tunnel_svg(&cfg, &run, k + 1, &st.scenario.ellipses, true)?.into_bytes(),
         );
+        out.add(
+            Some(&dir.join(format!("step_{:02}.toml", k + 1))),
+            st.scenario.to_toml()?.into_bytes(),
+        );
         let p = &st.plan;
         per_step.push(StepSummary {
             step: k + 1,
@@ -246,6 +252,12 @@ pub fn run(a: &Args) -> Result<()> {
             min_clearance_m: p.min_clearance_m,
             solve_ms: p.solve_ms,
         });
+    }
+    if let Some(f) = &run.failed {
+        out.add(
+            Some(&dir.join("failed_step.toml")),
+            f.to_toml()?.into_bytes(),
+        );
     }
     out.add(
         Some(&dir.join("run.svg")),

@@ -216,6 +216,9 @@ pub struct Exploration {
     pub failure: Option<String>,
     /// New obstacles drawn again because they walled a step off.
     pub redrawn: usize,
+    /// The problem of the step that failed, when a planner failure stopped the run (to rerun
+    /// it alone with `twobot plan`).
+    pub failed: Option<Scenario>,
 }
 
 /// SplitMix64: a tiny seeded generator (no dependency; every draw is a pure function of the
@@ -234,6 +237,12 @@ impl Rng {
     fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.next()
     }
+}
+
+/// A path the robot may drive: the transcription is feasible and the RK4 re-integration clears
+/// every constraint by −1 mm (optimality not required; reported as `converged`).
+fn verified(p: &Plan) -> bool {
+    p.max_violation <= 1e-5 && p.min_clearance_m >= -1e-3
 }
 
 fn ellipse_margin(e: &Ellipse, eps: f64, p: [f64; 2]) -> f64 {
@@ -306,6 +315,7 @@ pub fn explore(
         reached_end: false,
         failure: None,
         redrawn: 0,
+        failed: None,
     };
     let mut mover = 2usize;
     for step in 0..cfg.max_steps {
@@ -381,12 +391,21 @@ pub fn explore(
                     ellipses: obstacles.clone(),
                     rectangles: Vec::new(),
                 };
+                let unverified = matches!(&result, Some(Ok(_)));
                 match scenario.validate().and_then(|()| plan(&scenario, options)) {
                     Ok(p) => {
-                        result = Some(Ok((scenario, p)));
-                        break;
+                        // A plan that fails its verification is kept only until a later
+                        // target gives a verified one.
+                        let good = verified(&p);
+                        if good || !unverified {
+                            result = Some(Ok((scenario, p)));
+                        }
+                        if good {
+                            break;
+                        }
                     }
-                    Err(e @ PlanError::Infeasible(_)) => result = Some(Err(e)),
+                    Err(e @ PlanError::Infeasible(_)) if !unverified => result = Some(Err(e)),
+                    Err(PlanError::Infeasible(_)) => {}
                     Err(e) => {
                         result = Some(Err(e));
                         break;
@@ -424,7 +443,8 @@ pub fn explore(
         let target = scenario.target;
         // A verified feasible path is driven even when the optimality test did not pass within
         // the iteration limit (reported per step as `converged = false`).
-        if p.max_violation > 1e-5 || p.min_clearance_m < -1e-3 {
+        if !verified(&p) {
+            out.failed = Some(scenario.clone());
             out.failure = Some(format!(
                 "step {}: the planner did not converge (max violation {:.2e}, clearance {:+.4} m at {})",
                 step + 1,

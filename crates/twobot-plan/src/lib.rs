@@ -82,6 +82,14 @@ pub struct PlanOptions {
     pub max_iterations: usize,
     /// RK4 substeps per interval in the verification.
     pub verify_substeps: usize,
+    /// Back-off, m: the transcription keeps this much more clearance than the constraints ask
+    /// (tapering quadratically to 0 over the first and last fifth of the path), so that the RK4 re-integration,
+    /// which differs from the trapezoidal nodes by millimetres, still clears every constraint.
+    pub backoff_m: f64,
+    /// Second-order SQP: the QPs carry a convexified Hessian of the Lagrangian (see the crate
+    /// docs). `false` gives the first-order method (sequential linear programming in a trust
+    /// region), kept as the benchmarks' baseline.
+    pub second_order: bool,
 }
 
 impl Default for PlanOptions {
@@ -91,6 +99,8 @@ impl Default for PlanOptions {
             candidates: 4,
             max_iterations: 200,
             verify_substeps: 20,
+            backoff_m: 2e-3,
+            second_order: true,
         }
     }
 }
@@ -146,17 +156,71 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     let ok = |r: &sqp::SqpResult, v: &Verification| {
         r.converged && v.min_clearance >= -1e-3 && v.final_error < 1e-2
     };
+    // Phase 1, on a coarse grid (Hermite–Simpson is accurate enough there to rank the
+    // homotopy classes): every candidate, a few SQP iterations each.
+    let nc = n.min(COARSE_INTERVALS);
+    let coarse: Vec<(Vec<f64>, f64)> = if nc < n {
+        let none = |_: f64| false;
+        paths
+            .par_iter()
+            .map(|p| {
+                let z0 = init::trajectory(s, nc, p);
+                let r = sqp::solve(
+                    s,
+                    nc,
+                    z0,
+                    COARSE_ITERATIONS,
+                    o.backoff_m,
+                    o.second_order,
+                    &none,
+                );
+                let score = if r.max_violation < 1e-3 {
+                    r.z[Layout { n: nc }.t()]
+                } else {
+                    f64::INFINITY
+                };
+                (resample(&r.z, nc, n), score)
+            })
+            .collect()
+    } else {
+        paths
+            .iter()
+            .map(|p| (init::trajectory(s, n, p), 0.0))
+            .collect()
+    };
+    // Phase 2, on the requested grid: the candidates whose coarse t_f is within 10 % of the
+    // best (at most `REFINED`), or all if none was nearly feasible on the coarse grid.
+    let best_coarse = coarse.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
+    let mut order: Vec<usize> = (0..coarse.len()).collect();
+    order.sort_by(|&a, &b| coarse[a].1.total_cmp(&coarse[b].1));
+    let keep: Vec<usize> = if nc < n && best_coarse.is_finite() {
+        order
+            .into_iter()
+            .filter(|&i| coarse[i].1 <= 1.1 * best_coarse)
+            .take(REFINED)
+            .collect()
+    } else {
+        order
+    };
     // The best verified t_f so far (f64 bits); a candidate still 5 % slower than it after 20
     // iterations, from a nearly feasible point, is abandoned (it would have to improve by more
     // than 5 % from there to win). Which candidate finishes first depends on the thread
     // schedule; the cut only ever removes such clearly slower candidates.
     let best_bits = AtomicU64::new(f64::INFINITY.to_bits());
     let hopeless = |t: f64| t > 1.05 * f64::from_bits(best_bits.load(Ordering::Relaxed));
-    let results: Vec<(sqp::SqpResult, Verification)> = paths
+    let results: Vec<(sqp::SqpResult, Verification)> = keep
         .par_iter()
-        .map(|p| {
-            let z0 = init::trajectory(s, n, p);
-            let r = sqp::solve(s, n, z0, o.max_iterations, &hopeless);
+        .map(|&i| {
+            let z0 = coarse[i].0.clone();
+            let r = sqp::solve(
+                s,
+                n,
+                z0,
+                o.max_iterations,
+                o.backoff_m,
+                o.second_order,
+                &hopeless,
+            );
             let v = verify(s, n, &r.z, o.verify_substeps);
             if ok(&r, &v) {
                 best_bits.fetch_min(r.z[l.t()].to_bits(), Ordering::Relaxed);
@@ -203,6 +267,46 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
         solve_ms: t0.elapsed().as_secs_f64() * 1e3,
         candidate_t_f,
     })
+}
+
+/// Grid of the first phase (ranking the homotopy classes).
+const COARSE_INTERVALS: usize = 24;
+/// SQP iterations per candidate in the first phase.
+const COARSE_ITERATIONS: usize = 40;
+/// Candidates carried to the requested grid.
+const REFINED: usize = 2;
+
+/// A trajectory on `nc` intervals resampled onto `n`: positions on the Hermite cubic of each
+/// segment, heading integrated exactly from the linear turn rate, controls linear.
+fn resample(zc: &[f64], nc: usize, n: usize) -> Vec<f64> {
+    let (lc, l) = (Layout { n: nc }, Layout { n });
+    let t = zc[lc.t()];
+    let hc = t / nc as f64;
+    let mut z = vec![0.0; l.len()];
+    z[l.t()] = t;
+    for j in 0..=n {
+        let pos = j as f64 * nc as f64 / n as f64;
+        let k = (pos.floor() as usize).min(nc - 1);
+        let tau = pos - k as f64;
+        let (v0, v1) = (zc[lc.v(k)], zc[lc.v(k + 1)]);
+        let (w0, w1) = (zc[lc.w(k)], zc[lc.w(k + 1)]);
+        let (th0, th1) = (zc[lc.th(k)], zc[lc.th(k + 1)]);
+        let (t2, t3) = (tau * tau, tau * tau * tau);
+        let (h00, h10, h01, h11) = (
+            2.0 * t3 - 3.0 * t2 + 1.0,
+            t3 - 2.0 * t2 + tau,
+            -2.0 * t3 + 3.0 * t2,
+            t3 - t2,
+        );
+        let f0 = [v0 * th0.sin(), v0 * th0.cos()];
+        let f1 = [v1 * th1.sin(), v1 * th1.cos()];
+        z[l.x(j)] = h00 * zc[lc.x(k)] + h01 * zc[lc.x(k + 1)] + hc * (h10 * f0[0] + h11 * f1[0]);
+        z[l.y(j)] = h00 * zc[lc.y(k)] + h01 * zc[lc.y(k + 1)] + hc * (h10 * f0[1] + h11 * f1[1]);
+        z[l.th(j)] = th0 + hc * (w0 * tau + 0.5 * (w1 - w0) * t2);
+        z[l.v(j)] = v0 + (v1 - v0) * tau;
+        z[l.w(j)] = w0 + (w1 - w0) * tau;
+    }
+    z
 }
 
 struct Verification {

@@ -4,7 +4,7 @@
 //! `ẋ = v sin θ`, `ẏ = v cos θ`, `θ̇ = ω`. Metres, radians and seconds inside; degrees only in
 //! the file's `*_deg` fields.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::PlanError;
 
@@ -66,7 +66,7 @@ pub struct Scenario {
     pub rectangles: Vec<Rectangle>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct FileRobot {
     start: [f64; 3],
@@ -74,28 +74,29 @@ struct FileRobot {
     w_max_deg_s: f64,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct FilePoint {
     position: [f64; 2],
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct FileVisibility {
     r_max: f64,
     eps: f64,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct FileBounds {
     x: [f64; 2],
     y: [f64; 2],
+    #[serde(skip_serializing_if = "Option::is_none")]
     heading_deg: Option<[f64; 2]>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct FileEllipse {
     center: [f64; 2],
@@ -103,14 +104,14 @@ struct FileEllipse {
     angle_deg: f64,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct FileRectangle {
     center: [f64; 2],
     half_sizes: [f64; 2],
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct File {
     robot: FileRobot,
@@ -118,9 +119,9 @@ struct File {
     visibility: FileVisibility,
     bounds: FileBounds,
     target: FilePoint,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     ellipse: Vec<FileEllipse>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     rectangle: Vec<FileRectangle>,
 }
 
@@ -170,6 +171,53 @@ impl Scenario {
         };
         s.validate()?;
         Ok(s)
+    }
+
+    /// The scenario as a file [`Scenario::from_toml`] reads back (degrees in the `*_deg`
+    /// fields).
+    pub fn to_toml(&self) -> Result<String, PlanError> {
+        let f = File {
+            robot: FileRobot {
+                start: [self.start[0], self.start[1], self.start[2].to_degrees()],
+                v_max: self.v_max,
+                w_max_deg_s: self.w_max.to_degrees(),
+            },
+            stationary: FilePoint {
+                position: self.stationary,
+            },
+            visibility: FileVisibility {
+                r_max: self.r_max,
+                eps: self.eps,
+            },
+            bounds: FileBounds {
+                x: self.x_bounds,
+                y: self.y_bounds,
+                heading_deg: self
+                    .heading_bounds
+                    .map(|h| [h[0].to_degrees(), h[1].to_degrees()]),
+            },
+            target: FilePoint {
+                position: self.target,
+            },
+            ellipse: self
+                .ellipses
+                .iter()
+                .map(|e| FileEllipse {
+                    center: [e.cx, e.cy],
+                    semi_axes: [e.a, e.b],
+                    angle_deg: e.rho.to_degrees(),
+                })
+                .collect(),
+            rectangle: self
+                .rectangles
+                .iter()
+                .map(|r| FileRectangle {
+                    center: [r.cx, r.cy],
+                    half_sizes: [r.p, r.q],
+                })
+                .collect(),
+        };
+        toml::to_string(&f).map_err(|e| PlanError::Invalid(e.to_string()))
     }
 
     /// Checks the problem is well posed: finite numbers, positive limits, a non-empty ring, and

@@ -43,10 +43,17 @@ impl Layout {
 /// straight stretches; small against t_f).
 const SMOOTH: f64 = 1e-4;
 /// ℓ1 penalty weight of the merit function.
-const RHO: f64 = 100.0;
+/// Initial ℓ1 penalty weight of the merit function. The penalty is exact once it exceeds the
+/// largest multiplier; it is raised to twice the largest QP multiplier whenever that is larger.
+/// (A large weight makes the linear model blind to the penalty's second-order growth along the
+/// step — the Maratos effect — and the trust region then crawls: ρ = 100 needed 200+ iterations
+/// on scenario (b) where ρ = 10 needs 6; the multipliers of (a)-(d) are at most 8.6.)
+const RHO0: f64 = 10.0;
 
 struct Eval {
     f: f64,
+    /// Closest points τ* per segment and position constraint (see [`closest_taus`]).
+    taus: Vec<f64>,
     /// Defects (3N).
     c: Vec<f64>,
     /// Triplets of the defects' Jacobian.
@@ -57,96 +64,403 @@ struct Eval {
     jg: Vec<(usize, usize, f64)>,
 }
 
-/// Where a position-based inequality is evaluated: node `k`, or the midpoint of segment `k`.
-fn points(n: usize) -> Vec<(usize, usize, f64)> {
-    // (index a, index b, weight of b): p = (1 − wb) p_a + wb p_b. Interior nodes and three
-    // points inside every segment (nodes 0 and N are fixed and checked by validation).
-    let mut p = Vec::with_capacity(4 * n);
-    for k in 1..n {
-        p.push((k, k, 0.0));
-    }
-    for k in 0..n {
-        for w in [0.25, 0.5, 0.75] {
-            p.push((k, k + 1, w));
-        }
-    }
-    p
+/// The position at fraction `tau` of segment `k` on the Hermite cubic (no derivatives).
+fn hermite_position(l: &Layout, z: &[f64], k: usize, tau: f64) -> [f64; 2] {
+    let h = z[l.t()] / l.n as f64;
+    let (t2, t3) = (tau * tau, tau * tau * tau);
+    let (h00, h10, h01, h11) = (
+        2.0 * t3 - 3.0 * t2 + 1.0,
+        t3 - 2.0 * t2 + tau,
+        -2.0 * t3 + 3.0 * t2,
+        t3 - t2,
+    );
+    let (v0, v1) = (z[l.v(k)], z[l.v(k + 1)]);
+    let (s0, c0) = z[l.th(k)].sin_cos();
+    let (s1, c1) = z[l.th(k + 1)].sin_cos();
+    [
+        h00 * z[l.x(k)] + h01 * z[l.x(k + 1)] + h * (h10 * v0 * s0 + h11 * v1 * s1),
+        h00 * z[l.y(k)] + h01 * z[l.y(k + 1)] + h * (h10 * v0 * c0 + h11 * v1 * c1),
+    ]
 }
 
-fn evaluate(s: &Scenario, l: &Layout, z: &[f64]) -> Eval {
+/// The position at fraction `tau` of segment `k` on the Hermite cubic through both nodes'
+/// positions and velocities (the collocation polynomial of Hermite–Simpson), and its partial
+/// derivatives: `(variable index, ∂x/∂var, ∂y/∂var)`.
+fn hermite_point(l: &Layout, z: &[f64], k: usize, tau: f64) -> ([f64; 2], Vec<(usize, f64, f64)>) {
+    if tau == 0.0 {
+        return (
+            [z[l.x(k)], z[l.y(k)]],
+            vec![(l.x(k), 1.0, 0.0), (l.y(k), 0.0, 1.0)],
+        );
+    }
+    let n = l.n as f64;
+    let h = z[l.t()] / n;
+    let (t2, t3) = (tau * tau, tau * tau * tau);
+    let h00 = 2.0 * t3 - 3.0 * t2 + 1.0;
+    let h10 = t3 - 2.0 * t2 + tau;
+    let h01 = -2.0 * t3 + 3.0 * t2;
+    let h11 = t3 - t2;
+    let (v0, v1) = (z[l.v(k)], z[l.v(k + 1)]);
+    let (s0, c0) = z[l.th(k)].sin_cos();
+    let (s1, c1) = z[l.th(k + 1)].sin_cos();
+    let f0 = [v0 * s0, v0 * c0];
+    let f1 = [v1 * s1, v1 * c1];
+    let p = [
+        h00 * z[l.x(k)] + h01 * z[l.x(k + 1)] + h * (h10 * f0[0] + h11 * f1[0]),
+        h00 * z[l.y(k)] + h01 * z[l.y(k + 1)] + h * (h10 * f0[1] + h11 * f1[1]),
+    ];
+    let d = vec![
+        (l.x(k), h00, 0.0),
+        (l.x(k + 1), h01, 0.0),
+        (l.y(k), 0.0, h00),
+        (l.y(k + 1), 0.0, h01),
+        (l.th(k), h * h10 * v0 * c0, -h * h10 * v0 * s0),
+        (l.th(k + 1), h * h11 * v1 * c1, -h * h11 * v1 * s1),
+        (l.v(k), h * h10 * s0, h * h10 * c0),
+        (l.v(k + 1), h * h11 * s1, h * h11 * c1),
+        (
+            l.t(),
+            (h10 * f0[0] + h11 * f1[0]) / n,
+            (h10 * f0[1] + h11 * f1[1]) / n,
+        ),
+    ];
+    (p, d)
+}
+
+/// The back-off at fractional node index `pos`: `backoff` in the middle, tapering
+/// quadratically to 0 over the first and last fifth of the path. Start and target may lie
+/// exactly on a constraint (on the ring, tangent to it), and a robot leaving a constraint can
+/// gain clearance only quadratically in time, so a linear taper would make the first
+/// intervals infeasible.
+fn pad_at(backoff: f64, n: usize, pos: f64) -> f64 {
+    let k = n as f64 / 5.0;
+    backoff * (pos.min(n as f64 - pos) / k).clamp(0.0, 1.0).powi(2)
+}
+
+/// Defects and inequalities with their Jacobians (eq. 50 transcribed, eq. 54-61).
+///
+/// Transcription: Hermite–Simpson with controls linear between nodes. Since eq. 50 does not
+/// depend on the position, the collocation midpoint needs only the heading and speed there,
+/// which linear controls give exactly: `θ_c = (θ_k + θ_{k+1})/2 + h (ω_k − ω_{k+1})/8`,
+/// `v_c = (v_k + v_{k+1})/2`; the position defects are Simpson's rule
+/// `x_{k+1} − x_k − h/6 (f_k + 4 f_c + f_{k+1})`, the heading defect (ω linear, so θ̇
+/// integrates exactly) the trapezoidal rule.
+fn evaluate(s: &Scenario, l: &Layout, z: &[f64], backoff: f64) -> Eval {
     let n = l.n;
     let t = z[l.t()];
-    let h = t / n as f64;
-    let mut c = Vec::with_capacity(3 * n);
-    let mut jc = Vec::with_capacity(3 * n * 8);
+    let mut ev = Eval {
+        f: 0.0,
+        taus: Vec::new(),
+        c: Vec::with_capacity(3 * n),
+        jc: Vec::with_capacity(3 * n * 12),
+        g: Vec::new(),
+        jg: Vec::new(),
+    };
+    let taus = closest_taus(s, l, z, backoff);
+    let stride = row_count(s);
     for k in 0..n {
-        let (th0, th1) = (z[l.th(k)], z[l.th(k + 1)]);
-        let (v0, v1) = (z[l.v(k)], z[l.v(k + 1)]);
-        let (s0, c0) = th0.sin_cos();
-        let (s1, c1) = th1.sin_cos();
-        let f0 = [v0 * s0, v0 * c0, z[l.w(k)]];
-        let f1 = [v1 * s1, v1 * c1, z[l.w(k + 1)]];
-        let rows = [
-            (l.x(k), l.x(k + 1)),
-            (l.y(k), l.y(k + 1)),
-            (l.th(k), l.th(k + 1)),
-        ];
-        for (i, (a, b)) in rows.into_iter().enumerate() {
-            let row = 3 * k + i;
-            c.push(z[b] - z[a] - 0.5 * h * (f0[i] + f1[i]));
-            jc.push((row, b, 1.0));
-            jc.push((row, a, -1.0));
-            jc.push((row, l.t(), -0.5 / n as f64 * (f0[i] + f1[i])));
-        }
-        // ∂F/∂θ, ∂F/∂v, ∂F/∂ω of both ends.
-        let hh = -0.5 * h;
-        jc.push((3 * k, l.th(k), hh * v0 * c0));
-        jc.push((3 * k, l.th(k + 1), hh * v1 * c1));
-        jc.push((3 * k, l.v(k), hh * s0));
-        jc.push((3 * k, l.v(k + 1), hh * s1));
-        jc.push((3 * k + 1, l.th(k), -hh * v0 * s0));
-        jc.push((3 * k + 1, l.th(k + 1), -hh * v1 * s1));
-        jc.push((3 * k + 1, l.v(k), hh * c0));
-        jc.push((3 * k + 1, l.v(k + 1), hh * c1));
-        jc.push((3 * k + 2, l.w(k), hh));
-        jc.push((3 * k + 2, l.w(k + 1), hh));
+        segment(
+            s,
+            l,
+            z,
+            k,
+            backoff,
+            &taus[k * stride..(k + 1) * stride],
+            &mut ev,
+        );
     }
-    let mut g = Vec::new();
-    let mut jg = Vec::new();
-    for (a, b, wb) in points(n) {
-        let wa = 1.0 - wb;
-        let p = [
-            wa * z[l.x(a)] + wb * z[l.x(b)],
-            wa * z[l.y(a)] + wb * z[l.y(b)],
-        ];
-        let mut push = |val: f64, grad: [f64; 2]| {
-            let row = g.len();
-            g.push(val);
-            for (idx, w) in [(a, wa), (b, wb)] {
-                if w != 0.0 {
-                    jg.push((row, l.x(idx), w * grad[0]));
-                    jg.push((row, l.y(idx), w * grad[1]));
-                }
-            }
-        };
-        let (dx, dy) = (p[0] - s.stationary[0], p[1] - s.stationary[1]);
-        let d = dx.hypot(dy).max(1e-9);
-        push(s.r_max - d, [-dx / d, -dy / d]);
-        push(d - s.eps, [dx / d, dy / d]);
-        for e in &s.ellipses {
-            let (q, gr) = ellipse_level(e, s.eps, p);
-            push(q - 1.0, gr);
-        }
-        for r in &s.rectangles {
-            let (m, gr) = rectangle_level(r, s.eps, p);
-            push(m - 1.0, gr);
-        }
-    }
+    ev.taus = taus;
     let mut f = t;
     for k in 0..n {
         f += SMOOTH * (z[l.w(k + 1)] - z[l.w(k)]).powi(2);
     }
-    Eval { f, c, jc, g, jg }
+    ev.f = f;
+    ev
+}
+
+/// Appends segment `k`'s three defects and its constraint points' rows to `ev`.
+fn segment(
+    s: &Scenario,
+    l: &Layout,
+    z: &[f64],
+    k: usize,
+    backoff: f64,
+    taus: &[f64],
+    ev: &mut Eval,
+) {
+    let n = l.n;
+    let nn = n as f64;
+    let h = z[l.t()] / nn;
+    let Eval { c, jc, g, jg, .. } = ev;
+    {
+        let (th0, th1) = (z[l.th(k)], z[l.th(k + 1)]);
+        let (v0, v1) = (z[l.v(k)], z[l.v(k + 1)]);
+        let (w0, w1) = (z[l.w(k)], z[l.w(k + 1)]);
+        let thc = 0.5 * (th0 + th1) + h * (w0 - w1) / 8.0;
+        let vc = 0.5 * (v0 + v1);
+        let (s0, c0) = th0.sin_cos();
+        let (s1, c1) = th1.sin_cos();
+        let (sc, cc) = thc.sin_cos();
+        // Row 3k: x, with f = v sin θ (derivative in θ: v cos θ); row 3k+1: y, f = v cos θ
+        // (derivative −v sin θ).
+        for (i, (f, df)) in [
+            ([v0 * s0, vc * sc, v1 * s1], [v0 * c0, vc * cc, v1 * c1]),
+            ([v0 * c0, vc * cc, v1 * c1], [-v0 * s0, -vc * sc, -v1 * s1]),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let row = c.len();
+            let (a, b) = if i == 0 {
+                (l.x(k), l.x(k + 1))
+            } else {
+                (l.y(k), l.y(k + 1))
+            };
+            let sum = f[0] + 4.0 * f[1] + f[2];
+            c.push(z[b] - z[a] - h / 6.0 * sum);
+            let unit = [sc, cc][i];
+            let unit0 = [s0, c0][i];
+            let unit1 = [s1, c1][i];
+            jc.push((row, b, 1.0));
+            jc.push((row, a, -1.0));
+            jc.push((
+                row,
+                l.t(),
+                -sum / (6.0 * nn) - h / 6.0 * 4.0 * df[1] * (w0 - w1) / (8.0 * nn),
+            ));
+            jc.push((row, l.th(k), -h / 6.0 * (df[0] + 2.0 * df[1])));
+            jc.push((row, l.th(k + 1), -h / 6.0 * (df[2] + 2.0 * df[1])));
+            jc.push((row, l.v(k), -h / 6.0 * (unit0 + 2.0 * unit)));
+            jc.push((row, l.v(k + 1), -h / 6.0 * (unit1 + 2.0 * unit)));
+            jc.push((row, l.w(k), -h * h / 12.0 * df[1]));
+            jc.push((row, l.w(k + 1), h * h / 12.0 * df[1]));
+        }
+        let row = c.len();
+        c.push(th1 - th0 - 0.5 * h * (w0 + w1));
+        jc.push((row, l.th(k + 1), 1.0));
+        jc.push((row, l.th(k), -1.0));
+        jc.push((row, l.t(), -0.5 / nn * (w0 + w1)));
+        jc.push((row, l.w(k), -0.5 * h));
+        jc.push((row, l.w(k + 1), -0.5 * h));
+    }
+    // The segment's first node (not the fixed start) against every constraint, then each
+    // constraint at its own closest point τ*_j of the segment.
+    let stride = row_count(s);
+    let mut rows: Vec<(usize, f64)> = Vec::with_capacity(2 * stride);
+    if k > 0 {
+        rows.extend((0..stride).map(|j| (j, 0.0)));
+    }
+    rows.extend((0..stride).map(|j| (j, taus[j])));
+    for (j, tau) in rows {
+        let (p, dp) = hermite_point(l, z, k, tau);
+        let pad = pad_at(backoff, n, k as f64 + tau);
+        let (val, grad) = row_value(s, j, p, pad);
+        let row = g.len();
+        g.push(val);
+        for &(var, dx, dy) in &dp {
+            let v = grad[0] * dx + grad[1] * dy;
+            if v != 0.0 {
+                jg.push((row, var, v));
+            }
+        }
+    }
+}
+
+/// Position constraints per point: the visibility range, the clearance from the stationary
+/// robot, every ellipse, every rectangle.
+fn row_count(s: &Scenario) -> usize {
+    2 + s.ellipses.len() + s.rectangles.len()
+}
+
+/// Inequality rows before segment `k` (segment 0 has no node row: its first node is fixed).
+fn rows_before(s: &Scenario, k: usize) -> usize {
+    if k == 0 {
+        0
+    } else {
+        (2 * k - 1) * row_count(s)
+    }
+}
+
+/// Value (≥ 0 feasible) and position gradient of position constraint `j` at `p`, with the
+/// clearances enlarged by `pad` (eq. 57-58, 60, 61).
+fn row_value(s: &Scenario, j: usize, p: [f64; 2], pad: f64) -> (f64, [f64; 2]) {
+    let ne = s.ellipses.len();
+    match j {
+        0 | 1 => {
+            let (dx, dy) = (p[0] - s.stationary[0], p[1] - s.stationary[1]);
+            let d = dx.hypot(dy).max(1e-9);
+            if j == 0 {
+                (s.r_max - pad - d, [-dx / d, -dy / d])
+            } else {
+                (d - s.eps - pad, [dx / d, dy / d])
+            }
+        }
+        j if j < 2 + ne => {
+            let (q, gr) = ellipse_level(&s.ellipses[j - 2], s.eps + pad, p);
+            (q - 1.0, gr)
+        }
+        j => {
+            let (m, gr) = rectangle_level(&s.rectangles[j - 2 - ne], s.eps + pad, p);
+            (m - 1.0, gr)
+        }
+    }
+}
+
+/// For every segment and position constraint, the fraction τ* ∈ [0, 1] of the segment where the
+/// Hermite cubic comes closest to violating it (sampled at ninths, refined by a parabola
+/// through the best sample and its neighbours). Constraining the value there keeps the whole
+/// segment clear, not just its ends; its gradient at fixed τ* is the gradient of the minimum
+/// (envelope theorem).
+fn closest_taus(s: &Scenario, l: &Layout, z: &[f64], backoff: f64) -> Vec<f64> {
+    const SAMPLES: usize = 9;
+    let stride = row_count(s);
+    let mut out = Vec::with_capacity(l.n * stride);
+    let mut vals = vec![[0.0f64; SAMPLES + 1]; stride];
+    for k in 0..l.n {
+        for i in 0..=SAMPLES {
+            let tau = i as f64 / SAMPLES as f64;
+            let p = hermite_position(l, z, k, tau);
+            let pad = pad_at(backoff, l.n, k as f64 + tau);
+            for (j, v) in vals.iter_mut().enumerate() {
+                v[i] = row_value(s, j, p, pad).0;
+            }
+        }
+        for v in &vals {
+            let best = (0..=SAMPLES)
+                .min_by(|&a, &b| v[a].total_cmp(&v[b]))
+                .unwrap_or(0);
+            let mut tau = best as f64 / SAMPLES as f64;
+            if best > 0 && best < SAMPLES {
+                let (a, b, c) = (v[best - 1], v[best], v[best + 1]);
+                let den = a - 2.0 * b + c;
+                if den > 0.0 {
+                    tau += 0.5 * (a - c) / den / SAMPLES as f64;
+                }
+            }
+            out.push(tau.clamp(0.0, 1.0));
+        }
+    }
+    out
+}
+
+/// The variables segment `k`'s rows depend on.
+fn segment_vars(l: &Layout, k: usize) -> [usize; 11] {
+    [
+        l.x(k),
+        l.x(k + 1),
+        l.y(k),
+        l.y(k + 1),
+        l.th(k),
+        l.th(k + 1),
+        l.v(k),
+        l.v(k + 1),
+        l.w(k),
+        l.w(k + 1),
+        l.t(),
+    ]
+}
+
+/// Upper-triangle triplets of a convex approximation of the Lagrangian's Hessian
+/// `Σ λ_i ∇²c_i − Σ μ_j ∇²g_j`, one segment at a time: each segment's 11 × 11 block (its
+/// defects and constraint points, in the segment's variables) by central differences of its
+/// analytic gradient, projected onto the positive semidefinite cone in scaled variables
+/// (eigen-decomposition by faer, negative eigenvalues dropped). A sum of such blocks is
+/// positive semidefinite, so every QP stays convex.
+#[allow(clippy::too_many_arguments)]
+fn hessian(
+    s: &Scenario,
+    l: &Layout,
+    z: &[f64],
+    backoff: f64,
+    taus: &[f64],
+    lam: &[f64],
+    mu: &[f64],
+    out: &mut Vec<(usize, usize, f64)>,
+) {
+    let n = l.n;
+    let stride = row_count(s);
+    let mut zz = z.to_vec();
+    let grad = |zz: &[f64], k: usize, vars: &[usize; 11]| {
+        let mut ev = Eval {
+            f: 0.0,
+            taus: Vec::new(),
+            c: Vec::with_capacity(3),
+            jc: Vec::with_capacity(32),
+            g: Vec::new(),
+            jg: Vec::new(),
+        };
+        segment(
+            s,
+            l,
+            zz,
+            k,
+            backoff,
+            &taus[k * stride..(k + 1) * stride],
+            &mut ev,
+        );
+        let g0 = rows_before(s, k);
+        let mut gr = [0.0; 11];
+        for &(r, v, val) in &ev.jc {
+            if let Some(i) = vars.iter().position(|&x| x == v) {
+                gr[i] += lam[3 * k + r] * val;
+            }
+        }
+        for &(r, v, val) in &ev.jg {
+            if let Some(i) = vars.iter().position(|&x| x == v) {
+                gr[i] -= mu[g0 + r] * val;
+            }
+        }
+        gr
+    };
+    for k in 0..n {
+        let g0 = rows_before(s, k);
+        let rows = (if k > 0 { 2 } else { 1 }) * stride;
+        if lam[3 * k..3 * k + 3].iter().all(|v| *v == 0.0)
+            && mu[g0..g0 + rows].iter().all(|v| *v == 0.0)
+        {
+            continue;
+        }
+        let vars = segment_vars(l, k);
+        let sc: Vec<f64> = vars.iter().map(|&i| scale(l, i)).collect();
+        let mut h = [[0.0f64; 11]; 11];
+        for j in 0..11 {
+            let step = 1e-6 * sc[j];
+            let v0 = zz[vars[j]];
+            zz[vars[j]] = v0 + step;
+            let gp = grad(&zz, k, &vars);
+            zz[vars[j]] = v0 - step;
+            let gm = grad(&zz, k, &vars);
+            zz[vars[j]] = v0;
+            for i in 0..11 {
+                // Scaled: ∂²/∂(z_i/s_i)∂(z_j/s_j).
+                h[i][j] = (gp[i] - gm[i]) / (2.0 * step) * sc[i] * sc[j];
+            }
+        }
+        let a = faer::Mat::<f64>::from_fn(11, 11, |i, j| 0.5 * (h[i][j] + h[j][i]));
+        let Ok(eig) = a.self_adjoint_eigen(faer::Side::Lower) else {
+            continue;
+        };
+        let (u, ev) = (eig.U(), eig.S());
+        for i in 0..11 {
+            for j in i..11 {
+                let mut acc = 0.0;
+                for e in 0..11 {
+                    if ev[e] > 0.0 {
+                        acc += ev[e] * u[(i, e)] * u[(j, e)];
+                    }
+                }
+                let val = acc / (sc[i] * sc[j]);
+                if val != 0.0 {
+                    let (a, b) = (vars[i], vars[j]);
+                    if a == b {
+                        out.push((a, a, val));
+                    } else {
+                        out.push((a.min(b), a.max(b), val));
+                    }
+                }
+            }
+        }
+    }
 }
 
 fn violation(e: &Eval) -> f64 {
@@ -154,22 +468,23 @@ fn violation(e: &Eval) -> f64 {
     e.g.iter().fold(a, |m, v| m.max(-v))
 }
 
-fn merit(e: &Eval) -> f64 {
-    e.f + RHO
+fn merit(e: &Eval, rho: f64) -> f64 {
+    e.f + rho
         * (e.c.iter().map(|v| v.abs()).sum::<f64>()
             + e.g.iter().map(|v| (-v).max(0.0)).sum::<f64>())
 }
 
 /// Bounds `(lo, hi)` of every variable and the fixed ones.
-fn bounds(s: &Scenario, l: &Layout) -> (Vec<f64>, Vec<f64>) {
+fn bounds(s: &Scenario, l: &Layout, backoff: f64) -> (Vec<f64>, Vec<f64>) {
     let n = l.n;
     let mut lo = vec![f64::NEG_INFINITY; l.len()];
     let mut hi = vec![f64::INFINITY; l.len()];
     for k in 0..=n {
-        lo[l.x(k)] = s.x_bounds[0] + s.eps;
-        hi[l.x(k)] = s.x_bounds[1] - s.eps;
-        lo[l.y(k)] = s.y_bounds[0];
-        hi[l.y(k)] = s.y_bounds[1];
+        let pad = pad_at(backoff, n, k as f64);
+        lo[l.x(k)] = s.x_bounds[0] + s.eps + pad;
+        hi[l.x(k)] = s.x_bounds[1] - s.eps - pad;
+        lo[l.y(k)] = s.y_bounds[0] + pad;
+        hi[l.y(k)] = s.y_bounds[1] - pad;
         if let Some([a, b]) = s.heading_bounds {
             lo[l.th(k)] = a;
             hi[l.th(k)] = b;
@@ -247,22 +562,44 @@ pub(crate) fn solve(
     n: usize,
     mut z: Vec<f64>,
     max_iter: usize,
+    backoff: f64,
+    second_order: bool,
     hopeless: &(dyn Fn(f64) -> bool + Sync),
 ) -> SqpResult {
     let l = Layout { n };
     let nv = l.len();
-    let (lo, hi) = bounds(s, &l);
+    let (lo, hi) = bounds(s, &l, backoff);
     for i in 0..nv {
         z[i] = z[i].clamp(lo[i], hi[i]);
     }
     let mut delta = 1.0;
-    let mut ev = evaluate(s, &l, &z);
+    let mut ev = evaluate(s, &l, &z, backoff);
     let mut iterations = 0;
     let mut converged = false;
+    // Multiplier estimates from the last accepted QP (defects, inequalities).
+    let mut lam = vec![0.0; 3 * n];
+    let mut mu = vec![0.0; ev.g.len()];
+    let mut rho = RHO0;
     for it in 0..max_iter {
         iterations = it + 1;
         let ne = ev.c.len();
-        let ni = ev.g.len();
+        // Inequalities that can become active inside the trust region: a row whose value exceeds
+        // the largest change its linearisation can make over the region (Σ |∂g/∂z_i| Δ_i)
+        // stays satisfied by the linear model, so leaving it out does not change the QP.
+        let mut reach = vec![0.0f64; ev.g.len()];
+        for &(row, cidx, v) in &ev.jg {
+            reach[row] += v.abs() * delta * scale(&l, cidx);
+        }
+        let active: Vec<usize> = (0..ev.g.len())
+            .filter(|&j| ev.g[j] <= 1.01 * reach[j] + 1e-9)
+            .collect();
+        let mut slot = vec![usize::MAX; ev.g.len()];
+        for (i, &j) in active.iter().enumerate() {
+            slot[j] = i;
+        }
+        // Elastic slacks only for violated rows: d = 0 stays feasible.
+        let violated: Vec<usize> = active.iter().copied().filter(|&j| ev.g[j] < 0.0).collect();
+        let ni = violated.len();
         // QP variables: [d (nv) | s+ (ne) | s− (ne) | s_i (ni)].
         let nq = nv + 2 * ne + ni;
         let mut q = vec![0.0; nq];
@@ -281,8 +618,13 @@ pub(crate) fn solve(
             // A little curvature on every step keeps the QP strictly convex.
             pt.push((i, i, 1e-6 / scale(&l, i).powi(2)));
         }
+        let mut hl = Vec::new();
+        if second_order && violation(&ev) < 1e-2 {
+            hessian(s, &l, &z, backoff, &ev.taus, &lam, &mu, &mut hl);
+        }
+        pt.extend_from_slice(&hl);
         for v in q.iter_mut().skip(nv) {
-            *v = RHO;
+            *v = rho;
         }
         let p = csc(nq, nq, pt);
         let mut rows: Vec<(usize, usize, f64)> = Vec::new();
@@ -304,16 +646,21 @@ pub(crate) fn solve(
                 nzero += 1;
             }
         }
-        // Nonnegative cone: linearised inequalities with slacks, slack signs, bounds ∩ trust region.
+        // Nonnegative cone: linearised inequalities (slacks on the violated ones), slack signs,
+        // bounds ∩ trust region.
         let mut r = nzero;
         for &(row, cidx, v) in &ev.jg {
-            rows.push((r + row, cidx, -v));
+            if slot[row] != usize::MAX {
+                rows.push((r + slot[row], cidx, -v));
+            }
         }
-        for j in 0..ni {
-            rows.push((r + j, nv + 2 * ne + j, -1.0));
+        for &j in &active {
             b.push(ev.g[j]);
         }
-        r += ni;
+        for (i, &j) in violated.iter().enumerate() {
+            rows.push((r + slot[j], nv + 2 * ne + i, -1.0));
+        }
+        r += active.len();
         for j in 0..(2 * ne + ni) {
             rows.push((r, nv + j, -1.0));
             b.push(0.0);
@@ -356,7 +703,23 @@ pub(crate) fn solve(
             continue;
         }
         let d: Vec<f64> = solver.solution.x[..nv].to_vec();
-        // Predicted merit reduction of the step from the linear models.
+        let duals = &solver.solution.z;
+        let lam_new: Vec<f64> = duals[..ne].to_vec();
+        let mut mu_new = vec![0.0; ev.g.len()];
+        for &j in &active {
+            mu_new[j] = duals[nzero + slot[j]].max(0.0);
+        }
+        let quad: f64 = hl
+            .iter()
+            .map(|&(i, j, h)| {
+                if i == j {
+                    0.5 * h * d[i] * d[i]
+                } else {
+                    h * d[i] * d[j]
+                }
+            })
+            .sum();
+        // Predicted merit reduction of the step from the quadratic model.
         let mut lin_c = ev.c.clone();
         for &(row, cidx, v) in &ev.jc {
             lin_c[row] += v * d[cidx];
@@ -365,7 +728,7 @@ pub(crate) fn solve(
         for &(row, cidx, v) in &ev.jg {
             lin_g[row] += v * d[cidx];
         }
-        let mut model_f = ev.f + d[l.t()];
+        let mut model_f = ev.f + d[l.t()] + quad;
         for k in 0..n {
             let (a_, b_) = (l.w(k), l.w(k + 1));
             let dw_new = (z[b_] + d[b_]) - (z[a_] + d[a_]);
@@ -373,14 +736,14 @@ pub(crate) fn solve(
             model_f += SMOOTH * (dw_new * dw_new - dw * dw);
         }
         let model = model_f
-            + RHO
+            + rho
                 * (lin_c.iter().map(|v| v.abs()).sum::<f64>()
                     + lin_g.iter().map(|v| (-v).max(0.0)).sum::<f64>());
-        let m0 = merit(&ev);
+        let m0 = merit(&ev, rho);
         let pred = m0 - model;
         let z_new: Vec<f64> = z.iter().zip(&d).map(|(a, b)| a + b).collect();
-        let ev_new = evaluate(s, &l, &z_new);
-        let actual = m0 - merit(&ev_new);
+        let ev_new = evaluate(s, &l, &z_new, backoff);
+        let actual = m0 - merit(&ev_new, rho);
         let step = d
             .iter()
             .enumerate()
@@ -400,6 +763,14 @@ pub(crate) fn solve(
         if ratio > 0.1 {
             z = z_new;
             ev = ev_new;
+            lam = lam_new;
+            mu = mu_new;
+            let largest = lam
+                .iter()
+                .map(|v| v.abs())
+                .chain(mu.iter().copied())
+                .fold(0.0f64, f64::max);
+            rho = rho.max(2.0 * largest);
             if ratio > 0.75 && step > 0.9 * delta {
                 delta = (delta * 2.0).min(20.0);
             }
@@ -424,5 +795,135 @@ pub(crate) fn solve(
         iterations,
         max_violation,
         converged,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Ellipse, Rectangle};
+
+    /// Every Jacobian entry of the defects and inequalities against central differences, at
+    /// pseudo-random points (with an ellipse, a rectangle and a back-off, so every row kind is
+    /// present).
+    #[test]
+    fn jacobians_match_finite_differences() {
+        let s = Scenario {
+            start: [0.0, 0.0, 0.1],
+            v_max: 5.0,
+            w_max: 0.4,
+            stationary: [3.0, 4.0],
+            r_max: 6.0,
+            eps: 0.5,
+            x_bounds: [-5.0, 9.0],
+            y_bounds: [-2.0, 12.0],
+            heading_bounds: None,
+            target: [6.0, 7.0],
+            ellipses: vec![Ellipse {
+                cx: 2.0,
+                cy: 2.0,
+                a: 1.0,
+                b: 0.4,
+                rho: 0.7,
+            }],
+            rectangles: vec![Rectangle {
+                cx: 5.0,
+                cy: 3.0,
+                p: 0.8,
+                q: 0.5,
+            }],
+        };
+        let n = 12;
+        let l = Layout { n };
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..3 {
+            let mut z = vec![0.0; l.len()];
+            for k in 0..=n {
+                z[l.x(k)] = 6.0 * rnd() - 1.0;
+                z[l.y(k)] = 8.0 * rnd() - 1.0;
+                z[l.th(k)] = 6.0 * rnd() - 3.0;
+                z[l.v(k)] = 5.0 * rnd();
+                z[l.w(k)] = 0.8 * rnd() - 0.4;
+            }
+            z[l.t()] = 2.0 + 3.0 * rnd();
+            let e = evaluate(&s, &l, &z, 0.01);
+            // The closest points τ* are held fixed (their own motion does not enter the
+            // gradient of the minimum).
+            let fixed = |z: &[f64]| {
+                let mut ev = Eval {
+                    f: 0.0,
+                    taus: Vec::new(),
+                    c: Vec::new(),
+                    jc: Vec::new(),
+                    g: Vec::new(),
+                    jg: Vec::new(),
+                };
+                let stride = row_count(&s);
+                for k in 0..n {
+                    segment(
+                        &s,
+                        &l,
+                        z,
+                        k,
+                        0.01,
+                        &e.taus[k * stride..(k + 1) * stride],
+                        &mut ev,
+                    );
+                }
+                ev
+            };
+            let dense = |m: usize, trip: &[(usize, usize, f64)]| {
+                let mut d = vec![vec![0.0; l.len()]; m];
+                for &(r, c, v) in trip {
+                    d[r][c] += v;
+                }
+                d
+            };
+            let jc = dense(e.c.len(), &e.jc);
+            let jg = dense(e.g.len(), &e.jg);
+            for i in 0..l.len() {
+                let hstep = 1e-6;
+                let mut zp = z.clone();
+                zp[i] += hstep;
+                let mut zm = z.clone();
+                zm[i] -= hstep;
+                let (ep, em) = (fixed(&zp), fixed(&zm));
+                for r in 0..e.c.len() {
+                    let fd = (ep.c[r] - em.c[r]) / (2.0 * hstep);
+                    assert!(
+                        (fd - jc[r][i]).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "defect {r} var {i}: analytic {} fd {fd}",
+                        jc[r][i]
+                    );
+                }
+                for r in 0..e.g.len() {
+                    // The rectangle's max(|u|, |w|) has kinks: skip rows whose active face
+                    // changes inside the difference step.
+                    if e.g.len() != ep.g.len() {
+                        continue;
+                    }
+                    let fd = (ep.g[r] - em.g[r]) / (2.0 * hstep);
+                    let kink = {
+                        let a = (ep.g[r] - e.g[r]) / hstep;
+                        let b = (e.g[r] - em.g[r]) / hstep;
+                        (a - b).abs() > 1e-3 * (1.0 + a.abs())
+                    };
+                    if kink {
+                        continue;
+                    }
+                    assert!(
+                        (fd - jg[r][i]).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "inequality {r} var {i}: analytic {} fd {fd}",
+                        jg[r][i]
+                    );
+                }
+            }
+        }
     }
 }

@@ -1,0 +1,169 @@
+//! Property tests on random single-step problems: feasible ones converge and their RK4
+//! re-integration clears every constraint; infeasible ones are rejected with the violated
+//! constraint named.
+//!
+//! The feasible family is built so that a path provably exists: stationary robot at (4, 6),
+//! ring 0.5-10 m, walls beyond the ring; start and target at radius 1.5-9 m (inside the walls);
+//! at most one ellipse, centred 3.5-6.5 m from the stationary robot with semi-axes ≤ 1.2 m, so
+//! that with its 0.5 m margin it leaves a gap of at least 0.3 m towards the inner ring and
+//! 1.8 m towards the outer one — it cannot wall off either robot. Start and target are kept
+//! out of the obstacle (the case is discarded otherwise).
+
+use proptest::prelude::*;
+use twobot_plan::{Ellipse, PlanError, PlanOptions, Scenario, plan};
+
+const STATIONARY: [f64; 2] = [4.0, 6.0];
+
+fn polar(r: f64, a_deg: f64) -> [f64; 2] {
+    let a = a_deg.to_radians();
+    [STATIONARY[0] + r * a.cos(), STATIONARY[1] + r * a.sin()]
+}
+
+fn scenario(start: [f64; 3], target: [f64; 2], ellipses: Vec<Ellipse>) -> Scenario {
+    Scenario {
+        start,
+        v_max: 5.0,
+        w_max: 22.5f64.to_radians(),
+        stationary: STATIONARY,
+        r_max: 10.0,
+        eps: 0.5,
+        x_bounds: [-6.5, 14.5],
+        y_bounds: [-4.5, f64::INFINITY],
+        heading_bounds: None,
+        target,
+        ellipses,
+        rectangles: Vec::new(),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn feasible_case(
+    r0: f64,
+    a0: f64,
+    heading: f64,
+    r1: f64,
+    a1: f64,
+    obstacle: Option<(f64, f64, f64, f64, f64)>,
+) -> Scenario {
+    let p0 = polar(r0, a0);
+    let ellipses = obstacle
+        .map(|(r, a, sa, sb, rho)| {
+            let c = polar(r, a);
+            Ellipse {
+                cx: c[0],
+                cy: c[1],
+                a: sa,
+                b: sb,
+                rho: rho.to_radians(),
+            }
+        })
+        .into_iter()
+        .collect();
+    scenario(
+        [p0[0], p0[1], heading.to_radians()],
+        polar(r1, a1),
+        ellipses,
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, failure_persistence: None, rng_seed: proptest::test_runner::RngSeed::Fixed(2026), ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_feasible_scenarios_converge_and_verify(
+        r0 in 1.5f64..9.0, a0 in 0.0f64..360.0, heading in -180.0f64..180.0,
+        r1 in 1.5f64..9.0, a1 in 0.0f64..360.0,
+        obstacle in proptest::option::of((3.5f64..6.5, 0.0f64..360.0, 0.3f64..1.2, 0.3f64..1.2, 0.0f64..180.0)),
+    ) {
+        let s = feasible_case(r0, a0, heading, r1, a1, obstacle);
+        let (p0, p1) = ([s.start[0], s.start[1]], s.target);
+        prop_assume!((p0[0] - p1[0]).hypot(p0[1] - p1[1]) > 1.0);
+        // Start and target must be clear of the obstacle (else the case is not in the family).
+        prop_assume!(s.validate().is_ok());
+        let p = plan(&s, &PlanOptions { intervals: 40, ..PlanOptions::default() });
+        let p = p.map_err(|e| TestCaseError::fail(format!("{}: {e}", s.describe())))?;
+        prop_assert!(p.converged, "{}: not converged, violation {:.2e}, clearance {:+.4} ({})",
+            s.describe(), p.max_violation, p.min_clearance_m, p.tightest);
+        prop_assert!(p.min_clearance_m >= -1e-3, "{}: clearance {}", s.describe(), p.min_clearance_m);
+        prop_assert!(p.final_position_error_m < 1e-2);
+        // No path is shorter than the straight line, none faster than it at full speed.
+        let line = (p0[0] - p1[0]).hypot(p0[1] - p1[1]);
+        prop_assert!(p.path_length_m >= line - 1e-6);
+        prop_assert!(p.t_f >= line / 5.0 - 1e-9);
+    }
+
+    #[test]
+    fn random_infeasible_scenarios_are_rejected(
+        r0 in 1.5f64..9.0, a0 in 0.0f64..360.0,
+        r1 in 1.5f64..9.0, a1 in 0.0f64..360.0,
+        kind in 0usize..4, beyond in 0.01f64..3.0,
+    ) {
+        let good = feasible_case(r0, a0, 0.0, r1, a1, None);
+        prop_assume!(good.validate().is_ok());
+        let (s, expect) = match kind {
+            // Target beyond the visibility range.
+            0 => {
+                let mut s = good;
+                s.target = polar(10.0 + beyond, a1);
+                (s, "visibility range")
+            }
+            // Target inside an obstacle (its centre, or within the margin).
+            1 => {
+                let t = good.target;
+                let e = Ellipse { cx: t[0] + 0.3 * beyond / 3.0, cy: t[1], a: 1.0, b: 0.4, rho: 0.0 };
+                (scenario(good.start, t, vec![e]), "ellipse 1")
+            }
+            // Start within eps of the stationary robot.
+            2 => {
+                let p = polar(0.45 * beyond / 3.0, a0);
+                (scenario([p[0], p[1], 0.0], good.target, Vec::new()), "clearance r ≥ eps")
+            }
+            // Target past the x wall (less its eps margin).
+            _ => {
+                let mut s = good;
+                s.x_bounds[1] = s.target[0] + 0.5 - (0.01 + 0.49 * beyond / 3.0);
+                (s, "x upper bound")
+            }
+        };
+        let e = plan(&s, &PlanOptions { intervals: 40, ..PlanOptions::default() })
+            .expect_err("an infeasible problem must be rejected");
+        prop_assert!(matches!(e, PlanError::Infeasible(_)), "{e}");
+        prop_assert!(e.to_string().contains(expect), "{e} (expected '{expect}')");
+    }
+}
+
+/// Found by an earlier version of the property test above (fixtures/plan/known_hard_thin_ellipse.toml
+/// and its neighbour with the ellipse at (2.437, 5.039), angle 0°): thin ellipses next to the
+/// path. Both must converge and verify.
+#[test]
+fn known_hard_thin_ellipses_converge() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fixtures/plan/known_hard_thin_ellipse.toml"
+    );
+    let base =
+        Scenario::from_toml(&std::fs::read_to_string(path).expect("fixture")).expect("valid");
+    let mut neighbour = base.clone();
+    neighbour.ellipses[0].cy = 5.039;
+    neighbour.ellipses[0].rho = 0.0;
+    for (name, s) in [("fixture", base), ("neighbour", neighbour)] {
+        for n in [60, 100] {
+            let p = plan(
+                &s,
+                &PlanOptions {
+                    intervals: n,
+                    ..PlanOptions::default()
+                },
+            )
+            .expect("plan");
+            assert!(
+                p.converged && p.min_clearance_m >= -1e-3,
+                "{name} N={n}: converged {} violation {:.2e} clearance {:+.4} ({})",
+                p.converged,
+                p.max_violation,
+                p.min_clearance_m,
+                p.tightest
+            );
+        }
+    }
+}
