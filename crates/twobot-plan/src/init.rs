@@ -229,9 +229,12 @@ fn shortcut(s: &Scenario, pts: &[[f64; 2]]) -> Vec<[f64; 2]> {
     out
 }
 
-/// An initial trajectory along a polyline: N + 1 nodes evenly spaced in arc length, heading
-/// along the path (planner convention), speed constant, time from the length and the turns.
+/// An initial trajectory along a polyline: a turn on the spot at ω_max from the start heading
+/// to the path's first direction (when they differ by more than 60°), then N + 1 nodes evenly
+/// spaced in time along the path at constant speed, heading along the path (planner
+/// convention); `t_f` from the turn, the length and the path's own turns.
 pub(crate) fn trajectory(s: &Scenario, n: usize, path: &[[f64; 2]]) -> Vec<f64> {
+    use std::f64::consts::PI;
     let l = Layout { n };
     let mut cum = vec![0.0];
     for w in path.windows(2) {
@@ -246,36 +249,73 @@ pub(crate) fn trajectory(s: &Scenario, n: usize, path: &[[f64; 2]]) -> Vec<f64> 
         let t = ((sdist - cum[i - 1]) / seg).clamp(0.0, 1.0);
         [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
     };
+    let unwrap_near = |mut th: f64, near: f64| {
+        while th - near > PI {
+            th -= 2.0 * PI;
+        }
+        while th - near < -PI {
+            th += 2.0 * PI;
+        }
+        th
+    };
+    // Heading along the path at arc length `sd`.
+    let dir = |sd: f64| {
+        let (a, b) = (at(sd), at((sd + 0.05).min(total)));
+        let (a, b) = if (b[0] - a[0]).hypot(b[1] - a[1]) < 1e-9 {
+            (at((sd - 0.05).max(0.0)), at(sd))
+        } else {
+            (a, b)
+        };
+        (b[0] - a[0]).atan2(b[1] - a[1])
+    };
+    let first = unwrap_near(dir(0.0), s.start[2]);
+    let turn0 = first - s.start[2];
+    let t_turn = if turn0.abs() > 60f64.to_radians() {
+        turn0.abs() / s.w_max
+    } else {
+        0.0
+    };
+    // The path's own turning (sampled), for the driving time.
+    let mut bends = 0.0;
+    let mut prev = first;
+    for i in 1..=50 {
+        let th = unwrap_near(dir(total * i as f64 / 50.0), prev);
+        bends += (th - prev).abs();
+        prev = th;
+    }
+    let t_drive = (total / (0.9 * s.v_max)).max(bends / (0.9 * s.w_max));
+    let t = t_turn + t_drive;
+    let h = t / n as f64;
     let mut z = vec![0.0; l.len()];
-    let pts: Vec<[f64; 2]> = (0..=n).map(|k| at(total * k as f64 / n as f64)).collect();
+    z[l.t()] = t;
     let mut th_prev = s.start[2];
     for k in 0..=n {
-        z[l.x(k)] = pts[k][0];
-        z[l.y(k)] = pts[k][1];
-        let (a, b) = if k < n {
-            (pts[k], pts[k + 1])
+        let tk = k as f64 * h;
+        if tk < t_turn {
+            z[l.x(k)] = s.start[0];
+            z[l.y(k)] = s.start[1];
+            z[l.th(k)] = s.start[2] + turn0.signum() * s.w_max * tk;
+            z[l.v(k)] = 0.0;
+            z[l.w(k)] = turn0.signum() * s.w_max;
         } else {
-            (pts[k - 1], pts[k])
-        };
-        let mut th = (b[0] - a[0]).atan2(b[1] - a[1]);
-        // Unwrap next to the previous heading.
-        while th - th_prev > std::f64::consts::PI {
-            th -= 2.0 * std::f64::consts::PI;
+            let sd = total * ((tk - t_turn) / t_drive).min(1.0);
+            let p = at(sd);
+            z[l.x(k)] = p[0];
+            z[l.y(k)] = p[1];
+            z[l.th(k)] = if k == 0 {
+                s.start[2]
+            } else {
+                unwrap_near(dir(sd), th_prev)
+            };
+            z[l.v(k)] = total / t_drive;
         }
-        while th - th_prev < -std::f64::consts::PI {
-            th += 2.0 * std::f64::consts::PI;
-        }
-        z[l.th(k)] = if k == 0 { s.start[2] } else { th };
         th_prev = z[l.th(k)];
     }
-    let turn: f64 = (0..n).map(|k| (z[l.th(k + 1)] - z[l.th(k)]).abs()).sum();
-    let t = (total / (0.9 * s.v_max)).max(turn / (0.9 * s.w_max));
-    z[l.t()] = t;
-    let h = t / n as f64;
     for k in 0..=n {
-        z[l.v(k)] = total / t;
-        let kk = k.min(n - 1);
-        z[l.w(k)] = ((z[l.th(kk + 1)] - z[l.th(kk)]) / h).clamp(-s.w_max, s.w_max);
+        if k as f64 * h >= t_turn {
+            let kk = k.min(n - 1);
+            z[l.w(k)] = ((z[l.th(kk + 1)] - z[l.th(kk)]) / h).clamp(-s.w_max, s.w_max);
+        }
     }
     z
 }
