@@ -127,14 +127,26 @@ fn hermite_point(l: &Layout, z: &[f64], k: usize, tau: f64) -> ([f64; 2], Vec<(u
     (p, d)
 }
 
-/// The back-off at fractional node index `pos`: `backoff` in the middle, tapering
-/// quadratically to 0 over the first and last fifth of the path. Start and target may lie
-/// exactly on a constraint (on the ring, tangent to it), and a robot leaving a constraint can
-/// gain clearance only quadratically in time, so a linear taper would make the first
-/// intervals infeasible.
-fn pad_at(backoff: f64, n: usize, pos: f64) -> f64 {
-    let k = n as f64 / 5.0;
-    backoff * (pos.min(n as f64 - pos) / k).clamp(0.0, 1.0).powi(2)
+/// Distance from the start and the target over which the back-off tapers, m.
+const TAPER_M: f64 = 1.0;
+
+/// The back-off at position `p` and its gradient: `backoff`, except within [`TAPER_M`] of the
+/// start or the target, where it tapers quadratically to 0. Start and target may lie exactly
+/// on a constraint (on the ring, even pointing out of it), so the robot must be allowed to sit
+/// there while it turns on the spot; leaving a constraint it gains clearance quadratically
+/// with distance at any curvature, so a quadratic taper stays feasible.
+fn pad(s: &Scenario, backoff: f64, p: [f64; 2]) -> (f64, [f64; 2]) {
+    let near = [[s.start[0], s.start[1]], s.target]
+        .into_iter()
+        .map(|c| (c, (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)))
+        .min_by(|a, b| a.1.total_cmp(&b.1));
+    match near {
+        Some((c, d2)) if d2 < TAPER_M * TAPER_M => {
+            let k = backoff / (TAPER_M * TAPER_M);
+            (k * d2, [2.0 * k * (p[0] - c[0]), 2.0 * k * (p[1] - c[1])])
+        }
+        _ => (backoff, [0.0, 0.0]),
+    }
 }
 
 /// Defects and inequalities with their Jacobians (eq. 50 transcribed, eq. 54-61).
@@ -253,8 +265,7 @@ fn segment(
     rows.extend((0..stride).map(|j| (j, taus[j])));
     for (j, tau) in rows {
         let (p, dp) = hermite_point(l, z, k, tau);
-        let pad = pad_at(backoff, n, k as f64 + tau);
-        let (val, grad) = row_value(s, j, p, pad);
+        let (val, grad) = row_value(s, j, p, backoff);
         let row = g.len();
         g.push(val);
         for &(var, dx, dy) in &dp {
@@ -266,10 +277,12 @@ fn segment(
     }
 }
 
-/// Position constraints per point: the visibility range, the clearance from the stationary
-/// robot, every ellipse, every rectangle.
+/// Position constraints per point, numbered as [`Scenario::margin`] numbers them: the
+/// visibility range, the clearance from the stationary robot, the four walls (x with ε), every
+/// ellipse, every rectangle. (The nodes also carry the walls as variable bounds; the rows keep
+/// the segments between nodes inside them with the back-off.)
 fn row_count(s: &Scenario) -> usize {
-    2 + s.ellipses.len() + s.rectangles.len()
+    6 + s.ellipses.len() + s.rectangles.len()
 }
 
 /// Inequality rows before segment `k` (segment 0 has no node row: its first node is fixed).
@@ -281,27 +294,47 @@ fn rows_before(s: &Scenario, k: usize) -> usize {
     }
 }
 
-/// Value (≥ 0 feasible) and position gradient of position constraint `j` at `p`, with the
-/// clearances enlarged by `pad` (eq. 57-58, 60, 61).
-fn row_value(s: &Scenario, j: usize, p: [f64; 2], pad: f64) -> (f64, [f64; 2]) {
+/// Value (≥ 0 feasible) and position gradient of position constraint `j` at `p` with every
+/// clearance enlarged by the back-off [`pad`] (eq. 55-58, 60, 61). Infinite walls give +∞ (and
+/// are screened out of every QP).
+fn row_value(s: &Scenario, j: usize, p: [f64; 2], backoff: f64) -> (f64, [f64; 2]) {
+    let (pd, gp) = pad(s, backoff, p);
     let ne = s.ellipses.len();
+    let minus_pad = |(v, g): (f64, [f64; 2])| (v - pd, [g[0] - gp[0], g[1] - gp[1]]);
     match j {
         0 | 1 => {
             let (dx, dy) = (p[0] - s.stationary[0], p[1] - s.stationary[1]);
             let d = dx.hypot(dy).max(1e-9);
             if j == 0 {
-                (s.r_max - pad - d, [-dx / d, -dy / d])
+                minus_pad((s.r_max - d, [-dx / d, -dy / d]))
             } else {
-                (d - s.eps - pad, [dx / d, dy / d])
+                minus_pad((d - s.eps, [dx / d, dy / d]))
             }
         }
-        j if j < 2 + ne => {
-            let (q, gr) = ellipse_level(&s.ellipses[j - 2], s.eps + pad, p);
-            (q - 1.0, gr)
+        2 => minus_pad((p[0] - (s.x_bounds[0] + s.eps), [1.0, 0.0])),
+        3 => minus_pad(((s.x_bounds[1] - s.eps) - p[0], [-1.0, 0.0])),
+        4 => minus_pad((p[1] - s.y_bounds[0], [0.0, 1.0])),
+        5 => minus_pad((s.y_bounds[1] - p[1], [0.0, -1.0])),
+        j if j < 6 + ne => {
+            let e = &s.ellipses[j - 6];
+            let (q, gr) = ellipse_level(e, s.eps + pd, p);
+            // ∂q/∂pad through both enlarged semi-axes.
+            let (sn, cs) = e.rho.sin_cos();
+            let (dx, dy) = (p[0] - e.cx, p[1] - e.cy);
+            let (u, w) = (dx * cs + dy * sn, dx * sn - dy * cs);
+            let (a, b) = (e.a + s.eps + pd, e.b + s.eps + pd);
+            let dq = -2.0 * u * u / a.powi(3) - 2.0 * w * w / b.powi(3);
+            (q - 1.0, [gr[0] + dq * gp[0], gr[1] + dq * gp[1]])
         }
         j => {
-            let (m, gr) = rectangle_level(&s.rectangles[j - 2 - ne], s.eps + pad, p);
-            (m - 1.0, gr)
+            let r = &s.rectangles[j - 6 - ne];
+            let (m, gr) = rectangle_level(r, s.eps + pd, p);
+            // The active face's half size grows with the pad: ∂m/∂pad = −m/(half + ε + pad).
+            let (sp, sq) = (r.p + s.eps + pd, r.q + s.eps + pd);
+            let u = ((p[0] - r.cx) / sp).abs();
+            let w = ((p[1] - r.cy) / sq).abs();
+            let dm = if u >= w { -m / sp } else { -m / sq };
+            (m - 1.0, [gr[0] + dm * gp[0], gr[1] + dm * gp[1]])
         }
     }
 }
@@ -320,9 +353,8 @@ fn closest_taus(s: &Scenario, l: &Layout, z: &[f64], backoff: f64) -> Vec<f64> {
         for i in 0..=SAMPLES {
             let tau = i as f64 / SAMPLES as f64;
             let p = hermite_position(l, z, k, tau);
-            let pad = pad_at(backoff, l.n, k as f64 + tau);
             for (j, v) in vals.iter_mut().enumerate() {
-                v[i] = row_value(s, j, p, pad).0;
+                v[i] = row_value(s, j, p, backoff).0;
             }
         }
         for v in &vals {
@@ -475,16 +507,15 @@ fn merit(e: &Eval, rho: f64) -> f64 {
 }
 
 /// Bounds `(lo, hi)` of every variable and the fixed ones.
-fn bounds(s: &Scenario, l: &Layout, backoff: f64) -> (Vec<f64>, Vec<f64>) {
+fn bounds(s: &Scenario, l: &Layout) -> (Vec<f64>, Vec<f64>) {
     let n = l.n;
     let mut lo = vec![f64::NEG_INFINITY; l.len()];
     let mut hi = vec![f64::INFINITY; l.len()];
     for k in 0..=n {
-        let pad = pad_at(backoff, n, k as f64);
-        lo[l.x(k)] = s.x_bounds[0] + s.eps + pad;
-        hi[l.x(k)] = s.x_bounds[1] - s.eps - pad;
-        lo[l.y(k)] = s.y_bounds[0] + pad;
-        hi[l.y(k)] = s.y_bounds[1] - pad;
+        lo[l.x(k)] = s.x_bounds[0] + s.eps;
+        hi[l.x(k)] = s.x_bounds[1] - s.eps;
+        lo[l.y(k)] = s.y_bounds[0];
+        hi[l.y(k)] = s.y_bounds[1];
         if let Some([a, b]) = s.heading_bounds {
             lo[l.th(k)] = a;
             hi[l.th(k)] = b;
@@ -568,7 +599,7 @@ pub(crate) fn solve(
 ) -> SqpResult {
     let l = Layout { n };
     let nv = l.len();
-    let (lo, hi) = bounds(s, &l, backoff);
+    let (lo, hi) = bounds(s, &l);
     for i in 0..nv {
         z[i] = z[i].clamp(lo[i], hi[i]);
     }
