@@ -54,6 +54,8 @@ struct Summary {
     steps: usize,
     obstacles: usize,
     obstacles_redrawn: usize,
+    /// Steps in which the robots swapped roles because the mover was stuck.
+    role_swaps: usize,
     total_time_s: f64,
     total_solve_ms: f64,
     final_y_m: [f64; 2],
@@ -274,6 +276,7 @@ pub fn run(a: &Args) -> Result<()> {
         steps: run.steps.len(),
         obstacles: run.obstacles.len(),
         obstacles_redrawn: run.redrawn,
+        role_swaps: run.swaps,
         total_time_s: run.steps.iter().map(|s| s.plan.t_f).sum(),
         total_solve_ms: run.steps.iter().map(|s| s.plan.solve_ms).sum(),
         final_y_m: [run.robots[0][1], run.robots[1][1]],

@@ -28,6 +28,9 @@ pub struct TunnelConfig {
     pub obstacles: ObstacleSpec,
     /// Largest number of steps before giving up.
     pub max_steps: usize,
+    /// When the mover cannot reach the ring (all targets tried, obstacles redrawn), let the
+    /// other robot move instead (an extension; the thesis strictly alternates). Default true.
+    pub swap_when_stuck: bool,
 }
 
 /// The tunnel (Table 7.7: x ∈ [−2, 7] m, y ∈ [0, 30] m).
@@ -127,6 +130,7 @@ impl Default for TunnelConfig {
             visibility: VisibilitySpec::default(),
             obstacles: ObstacleSpec::default(),
             max_steps: 40,
+            swap_when_stuck: true,
         }
     }
 }
@@ -195,6 +199,8 @@ impl TunnelConfig {
 pub struct ExploreStep {
     /// The moving robot, 1 or 2.
     pub mover: u8,
+    /// The robots swapped roles in this step (the expected mover was stuck).
+    pub swapped: bool,
     /// The single-step problem solved (all obstacles so far).
     pub scenario: Scenario,
     /// Its solution.
@@ -216,6 +222,8 @@ pub struct Exploration {
     pub failure: Option<String>,
     /// New obstacles drawn again because they walled a step off.
     pub redrawn: usize,
+    /// Steps in which the robots swapped roles because the mover was stuck.
+    pub swaps: usize,
     /// The problem of the step that failed, when a planner failure stopped the run (to rerun
     /// it alone with `twobot plan`).
     pub failed: Option<Scenario>,
@@ -237,6 +245,64 @@ impl Rng {
     fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.next()
     }
+}
+
+/// Whether the tunnel stays passable: on a 0.2 m grid of the tunnel (ε from the x walls),
+/// every robot position connects to the tunnel's end (within ε of `y_ub`) through cells that
+/// keep ε + 0.2 m from every obstacle. (An extension: Appendix E redraws an obstacle only when
+/// it is too close to a robot, so its tunnel could be walled off for good.)
+pub fn tunnel_open(cfg: &TunnelConfig, from: &[[f64; 2]], obstacles: &[Ellipse]) -> bool {
+    const RES: f64 = 0.2;
+    let eps = cfg.visibility.eps;
+    let (x0, x1) = (cfg.tunnel.x[0] + eps, cfg.tunnel.x[1] - eps);
+    let (y0, y1) = (cfg.tunnel.y[0], cfg.tunnel.y[1]);
+    let nx = ((x1 - x0) / RES).floor() as usize + 1;
+    let ny = ((y1 - y0) / RES).floor() as usize + 1;
+    let free: Vec<bool> = (0..nx * ny)
+        .map(|c| {
+            let p = [x0 + RES * (c % nx) as f64, y0 + RES * (c / nx) as f64];
+            obstacles.iter().all(|e| ellipse_margin(e, eps, p) >= RES)
+        })
+        .collect();
+    let cell = |p: [f64; 2]| {
+        let i = (((p[0] - x0) / RES).round().max(0.0) as usize).min(nx - 1);
+        let j = (((p[1] - y0) / RES).round().max(0.0) as usize).min(ny - 1);
+        j * nx + i
+    };
+    let goal_row = (((y1 - eps - y0) / RES).ceil().max(0.0) as usize).min(ny - 1);
+    from.iter().all(|&p| {
+        let mut seen = vec![false; nx * ny];
+        // The robot's own cell may sit in an obstacle's margin band: start from it anyway.
+        let start = cell(p);
+        let mut stack = vec![start];
+        seen[start] = true;
+        while let Some(c) = stack.pop() {
+            if c / nx >= goal_row {
+                return true;
+            }
+            let (i, j) = (c % nx, c / nx);
+            let mut visit = |ii: usize, jj: usize| {
+                let nc = jj * nx + ii;
+                if !seen[nc] && free[nc] {
+                    seen[nc] = true;
+                    stack.push(nc);
+                }
+            };
+            if i > 0 {
+                visit(i - 1, j);
+            }
+            if i + 1 < nx {
+                visit(i + 1, j);
+            }
+            if j > 0 {
+                visit(i, j - 1);
+            }
+            if j + 1 < ny {
+                visit(i, j + 1);
+            }
+        }
+        false
+    })
 }
 
 /// A path the robot may drive: the transcription is feasible and the RK4 re-integration clears
@@ -284,6 +350,71 @@ pub fn final_positions(cfg: &TunnelConfig, s: [f64; 2], obstacles: &[Ellipse]) -
     out
 }
 
+/// Plans the move of the robot at `m` to the ring around `s`: the admissible targets (most
+/// advanced first, ahead of the mover, not within ε of it — that would be no step at all), up to
+/// [`TARGETS_TRIED`] of them until one gives a verified plan. `None` when no target is
+/// admissible; otherwise the verified plan, or the last unverified one, or the error with the
+/// problem that gave it.
+fn plan_to_ring(
+    cfg: &TunnelConfig,
+    options: &PlanOptions,
+    m: [f64; 3],
+    s: [f64; 2],
+    obstacles: &[Ellipse],
+) -> Option<Result<(Scenario, Plan), (Scenario, PlanError)>> {
+    let eps = cfg.visibility.eps;
+    // Fall-backs never lead backwards: a target below the mover's own y would only make the
+    // pair wander; the other robot moving instead (or new obstacles) is the better remedy.
+    let targets: Vec<[f64; 2]> = final_positions(cfg, s, obstacles)
+        .into_iter()
+        .filter(|t| (t[0] - m[0]).hypot(t[1] - m[1]) > eps && t[1] > m[1])
+        .collect();
+    if targets.is_empty() {
+        return None;
+    }
+    let mut result = None;
+    for &target in targets.iter().take(TARGETS_TRIED) {
+        let scenario = Scenario {
+            start: m,
+            v_max: cfg.robots.v_max,
+            w_max: cfg.robots.w_max_deg_s.to_radians(),
+            stationary: s,
+            r_max: cfg.visibility.r_max,
+            eps,
+            x_bounds: cfg.tunnel.x,
+            y_bounds: cfg.tunnel.y,
+            heading_bounds: None,
+            target,
+            ellipses: obstacles.to_vec(),
+            rectangles: Vec::new(),
+        };
+        let unverified = matches!(&result, Some(Ok(_)));
+        match scenario.validate().and_then(|()| plan(&scenario, options)) {
+            Ok(p) => {
+                // A plan that fails its verification is kept only until a later target gives
+                // a verified one.
+                let good = verified(&p);
+                if good || !unverified {
+                    result = Some(Ok((scenario, p)));
+                }
+                if good {
+                    break;
+                }
+            }
+            Err(e @ PlanError::Infeasible(_)) if !unverified => result = Some(Err((scenario, e))),
+            Err(PlanError::Infeasible(_)) => {}
+            Err(e) => {
+                result = Some(Err((scenario, e)));
+                break;
+            }
+        }
+    }
+    result
+}
+
+/// Ring targets tried per step before the new obstacles are drawn again.
+pub const TARGETS_TRIED: usize = 8;
+
 /// Runs the exploration. `on_step` sees each completed step (for progress output).
 pub fn explore(
     cfg: &TunnelConfig,
@@ -315,6 +446,7 @@ pub fn explore(
         reached_end: false,
         failure: None,
         redrawn: 0,
+        swaps: 0,
         failed: None,
     };
     let mut mover = 2usize;
@@ -326,6 +458,7 @@ pub fn explore(
         // are drawn again, as Appendix E's `singleObs` redraws obstacles too close to a robot.
         let before = obstacles.len();
         let mut attempt = 0;
+        let mut swapped = false;
         let (scenario, p) = loop {
             attempt += 1;
             obstacles.truncate(before);
@@ -347,7 +480,9 @@ pub fn explore(
                     }
                     let mut with = obstacles.clone();
                     with.push(e);
-                    if final_position(cfg, s, &with).is_some() {
+                    if final_position(cfg, s, &with).is_some()
+                        && tunnel_open(cfg, &[s, [m[0], m[1]]], &with)
+                    {
                         obstacles = with;
                         placed = true;
                         break;
@@ -362,64 +497,40 @@ pub fn explore(
                     return Ok(out);
                 }
             }
-            // Not where the mover already is (that would be no step at all).
-            let targets: Vec<[f64; 2]> = final_positions(cfg, s, &obstacles)
-                .into_iter()
-                .filter(|t| (t[0] - m[0]).hypot(t[1] - m[1]) > eps)
-                .collect();
-            if targets.is_empty() {
+            let mut result = plan_to_ring(cfg, options, m, s, &obstacles);
+            let stuck = !matches!(&result, Some(Ok((_, p))) if verified(p));
+            if stuck && cfg.swap_when_stuck {
+                // The mover cannot reach the ring: let the other robot move instead (an
+                // extension; the thesis strictly alternates).
+                let other = robots[2 - mover];
+                let instead = plan_to_ring(cfg, options, other, [m[0], m[1]], &obstacles);
+                if let Some(Ok((sc, p))) = instead {
+                    if verified(&p) {
+                        mover = 3 - mover;
+                        out.swaps += 1;
+                        swapped = true;
+                        result = Some(Ok((sc, p)));
+                    }
+                }
+            }
+            let redraw = attempt < 10 && cfg.obstacles.per_step > 0;
+            if result.is_none() {
+                if redraw {
+                    out.redrawn += 1;
+                    continue;
+                }
                 out.failure = Some(format!(
-                    "step {}: no final position on the ring clear of walls and obstacles",
+                    "step {}: no final position on the ring ahead of the mover, clear of walls and obstacles",
                     step + 1
                 ));
                 out.obstacles = obstacles;
                 return Ok(out);
             }
-            let mut result = None;
-            for &target in targets.iter().take(6) {
-                let scenario = Scenario {
-                    start: m,
-                    v_max: cfg.robots.v_max,
-                    w_max: cfg.robots.w_max_deg_s.to_radians(),
-                    stationary: s,
-                    r_max,
-                    eps,
-                    x_bounds: cfg.tunnel.x,
-                    y_bounds: cfg.tunnel.y,
-                    heading_bounds: None,
-                    target,
-                    ellipses: obstacles.clone(),
-                    rectangles: Vec::new(),
-                };
-                let unverified = matches!(&result, Some(Ok(_)));
-                match scenario.validate().and_then(|()| plan(&scenario, options)) {
-                    Ok(p) => {
-                        // A plan that fails its verification is kept only until a later
-                        // target gives a verified one.
-                        let good = verified(&p);
-                        if good || !unverified {
-                            result = Some(Ok((scenario, p)));
-                        }
-                        if good {
-                            break;
-                        }
-                    }
-                    Err(e @ PlanError::Infeasible(_)) if !unverified => result = Some(Err(e)),
-                    Err(PlanError::Infeasible(_)) => {}
-                    Err(e) => {
-                        result = Some(Err(e));
-                        break;
-                    }
-                }
-            }
             match result {
                 Some(Ok(found)) => break found,
-                Some(Err(PlanError::Infeasible(_)))
-                    if attempt < 10 && cfg.obstacles.per_step > 0 =>
-                {
-                    out.redrawn += 1
-                }
-                Some(Err(e)) => {
+                Some(Err((_, PlanError::Infeasible(_)))) if redraw => out.redrawn += 1,
+                Some(Err((sc, e))) => {
+                    out.failed = Some(sc);
                     out.failure = Some(format!(
                         "step {}: robot {mover} from ({:.2}, {:.2}) with robot {} at ({:.2}, {:.2}), {} obstacles: {e}",
                         step + 1,
@@ -462,6 +573,7 @@ pub fn explore(
         let done = target[1] >= cfg.tunnel.y[1] - eps;
         let st = ExploreStep {
             mover: mover as u8,
+            swapped,
             scenario,
             plan: p,
         };

@@ -5,15 +5,28 @@
 //! bounds (eq. 55-56), the visibility ring `ε ≤ r ≤ r_max` around the stationary robot
 //! (eq. 57-58) and any number of ellipse (eq. 60) and rectangle (eq. 61) obstacles.
 //!
-//! Method: direct transcription with the trapezoidal rule on N intervals and free `t_f`
-//! (position constraints at every node and at a quarter, half and three quarters of every
-//! segment, so segments do not cut corners unseen), solved by an ℓ1-penalty SQP with a trust region whose QPs go to Clarabel.
-//! The rectangle's non-smooth eq. 61 is used in its equivalent form `max(|u|, |w|) ≥ 1`, the
-//! active face chosen from the current iterate at each SQP iteration. Several initial
-//! trajectories — grid shortest paths in distinct homotopy classes (which side of each obstacle
-//! and of the stationary robot they pass) — are solved in parallel and the fastest verified
-//! solution is kept. Every result is re-integrated with RK4 on a fine grid and checked against
-//! every constraint.
+//! Method (details and evidence in docs/planner.md):
+//! - **Transcription:** Hermite–Simpson on N intervals with free `t_f` and controls linear
+//!   between nodes (eq. 50 does not depend on the position, so the collocation midpoint's
+//!   heading and speed follow exactly from the node values and only the nodes are variables).
+//! - **Every segment clear:** each position constraint is imposed at every node and at the
+//!   point of each segment's Hermite cubic that comes closest to violating it (found anew at
+//!   every iterate), with a 2 mm back-off that tapers to 0 within 1 m of the start and target;
+//!   the RK4 re-integration then agrees with the transcription to micrometres.
+//! - **SQP:** ℓ1 merit with elastic slacks (the first QP is always feasible, even with start
+//!   and target on `r = r_max`), a trust region, and QPs on Clarabel whose Hessian is the
+//!   Lagrangian's, by central differences of the analytic gradients one segment at a time,
+//!   each 11 × 11 block projected onto the positive semidefinite cone (faer); the penalty
+//!   weight follows the multipliers (2 × the largest). Constraints whose linearisation cannot
+//!   become active inside the trust region are left out of the QP.
+//! - **Eq. 61** (non-smooth) is used as `max(|u|, |w|) ≥ 1`, the active face chosen from the
+//!   current iterate.
+//! - **Global optimum:** grid shortest paths in distinct homotopy classes (which side of each
+//!   obstacle and of the stationary robot they pass; a turn on the spot first when the start
+//!   heading is far from the path) are solved on a coarse grid (24 intervals) in parallel, the
+//!   best two resampled onto the requested grid and solved to convergence, the fastest verified
+//!   one kept. Every result is re-integrated with RK4 on a fine grid and checked against every
+//!   constraint.
 //!
 //! Convention: the planner's (eq. 50) — heading θ clockwise from +y, ω clockwise positive.
 //!

@@ -127,8 +127,7 @@ fn a_walled_off_target_is_reported_infeasible() {
 /// step, all kept, two steps: every completed step's path is re-integrated and clears every
 /// constraint by >= -1 mm, each step's problem holds every obstacle placed so far, targets are
 /// admissible ring points (Appendix E `finalPos`), movers alternate, and a seed gives the same
-/// run. (Reaching the tunnel's end with many obstacles is not asserted: the planner still fails
-/// some steps with thin ellipses — the run then stops and says which step and why.)
+/// run.
 #[test]
 fn explore_keeps_every_obstacle_and_verifies_every_step() {
     use twobot_plan::explore::{TunnelConfig, explore, final_positions};
@@ -149,8 +148,14 @@ fn explore_keeps_every_obstacle_and_verifies_every_step() {
         "{:?}",
         run.failure
     );
+    let mut expected = 2;
     for (k, st) in run.steps.iter().enumerate() {
-        assert_eq!(st.mover, if k % 2 == 0 { 2 } else { 1 });
+        // Robots alternate, except where they swap roles because the mover was stuck.
+        if st.swapped {
+            expected = 3 - expected;
+        }
+        assert_eq!(st.mover, expected);
+        expected = 3 - expected;
         assert_eq!(st.scenario.ellipses.len(), 2 * (k + 1));
         assert_eq!(st.scenario.ellipses[..], run.obstacles[..2 * (k + 1)]);
         assert!(
@@ -169,6 +174,29 @@ fn explore_keeps_every_obstacle_and_verifies_every_step() {
     let again = explore(&cfg, 5, &o, |_, _| {}).unwrap();
     assert_eq!(again.obstacles, run.obstacles);
     assert_eq!(again.steps.len(), run.steps.len());
+}
+
+/// The "at least twenty": one step among 20 obstacles (12 ellipses, 8 squares,
+/// `fixtures/plan/twenty.toml`) converges and its RK4 re-integration clears all of them; it
+/// cannot be faster than the same step without obstacles (scenario (a), IPOPT 3.635 s).
+#[test]
+fn twenty_obstacles_in_one_step() {
+    let s = fixture("twenty");
+    assert_eq!(s.ellipses.len() + s.rectangles.len(), 20);
+    let p = plan(&s, &PlanOptions::default()).expect("plan");
+    assert!(
+        p.converged && p.min_clearance_m >= -1e-3,
+        "converged {} violation {:.2e} clearance {} ({})",
+        p.converged,
+        p.max_violation,
+        p.min_clearance_m,
+        p.tightest
+    );
+    assert!(p.t_f >= 3.635 * (1.0 - 1e-3), "t_f {}", p.t_f);
+    eprintln!(
+        "twenty obstacles: t_f {:.4} s, {} iterations, {:.0} ms",
+        p.t_f, p.iterations, p.solve_ms
+    );
 }
 
 #[test]
