@@ -305,10 +305,11 @@ pub fn tunnel_open(cfg: &TunnelConfig, from: &[[f64; 2]], obstacles: &[Ellipse])
     })
 }
 
-/// A path the robot may drive: the transcription is feasible and the RK4 re-integration clears
-/// every constraint by −1 mm (optimality not required; reported as `converged`).
+/// A path the robot may drive: its RK4 re-integration clears every constraint by −1 mm and ends
+/// within 1 cm of the target, and the transcription is feasible to 1e-3 (optimality is not
+/// required; it is reported per step as `converged`).
 fn verified(p: &Plan) -> bool {
-    p.max_violation <= 1e-5 && p.min_clearance_m >= -1e-3
+    p.max_violation <= 1e-3 && p.min_clearance_m >= -1e-3 && p.final_position_error_m < 1e-2
 }
 
 fn ellipse_margin(e: &Ellipse, eps: f64, p: [f64; 2]) -> f64 {

@@ -611,6 +611,7 @@ pub(crate) fn solve(
     let mut lam = vec![0.0; 3 * n];
     let mut mu = vec![0.0; ev.g.len()];
     let mut rho = RHO0;
+    let mut force_elastic = false;
     for it in 0..max_iter {
         iterations = it + 1;
         let ne = ev.c.len();
@@ -631,8 +632,15 @@ pub(crate) fn solve(
         // Elastic slacks only for violated rows: d = 0 stays feasible.
         let violated: Vec<usize> = active.iter().copied().filter(|&j| ev.g[j] < 0.0).collect();
         let ni = violated.len();
-        // QP variables: [d (nv) | s+ (ne) | s− (ne) | s_i (ni)].
-        let nq = nv + 2 * ne + ni;
+        // Near feasibility the linearised defects are solvable inside the trust region: the
+        // QP then goes without their elastic slacks (a third smaller); if it turns out
+        // infeasible, the iteration is repeated elastic.
+        let defect_violation = ev.c.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let hard = !force_elastic && defect_violation < 1e-4;
+        force_elastic = false;
+        let ns = if hard { 0 } else { ne };
+        // QP variables: [d (nv) | s+ (ns) | s− (ns) | s_i (ni)].
+        let nq = nv + 2 * ns + ni;
         let mut q = vec![0.0; nq];
         q[l.t()] = 1.0;
         let mut pt = Vec::new();
@@ -665,8 +673,10 @@ pub(crate) fn solve(
             rows.push((r, cidx, v));
         }
         for j in 0..ne {
-            rows.push((j, nv + j, -1.0));
-            rows.push((j, nv + ne + j, 1.0));
+            if !hard {
+                rows.push((j, nv + j, -1.0));
+                rows.push((j, nv + ne + j, 1.0));
+            }
             b.push(-ev.c[j]);
         }
         let mut nzero = ne;
@@ -689,10 +699,10 @@ pub(crate) fn solve(
             b.push(ev.g[j]);
         }
         for (i, &j) in violated.iter().enumerate() {
-            rows.push((r + slot[j], nv + 2 * ne + i, -1.0));
+            rows.push((r + slot[j], nv + 2 * ns + i, -1.0));
         }
         r += active.len();
-        for j in 0..(2 * ne + ni) {
+        for j in 0..(2 * ns + ni) {
             rows.push((r, nv + j, -1.0));
             b.push(0.0);
             r += 1;
@@ -727,6 +737,10 @@ pub(crate) fn solve(
             SolverStatus::Solved | SolverStatus::AlmostSolved
         );
         if !ok {
+            if hard {
+                force_elastic = true;
+                continue;
+            }
             delta *= 0.25;
             if delta < 1e-8 {
                 break;
@@ -838,6 +852,7 @@ mod tests {
     /// pseudo-random points (with an ellipse, a rectangle and a back-off, so every row kind is
     /// present).
     #[test]
+    #[allow(clippy::needless_range_loop)] // rows of three matrices at once
     fn jacobians_match_finite_differences() {
         let s = Scenario {
             start: [0.0, 0.0, 0.1],

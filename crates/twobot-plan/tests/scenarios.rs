@@ -176,6 +176,51 @@ fn explore_keeps_every_obstacle_and_verifies_every_step() {
     assert_eq!(again.steps.len(), run.steps.len());
 }
 
+/// The "at least twenty" in a whole run: the 100 m tunnel of
+/// `fixtures/plan/tunnel_long.toml` (Table 7.7's cross-section, smaller random ellipses), seed
+/// 3, N = 60: the run reaches the end with twenty obstacles, every step's problem holds every
+/// obstacle placed before it, every step's path is verified by the RK4 re-integration.
+#[test]
+fn explore_a_100_m_tunnel_keeping_twenty_obstacles() {
+    use twobot_plan::explore::{TunnelConfig, explore};
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fixtures/plan/tunnel_long.toml"
+    );
+    let cfg = TunnelConfig::from_toml(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let o = PlanOptions {
+        intervals: 60,
+        ..PlanOptions::default()
+    };
+    let run = explore(&cfg, 3, &o, |_, _| {}).unwrap();
+    assert!(run.reached_end, "{:?}", run.failure);
+    assert!(
+        run.obstacles.len() >= 20,
+        "{} obstacles",
+        run.obstacles.len()
+    );
+    let mut seen = 0;
+    for (k, st) in run.steps.iter().enumerate() {
+        let n = st.scenario.ellipses.len();
+        assert!(n >= seen, "step {}: {n} obstacles, {seen} before", k + 1);
+        assert_eq!(st.scenario.ellipses[..], run.obstacles[..n]);
+        seen = n;
+        assert!(
+            st.plan.min_clearance_m >= -1e-3 && st.plan.final_position_error_m < 1e-2,
+            "step {}: clearance {} end error {}",
+            k + 1,
+            st.plan.min_clearance_m,
+            st.plan.final_position_error_m
+        );
+    }
+    assert!(seen >= 20, "the last step saw {seen} obstacles");
+    let end = run.robots.iter().map(|r| r[1]).fold(f64::MIN, f64::max);
+    assert!(
+        end >= cfg.tunnel.y[1] - cfg.visibility.eps,
+        "leading robot at y = {end}"
+    );
+}
+
 /// The "at least twenty": one step among 20 obstacles (12 ellipses, 8 squares,
 /// `fixtures/plan/twenty.toml`) converges and its RK4 re-integration clears all of them; it
 /// cannot be faster than the same step without obstacles (scenario (a), IPOPT 3.635 s).
