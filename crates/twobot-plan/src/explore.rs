@@ -12,7 +12,7 @@
 
 use serde::Deserialize;
 
-use crate::{Ellipse, Plan, PlanError, PlanOptions, Scenario, plan};
+use crate::{Ellipse, Plan, PlanError, PlanOptions, Scenario, ellipse_margin, plan};
 
 /// `TUNNEL.toml`; every table and field is optional, defaults are Table 7.7 and Appendix E.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -310,10 +310,6 @@ pub fn tunnel_open(cfg: &TunnelConfig, from: &[[f64; 2]], obstacles: &[Ellipse])
 /// required; it is reported per step as `converged`).
 fn verified(p: &Plan) -> bool {
     p.max_violation <= 1e-3 && p.min_clearance_m >= -1e-3 && p.final_position_error_m < 1e-2
-}
-
-fn ellipse_margin(e: &Ellipse, eps: f64, p: [f64; 2]) -> f64 {
-    (crate::ellipse_level(e, eps, p).0.sqrt() - 1.0) * (e.a.min(e.b) + eps)
 }
 
 /// Appendix E `finalPos`: the point of the ring `r = r_max` around `s` with the largest `y`

@@ -66,7 +66,7 @@ mod init;
 mod scenario;
 mod sqp;
 
-pub use scenario::{Ellipse, Rectangle, Scenario, ellipse_level, rectangle_level};
+pub use scenario::{Ellipse, Rectangle, Scenario, ellipse_level, ellipse_margin, rectangle_level};
 
 use sqp::Layout;
 
@@ -207,11 +207,18 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     let mut order: Vec<usize> = (0..coarse.len()).collect();
     order.sort_by(|&a, &b| coarse[a].1.total_cmp(&coarse[b].1));
     let keep: Vec<usize> = if nc < n && best_coarse.is_finite() {
-        order
-            .into_iter()
-            .filter(|&i| coarse[i].1 <= 1.1 * best_coarse)
-            .take(REFINED)
-            .collect()
+        // Two homotopy classes often converge to the same coarse path: refine it once.
+        let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6);
+        let mut keep: Vec<usize> = Vec::new();
+        for i in order {
+            if coarse[i].1 <= 1.1 * best_coarse
+                && keep.len() < REFINED
+                && !keep.iter().any(|&j| same(&coarse[i].0, &coarse[j].0))
+            {
+                keep.push(i);
+            }
+        }
+        keep
     } else {
         order
     };
@@ -303,19 +310,10 @@ fn resample(zc: &[f64], nc: usize, n: usize) -> Vec<f64> {
         let tau = pos - k as f64;
         let (v0, v1) = (zc[lc.v(k)], zc[lc.v(k + 1)]);
         let (w0, w1) = (zc[lc.w(k)], zc[lc.w(k + 1)]);
-        let (th0, th1) = (zc[lc.th(k)], zc[lc.th(k + 1)]);
-        let (t2, t3) = (tau * tau, tau * tau * tau);
-        let (h00, h10, h01, h11) = (
-            2.0 * t3 - 3.0 * t2 + 1.0,
-            t3 - 2.0 * t2 + tau,
-            -2.0 * t3 + 3.0 * t2,
-            t3 - t2,
-        );
-        let f0 = [v0 * th0.sin(), v0 * th0.cos()];
-        let f1 = [v1 * th1.sin(), v1 * th1.cos()];
-        z[l.x(j)] = h00 * zc[lc.x(k)] + h01 * zc[lc.x(k + 1)] + hc * (h10 * f0[0] + h11 * f1[0]);
-        z[l.y(j)] = h00 * zc[lc.y(k)] + h01 * zc[lc.y(k + 1)] + hc * (h10 * f0[1] + h11 * f1[1]);
-        z[l.th(j)] = th0 + hc * (w0 * tau + 0.5 * (w1 - w0) * t2);
+        let p = sqp::hermite_position(&lc, zc, k, tau);
+        z[l.x(j)] = p[0];
+        z[l.y(j)] = p[1];
+        z[l.th(j)] = zc[lc.th(k)] + hc * (w0 * tau + 0.5 * (w1 - w0) * tau * tau);
         z[l.v(j)] = v0 + (v1 - v0) * tau;
         z[l.w(j)] = w0 + (w1 - w0) * tau;
     }

@@ -323,7 +323,7 @@ impl Scenario {
             5 => self.y_bounds[1] - p[1],
             k if k < 6 + ne => {
                 let e = &self.ellipses[k - 6];
-                (ellipse_level(e, self.eps, p).0.sqrt() - 1.0) * (e.a.min(e.b) + self.eps)
+                ellipse_margin(e, self.eps, p)
             }
             k => {
                 let r = &self.rectangles[k - 6 - ne];
@@ -378,6 +378,12 @@ impl Scenario {
             self.rectangles.len()
         )
     }
+}
+
+/// Signed clearance (m, approximately; ≥ 0 outside) of `p` from an ellipse with margin `eps`:
+/// the level-set value of eq. 60 as a radius factor, scaled by the smaller enlarged semi-axis.
+pub fn ellipse_margin(e: &Ellipse, eps: f64, p: [f64; 2]) -> f64 {
+    (ellipse_level(e, eps, p).0.sqrt() - 1.0) * (e.a.min(e.b) + eps)
 }
 
 /// The ellipse's quadratic form of eq. 60 (≥ 1 outside) and its gradient.

@@ -64,16 +64,23 @@ struct Eval {
     jg: Vec<(usize, usize, f64)>,
 }
 
-/// The position at fraction `tau` of segment `k` on the Hermite cubic (no derivatives).
-fn hermite_position(l: &Layout, z: &[f64], k: usize, tau: f64) -> [f64; 2] {
-    let h = z[l.t()] / l.n as f64;
+/// The cubic Hermite basis `(h00, h10, h01, h11)` at `tau`: `p(τ) = h00 p_k + h10 h ṗ_k +
+/// h01 p_{k+1} + h11 h ṗ_{k+1}`.
+fn hermite_basis(tau: f64) -> [f64; 4] {
     let (t2, t3) = (tau * tau, tau * tau * tau);
-    let (h00, h10, h01, h11) = (
+    [
         2.0 * t3 - 3.0 * t2 + 1.0,
         t3 - 2.0 * t2 + tau,
         -2.0 * t3 + 3.0 * t2,
         t3 - t2,
-    );
+    ]
+}
+
+/// The position at fraction `tau` of segment `k` on the Hermite cubic through both nodes'
+/// positions and velocities (the collocation polynomial of Hermite–Simpson).
+pub(crate) fn hermite_position(l: &Layout, z: &[f64], k: usize, tau: f64) -> [f64; 2] {
+    let h = z[l.t()] / l.n as f64;
+    let [h00, h10, h01, h11] = hermite_basis(tau);
     let (v0, v1) = (z[l.v(k)], z[l.v(k + 1)]);
     let (s0, c0) = z[l.th(k)].sin_cos();
     let (s1, c1) = z[l.th(k + 1)].sin_cos();
@@ -83,9 +90,7 @@ fn hermite_position(l: &Layout, z: &[f64], k: usize, tau: f64) -> [f64; 2] {
     ]
 }
 
-/// The position at fraction `tau` of segment `k` on the Hermite cubic through both nodes'
-/// positions and velocities (the collocation polynomial of Hermite–Simpson), and its partial
-/// derivatives: `(variable index, ∂x/∂var, ∂y/∂var)`.
+/// [`hermite_position`] and its partial derivatives: `(variable index, ∂x/∂var, ∂y/∂var)`.
 fn hermite_point(l: &Layout, z: &[f64], k: usize, tau: f64) -> ([f64; 2], Vec<(usize, f64, f64)>) {
     if tau == 0.0 {
         return (
@@ -95,20 +100,12 @@ fn hermite_point(l: &Layout, z: &[f64], k: usize, tau: f64) -> ([f64; 2], Vec<(u
     }
     let n = l.n as f64;
     let h = z[l.t()] / n;
-    let (t2, t3) = (tau * tau, tau * tau * tau);
-    let h00 = 2.0 * t3 - 3.0 * t2 + 1.0;
-    let h10 = t3 - 2.0 * t2 + tau;
-    let h01 = -2.0 * t3 + 3.0 * t2;
-    let h11 = t3 - t2;
+    let [h00, h10, h01, h11] = hermite_basis(tau);
     let (v0, v1) = (z[l.v(k)], z[l.v(k + 1)]);
     let (s0, c0) = z[l.th(k)].sin_cos();
     let (s1, c1) = z[l.th(k + 1)].sin_cos();
     let f0 = [v0 * s0, v0 * c0];
     let f1 = [v1 * s1, v1 * c1];
-    let p = [
-        h00 * z[l.x(k)] + h01 * z[l.x(k + 1)] + h * (h10 * f0[0] + h11 * f1[0]),
-        h00 * z[l.y(k)] + h01 * z[l.y(k + 1)] + h * (h10 * f0[1] + h11 * f1[1]),
-    ];
     let d = vec![
         (l.x(k), h00, 0.0),
         (l.x(k + 1), h01, 0.0),
@@ -124,7 +121,7 @@ fn hermite_point(l: &Layout, z: &[f64], k: usize, tau: f64) -> ([f64; 2], Vec<(u
             (h10 * f0[1] + h11 * f1[1]) / n,
         ),
     ];
-    (p, d)
+    (hermite_position(l, z, k, tau), d)
 }
 
 /// Distance from the start and the target over which the back-off tapers, m.
@@ -810,10 +807,14 @@ pub(crate) fn solve(
             ev = ev_new;
             lam = lam_new;
             mu = mu_new;
+            // Multipliers at the penalty itself belong to rows whose elastic slack is active
+            // (the linearisation cannot be satisfied inside the trust region): they measure ρ,
+            // not the problem, and would double it every iteration.
             let largest = lam
                 .iter()
                 .map(|v| v.abs())
                 .chain(mu.iter().copied())
+                .filter(|&v| v < 0.9 * rho)
                 .fold(0.0f64, f64::max);
             rho = rho.max(2.0 * largest);
             if ratio > 0.75 && step > 0.9 * delta {
