@@ -9,6 +9,21 @@
 //! thesis, whose solver crashed with five obstacles and so kept only the previous and the new
 //! one, every obstacle seen so far stays in every step's problem. The run ends when a mover
 //! comes within ε of the tunnel's end (`y_ub`), or stops with the reason.
+//!
+//! Extensions beyond Appendix E, each because a run otherwise stopped or wandered:
+//! - when the most advanced ring point cannot be reached, the next ones (at least 1.5 m apart,
+//!   never behind the mover) are tried, up to [`TARGETS_TRIED`];
+//! - when the mover reaches none, the other robot moves instead (`swap_when_stuck`);
+//! - a new obstacle is drawn again when it would leave no final position, wall the tunnel off
+//!   ([`tunnel_open`]) or make the step infeasible (up to 10 draws).
+//!
+//! `TUNNEL.toml` (every key optional; defaults after `=`): `max_steps = 40`,
+//! `swap_when_stuck = true`; `[tunnel]` `x = [-2, 7]`, `y = [0, 30]` (m); `[robots]`
+//! `robot1 = [5, 0, 0]`, `robot2 = [0, 0, 0]` (`[x_m, y_m, heading_deg]`, heading clockwise from
+//! +y; robot 2 moves first), `v_max = 5` (m/s), `w_max_deg_s = 22.5`; `[visibility]`
+//! `r_max = 5`, `eps = 1` (m); `[obstacles]` `per_step = 1`, `semi_axes = [0.5, 2]` (m),
+//! `robot_clearance_m = 0.5`, `target_clearance_m = 0.5`. Top-level keys come before the
+//! first table.
 
 use serde::Deserialize;
 

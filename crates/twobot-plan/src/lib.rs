@@ -96,8 +96,9 @@ pub struct PlanOptions {
     /// RK4 substeps per interval in the verification.
     pub verify_substeps: usize,
     /// Back-off, m: the transcription keeps this much more clearance than the constraints ask
-    /// (tapering quadratically to 0 over the first and last fifth of the path), so that the RK4 re-integration,
-    /// which differs from the trapezoidal nodes by millimetres, still clears every constraint.
+    /// (tapering quadratically to 0 within 1 m of the start and the target), so that the RK4
+    /// re-integration, which differs from the Hermite–Simpson path by micrometres to a
+    /// millimetre on long coarse steps, still clears every constraint.
     pub backoff_m: f64,
     /// Second-order SQP: the QPs carry a convexified Hessian of the Lagrangian (see the crate
     /// docs). `false` gives the first-order method (sequential linear programming in a trust

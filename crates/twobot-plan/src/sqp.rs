@@ -1,5 +1,6 @@
-//! Direct transcription (trapezoidal, N intervals, free final time) and an ℓ1-penalty SQP with a
-//! trust region; every QP is solved by Clarabel.
+//! Direct transcription (Hermite–Simpson, N intervals, free final time) and an ℓ1-penalty SQP
+//! with a convexified Lagrangian Hessian and a trust region; every QP is solved by Clarabel
+//! (method and evidence: docs/planner.md).
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
