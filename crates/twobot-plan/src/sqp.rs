@@ -91,13 +91,17 @@ pub(crate) fn hermite_position(l: &Layout, z: &[f64], k: usize, tau: f64) -> [f6
     ]
 }
 
-/// [`hermite_position`] and its partial derivatives: `(variable index, ∂x/∂var, ∂y/∂var)`.
-fn hermite_point(l: &Layout, z: &[f64], k: usize, tau: f64) -> ([f64; 2], Vec<(usize, f64, f64)>) {
+/// Partial derivatives of a position: `(variable index, ∂x/∂var, ∂y/∂var)`, the first `len`.
+type PointDerivatives = ([(usize, f64, f64); 9], usize);
+
+/// [`hermite_position`] and its partial derivatives (no allocation: this runs for every
+/// constraint row of every evaluation).
+fn hermite_point(l: &Layout, z: &[f64], k: usize, tau: f64) -> ([f64; 2], PointDerivatives) {
     if tau == 0.0 {
-        return (
-            [z[l.x(k)], z[l.y(k)]],
-            vec![(l.x(k), 1.0, 0.0), (l.y(k), 0.0, 1.0)],
-        );
+        let mut d = [(0, 0.0, 0.0); 9];
+        d[0] = (l.x(k), 1.0, 0.0);
+        d[1] = (l.y(k), 0.0, 1.0);
+        return ([z[l.x(k)], z[l.y(k)]], (d, 2));
     }
     let n = l.n as f64;
     let h = z[l.t()] / n;
@@ -107,7 +111,7 @@ fn hermite_point(l: &Layout, z: &[f64], k: usize, tau: f64) -> ([f64; 2], Vec<(u
     let (s1, c1) = z[l.th(k + 1)].sin_cos();
     let f0 = [v0 * s0, v0 * c0];
     let f1 = [v1 * s1, v1 * c1];
-    let d = vec![
+    let d = [
         (l.x(k), h00, 0.0),
         (l.x(k + 1), h01, 0.0),
         (l.y(k), 0.0, h00),
@@ -122,7 +126,7 @@ fn hermite_point(l: &Layout, z: &[f64], k: usize, tau: f64) -> ([f64; 2], Vec<(u
             (h10 * f0[1] + h11 * f1[1]) / n,
         ),
     ];
-    (hermite_position(l, z, k, tau), d)
+    (hermite_position(l, z, k, tau), (d, 9))
 }
 
 /// Distance from the start and the target over which the back-off tapers, m.
@@ -262,11 +266,11 @@ fn segment(
     }
     rows.extend((0..stride).map(|j| (j, taus[j])));
     for (j, tau) in rows {
-        let (p, dp) = hermite_point(l, z, k, tau);
+        let (p, (dp, len)) = hermite_point(l, z, k, tau);
         let (val, grad) = row_value(s, j, p, backoff);
         let row = g.len();
         g.push(val);
-        for &(var, dx, dy) in &dp {
+        for &(var, dx, dy) in &dp[..len] {
             let v = grad[0] * dx + grad[1] * dy;
             if v != 0.0 {
                 jg.push((row, var, v));
@@ -410,15 +414,21 @@ fn hessian(
     let n = l.n;
     let stride = row_count(s);
     let mut zz = z.to_vec();
-    let grad = |zz: &[f64], k: usize, vars: &[usize; 11]| {
-        let mut ev = Eval {
-            f: 0.0,
-            taus: Vec::new(),
-            c: Vec::with_capacity(3),
-            jc: Vec::with_capacity(32),
-            g: Vec::new(),
-            jg: Vec::new(),
-        };
+    // One buffer for every segment evaluation below (22 per segment and iteration).
+    let mut buf = Eval {
+        f: 0.0,
+        taus: Vec::new(),
+        c: Vec::with_capacity(3),
+        jc: Vec::with_capacity(32),
+        g: Vec::with_capacity(2 * stride),
+        jg: Vec::with_capacity(18 * stride),
+    };
+    let mut grad = |zz: &[f64], k: usize, vars: &[usize; 11]| {
+        let ev = &mut buf;
+        ev.c.clear();
+        ev.jc.clear();
+        ev.g.clear();
+        ev.jg.clear();
         segment(
             s,
             l,
@@ -426,7 +436,7 @@ fn hessian(
             k,
             backoff,
             &taus[k * stride..(k + 1) * stride],
-            &mut ev,
+            ev,
         );
         let g0 = rows_before(s, k);
         let mut gr = [0.0; 11];
