@@ -51,6 +51,7 @@ const SMOOTH: f64 = 1e-4;
 /// on scenario (b) where ρ = 10 needs 6; the multipliers of (a)-(d) are at most 8.6.)
 const RHO0: f64 = 10.0;
 
+#[derive(Default)]
 struct Eval {
     f: f64,
     /// Closest points τ* per segment and position constraint (see [`closest_taus`]).
@@ -163,12 +164,9 @@ fn evaluate(s: &Scenario, l: &Layout, z: &[f64], backoff: f64) -> Eval {
     let n = l.n;
     let t = z[l.t()];
     let mut ev = Eval {
-        f: 0.0,
-        taus: Vec::new(),
         c: Vec::with_capacity(3 * n),
         jc: Vec::with_capacity(3 * n * 12),
-        g: Vec::new(),
-        jg: Vec::new(),
+        ..Eval::default()
     };
     let taus = closest_taus(s, l, z, backoff);
     let stride = row_count(s);
@@ -416,12 +414,11 @@ fn hessian(
     let mut zz = z.to_vec();
     // One buffer for every segment evaluation below (22 per segment and iteration).
     let mut buf = Eval {
-        f: 0.0,
-        taus: Vec::new(),
         c: Vec::with_capacity(3),
         jc: Vec::with_capacity(32),
         g: Vec::with_capacity(2 * stride),
         jg: Vec::with_capacity(18 * stride),
+        ..Eval::default()
     };
     let mut grad = |zz: &[f64], k: usize, vars: &[usize; 11]| {
         let ev = &mut buf;
@@ -914,14 +911,7 @@ mod tests {
             // The closest points τ* are held fixed (their own motion does not enter the
             // gradient of the minimum).
             let fixed = |z: &[f64]| {
-                let mut ev = Eval {
-                    f: 0.0,
-                    taus: Vec::new(),
-                    c: Vec::new(),
-                    jc: Vec::new(),
-                    g: Vec::new(),
-                    jg: Vec::new(),
-                };
+                let mut ev = Eval::default();
                 let stride = row_count(&s);
                 for k in 0..n {
                     segment(
