@@ -174,25 +174,43 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     // homotopy classes): every candidate, a few SQP iterations each.
     let nc = n.min(COARSE_INTERVALS);
     let coarse: Vec<(Vec<f64>, f64)> = if nc < n {
-        let none = |_: f64| false;
-        paths
-            .par_iter()
-            .map(|p| {
-                let z0 = init::trajectory(s, nc, p);
+        // Different homotopy classes can give the same initial trajectory: solve it once.
+        let mut starts: Vec<Vec<f64>> = Vec::new();
+        for p in &paths {
+            let z0 = init::trajectory(s, nc, p);
+            if !starts.iter().any(|z| same(z, &z0)) {
+                starts.push(z0);
+            }
+        }
+        // A candidate still 25 % slower than one that already converged, from a nearly
+        // feasible point after 8 iterations, is abandoned: it would not be refined (that
+        // needs 10 %), and t_f rarely falls by another 12 % that late.
+        let best = AtomicU64::new(f64::INFINITY.to_bits());
+        let hopeless =
+            |t: f64, it: usize| it >= 8 && t > 1.25 * f64::from_bits(best.load(Ordering::Relaxed));
+        starts
+            .into_par_iter()
+            .map(|z0| {
                 let r = sqp::solve(
                     s,
                     nc,
                     z0,
-                    COARSE_ITERATIONS,
-                    o.backoff_m,
-                    o.second_order,
-                    &none,
+                    &sqp::SolveOptions {
+                        max_iter: COARSE_ITERATIONS,
+                        delta0: 1.0,
+                        backoff: o.backoff_m,
+                        second_order: o.second_order,
+                    },
+                    &hopeless,
                 );
                 let score = if r.max_violation < 1e-3 {
                     r.z[Layout { n: nc }.t()]
                 } else {
                     f64::INFINITY
                 };
+                if r.converged {
+                    best.fetch_min(score.to_bits(), Ordering::Relaxed);
+                }
                 (resample(&r.z, nc, n), score)
             })
             .collect()
@@ -209,7 +227,6 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     order.sort_by(|&a, &b| coarse[a].1.total_cmp(&coarse[b].1));
     let keep: Vec<usize> = if nc < n && best_coarse.is_finite() {
         // Two homotopy classes often converge to the same coarse path: refine it once.
-        let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6);
         let mut keep: Vec<usize> = Vec::new();
         for i in order {
             if coarse[i].1 <= 1.1 * best_coarse
@@ -228,7 +245,9 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     // than 5 % from there to win). Which candidate finishes first depends on the thread
     // schedule; the cut only ever removes such clearly slower candidates.
     let best_bits = AtomicU64::new(f64::INFINITY.to_bits());
-    let hopeless = |t: f64| t > 1.05 * f64::from_bits(best_bits.load(Ordering::Relaxed));
+    let hopeless = |t: f64, it: usize| {
+        it >= 20 && t > 1.05 * f64::from_bits(best_bits.load(Ordering::Relaxed))
+    };
     let results: Vec<(sqp::SqpResult, Verification)> = keep
         .par_iter()
         .map(|&i| {
@@ -237,9 +256,12 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
                 s,
                 n,
                 z0,
-                o.max_iterations,
-                o.backoff_m,
-                o.second_order,
+                &sqp::SolveOptions {
+                    max_iter: o.max_iterations,
+                    delta0: if nc < n { FINE_DELTA0 } else { 1.0 },
+                    backoff: o.backoff_m,
+                    second_order: o.second_order,
+                },
                 &hopeless,
             );
             let v = verify(s, n, &r.z, o.verify_substeps);
@@ -290,10 +312,18 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     })
 }
 
+/// Whether two trajectories agree to 1e-6 in every variable.
+fn same(a: &[f64], b: &[f64]) -> bool {
+    a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6)
+}
+
 /// Grid of the first phase (ranking the homotopy classes).
 const COARSE_INTERVALS: usize = 24;
 /// SQP iterations per candidate in the first phase.
 const COARSE_ITERATIONS: usize = 40;
+/// Initial trust region (scaled) of the second phase: its start is already a converged coarse
+/// solution, which a full-size first step only overshoots (it was rejected on (a)-(d)).
+const FINE_DELTA0: f64 = 0.25;
 /// Candidates carried to the requested grid.
 const REFINED: usize = 2;
 

@@ -178,6 +178,7 @@ fn evaluate(s: &Scenario, l: &Layout, z: &[f64], backoff: f64) -> Eval {
             k,
             backoff,
             &taus[k * stride..(k + 1) * stride],
+            None,
             &mut ev,
         );
     }
@@ -190,7 +191,10 @@ fn evaluate(s: &Scenario, l: &Layout, z: &[f64], backoff: f64) -> Eval {
     ev
 }
 
-/// Appends segment `k`'s three defects and its constraint points' rows to `ev`.
+/// Appends segment `k`'s three defects and its constraint points' rows to `ev`. With `needed`
+/// (the multipliers of the segment's rows) a row whose multiplier is zero is not evaluated:
+/// it is pushed as 0 without Jacobian entries (the Hessian needs only the other rows).
+#[allow(clippy::too_many_arguments)]
 fn segment(
     s: &Scenario,
     l: &Layout,
@@ -198,6 +202,7 @@ fn segment(
     k: usize,
     backoff: f64,
     taus: &[f64],
+    needed: Option<&[f64]>,
     ev: &mut Eval,
 ) {
     let n = l.n;
@@ -258,12 +263,24 @@ fn segment(
     // The segment's first node (not the fixed start) against every constraint, then each
     // constraint at its own closest point τ*_j of the segment.
     let stride = row_count(s);
-    let mut rows: Vec<(usize, f64)> = Vec::with_capacity(2 * stride);
+    let mut rows: Vec<(usize, f64, bool)> = Vec::with_capacity(2 * stride);
     if k > 0 {
-        rows.extend((0..stride).map(|j| (j, 0.0)));
+        rows.extend((0..stride).map(|j| (j, 0.0, true)));
     }
-    rows.extend((0..stride).map(|j| (j, taus[j])));
-    for (j, tau) in rows {
+    rows.extend((0..stride).map(|j| (j, taus[j], false)));
+    for (i, (j, tau, node)) in rows.into_iter().enumerate() {
+        // Rows without a multiplier add nothing to the Lagrangian's derivatives.
+        if needed.is_some_and(|m| m[i] == 0.0) {
+            g.push(0.0);
+            continue;
+        }
+        // A closest point at a node duplicates that node's own row (the start and the target
+        // are fixed): the copy would only split the multiplier and break the QP's constraint
+        // qualification, so it is left out (+∞, screened from every QP).
+        if !node && (tau == 0.0 || tau == 1.0) {
+            g.push(f64::INFINITY);
+            continue;
+        }
         let (p, (dp, len)) = hermite_point(l, z, k, tau);
         let (val, grad) = row_value(s, j, p, backoff);
         let row = g.len();
@@ -283,6 +300,12 @@ fn segment(
 /// the segments between nodes inside them with the back-off.)
 fn row_count(s: &Scenario) -> usize {
     6 + s.ellipses.len() + s.rectangles.len()
+}
+
+/// Inequality rows of segment `k` (its first node's, unless it is the start, and its closest
+/// points').
+fn rows_here(s: &Scenario, k: usize) -> usize {
+    (if k > 0 { 2 } else { 1 }) * row_count(s)
 }
 
 /// Inequality rows before segment `k` (segment 0 has no node row: its first node is fixed).
@@ -369,10 +392,57 @@ fn closest_taus(s: &Scenario, l: &Layout, z: &[f64], backoff: f64) -> Vec<f64> {
                     tau += 0.5 * (a - c) / den / SAMPLES as f64;
                 }
             }
-            out.push(tau.clamp(0.0, 1.0));
+            let tau = tau.clamp(0.0, 1.0);
+            out.push(tau);
+        }
+        // Interior minima of the smooth rows near activity, refined by Newton's method.
+        let base = out.len() - stride;
+        for j in 0..stride {
+            let tau = out[base + j];
+            if tau > 0.0 && tau < 1.0 && smooth_row(s, j) && vals[j].iter().any(|&v| v < 1.0) {
+                out[base + j] = refine_tau(s, l, z, k, j, tau, backoff, 3);
+            }
         }
     }
     out
+}
+
+/// Whether row `j` is a smooth function of the position (every row but the rectangles').
+fn smooth_row(s: &Scenario, j: usize) -> bool {
+    j < 6 + s.ellipses.len()
+}
+
+/// Newton's method on `∂g_j(p(τ))/∂τ = 0` from `tau` (derivatives in τ by central
+/// differences), `iterations` steps; stays inside `[0, 1]`. Used for the closest points
+/// τ* of the smooth rows: at the base point to locate the minimum accurately, and inside the
+/// Hessian's finite differences so that τ* follows the perturbed trajectory — the minimum's
+/// curvature then includes the envelope term `−g_zτ g_ττ⁻¹ g_τz` that a fixed τ* would miss.
+#[allow(clippy::too_many_arguments)]
+fn refine_tau(
+    s: &Scenario,
+    l: &Layout,
+    z: &[f64],
+    k: usize,
+    j: usize,
+    mut tau: f64,
+    backoff: f64,
+    iterations: usize,
+) -> f64 {
+    const D: f64 = 1e-4;
+    let g = |t: f64| row_value(s, j, hermite_position(l, z, k, t), backoff).0;
+    for _ in 0..iterations {
+        let (a, b, c) = (g(tau - D), g(tau), g(tau + D));
+        let d2 = (a - 2.0 * b + c) / (D * D);
+        if d2.is_nan() || d2 <= 0.0 {
+            break;
+        }
+        let step = (c - a) / (2.0 * D) / d2;
+        tau = (tau - step).clamp(D, 1.0 - D);
+        if step.abs() < 1e-14 {
+            break;
+        }
+    }
+    tau
 }
 
 /// The variables segment `k`'s rows depend on.
@@ -420,7 +490,16 @@ fn hessian(
         jg: Vec::with_capacity(18 * stride),
         ..Eval::default()
     };
+    let mut local = vec![0.0; stride];
     let mut grad = |zz: &[f64], k: usize, vars: &[usize; 11]| {
+        // The closest points of the rows with a multiplier follow the perturbation.
+        local.copy_from_slice(&taus[k * stride..(k + 1) * stride]);
+        let t0 = rows_before(s, k) + if k > 0 { stride } else { 0 };
+        for (j, t) in local.iter_mut().enumerate() {
+            if mu[t0 + j] > 0.0 && *t > 0.0 && *t < 1.0 && smooth_row(s, j) {
+                *t = refine_tau(s, l, zz, k, j, *t, backoff, 2);
+            }
+        }
         let ev = &mut buf;
         ev.c.clear();
         ev.jc.clear();
@@ -432,7 +511,8 @@ fn hessian(
             zz,
             k,
             backoff,
-            &taus[k * stride..(k + 1) * stride],
+            &local,
+            Some(&mu[rows_before(s, k)..rows_before(s, k) + rows_here(s, k)]),
             ev,
         );
         let g0 = rows_before(s, k);
@@ -451,7 +531,7 @@ fn hessian(
     };
     for k in 0..n {
         let g0 = rows_before(s, k);
-        let rows = (if k > 0 { 2 } else { 1 }) * stride;
+        let rows = rows_here(s, k);
         if lam[3 * k..3 * k + 3].iter().all(|v| *v == 0.0)
             && mu[g0..g0 + rows].iter().all(|v| *v == 0.0)
         {
@@ -590,25 +670,42 @@ pub(crate) struct SqpResult {
     pub converged: bool,
 }
 
-/// Runs the SQP from `z0` (clipped into the bounds first). `hopeless(t_f)` is asked after every
-/// accepted step from a nearly feasible point; when it answers true (another candidate already
-/// verified a clearly faster solution) the run stops unconverged.
+/// Settings of one SQP run.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SolveOptions {
+    /// Iteration limit.
+    pub max_iter: usize,
+    /// Initial trust region (scaled).
+    pub delta0: f64,
+    /// Clearance back-off, m.
+    pub backoff: f64,
+    /// Convexified second-order model (else first-order, the benchmark baseline).
+    pub second_order: bool,
+}
+
+/// Runs the SQP from `z0` (clipped into the bounds first). `hopeless(t_f, iteration)` is asked after every accepted step from a nearly
+/// feasible point; when it answers true (another candidate already reached a clearly faster
+/// solution) the run stops unconverged.
 pub(crate) fn solve(
     s: &Scenario,
     n: usize,
     mut z: Vec<f64>,
-    max_iter: usize,
-    backoff: f64,
-    second_order: bool,
-    hopeless: &(dyn Fn(f64) -> bool + Sync),
+    o: &SolveOptions,
+    hopeless: &(dyn Fn(f64, usize) -> bool + Sync),
 ) -> SqpResult {
+    let SolveOptions {
+        max_iter,
+        delta0,
+        backoff,
+        second_order,
+    } = *o;
     let l = Layout { n };
     let nv = l.len();
     let (lo, hi) = bounds(s, &l);
     for i in 0..nv {
         z[i] = z[i].clamp(lo[i], hi[i]);
     }
-    let mut delta = 1.0;
+    let mut delta = delta0;
     let mut ev = evaluate(s, &l, &z, backoff);
     let mut iterations = 0;
     let mut converged = false;
@@ -731,8 +828,13 @@ pub(crate) fn solve(
         let settings = DefaultSettings::<f64> {
             verbose: false,
             max_iter: 200,
+            // Iterative refinement of every KKT solve costs a third of the QP time and does not
+            // change an SQP step (the static regularisation's 1e-8 perturbation is far below
+            // the SQP's tolerances).
+            iterative_refinement_enable: false,
             ..DefaultSettings::default()
         };
+        let settings_copy = settings.clone();
         let Ok(mut solver) = DefaultSolver::new(&p, &q, &a, &b, &cones, settings) else {
             break;
         };
@@ -809,8 +911,50 @@ pub(crate) fn solve(
             converged = violation(&ev) < 1e-6;
             break;
         }
-        let ratio = actual / pred;
+        let mut ratio = actual / pred;
+        let (mut z_new, mut ev_new, mut step) = (z_new, ev_new, step);
+        // Second-order correction (Maratos effect): when the step's own curvature spoils the
+        // merit — the constraints' second-order terms, which the linearised model cannot
+        // see — the same QP is solved again with every constraint's constant shifted by
+        // that measured second-order residual, `c(z+d) − J d` in place of `c(z)`, which
+        // pulls the step back onto the constraints to third order.
+        if ratio < 0.75 && violation(&ev) < 1e-3 {
+            let mut b2 = b.clone();
+            for j in 0..ne {
+                b2[j] = -(ev_new.c[j] - (lin_c[j] - ev.c[j]));
+            }
+            for &j in &active {
+                let shifted = ev_new.g[j] - (lin_g[j] - ev.g[j]);
+                if shifted.is_finite() {
+                    b2[nzero + slot[j]] = shifted;
+                }
+            }
+            let settings2 = settings_copy.clone();
+            if let Ok(mut soc) = DefaultSolver::new(&p, &q, &a, &b2, &cones, settings2) {
+                soc.solve();
+                if matches!(
+                    soc.solution.status,
+                    SolverStatus::Solved | SolverStatus::AlmostSolved
+                ) {
+                    let d2 = &soc.solution.x[..nv];
+                    let z2: Vec<f64> = z.iter().zip(d2).map(|(a, b)| a + b).collect();
+                    let ev2 = evaluate(s, &l, &z2, backoff);
+                    let ratio2 = (m0 - merit(&ev2, rho)) / pred;
+                    if ratio2 > ratio {
+                        ratio = ratio2;
+                        step = d2
+                            .iter()
+                            .enumerate()
+                            .map(|(i, v)| v.abs() / scale(&l, i))
+                            .fold(0.0, f64::max);
+                        z_new = z2;
+                        ev_new = ev2;
+                    }
+                }
+            }
+        }
         if ratio > 0.1 {
+            let f_old = ev.f;
             z = z_new;
             ev = ev_new;
             lam = lam_new;
@@ -832,7 +976,14 @@ pub(crate) fn solve(
                 converged = true;
                 break;
             }
-            if it >= 20 && violation(&ev) < 1e-4 && hopeless(z[l.t()]) {
+            // The step just taken predicted a merit reduction below the tolerance from a point
+            // that was not yet feasible to 1e-6, and made it so: the new point passes the
+            // optimality test above without another QP.
+            if pred <= 1e-6 * f_old.abs().max(1.0) && violation(&ev) < 1e-6 {
+                converged = true;
+                break;
+            }
+            if violation(&ev) < 1e-4 && hopeless(z[l.t()], it) {
                 break;
             }
         } else {
@@ -921,6 +1072,7 @@ mod tests {
                         k,
                         0.01,
                         &e.taus[k * stride..(k + 1) * stride],
+                        None,
                         &mut ev,
                     );
                 }
@@ -953,7 +1105,7 @@ mod tests {
                 for r in 0..e.g.len() {
                     // The rectangle's max(|u|, |w|) has kinks: skip rows whose active face
                     // changes inside the difference step.
-                    if e.g.len() != ep.g.len() {
+                    if e.g.len() != ep.g.len() || !e.g[r].is_finite() {
                         continue;
                     }
                     let fd = (ep.g[r] - em.g[r]) / (2.0 * hstep);
