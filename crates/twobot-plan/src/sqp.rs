@@ -670,6 +670,39 @@ pub(crate) struct SqpResult {
     pub converged: bool,
 }
 
+/// A Clarabel solver with the sparsity pattern of its QP, for reuse by the next QP of the
+/// same pattern (data update instead of a new ordering and symbolic factorisation).
+struct QpCache {
+    solver: DefaultSolver<f64>,
+    p: (Vec<usize>, Vec<usize>),
+    a: (Vec<usize>, Vec<usize>),
+    shape: (usize, usize),
+}
+
+impl QpCache {
+    fn new(
+        solver: DefaultSolver<f64>,
+        p: &CscMatrix<f64>,
+        a: &CscMatrix<f64>,
+        shape: (usize, usize),
+    ) -> Self {
+        Self {
+            solver,
+            p: (p.colptr.clone(), p.rowval.clone()),
+            a: (a.colptr.clone(), a.rowval.clone()),
+            shape,
+        }
+    }
+
+    fn matches(&self, p: &CscMatrix<f64>, a: &CscMatrix<f64>, shape: (usize, usize)) -> bool {
+        self.shape == shape
+            && self.p.0 == p.colptr
+            && self.p.1 == p.rowval
+            && self.a.0 == a.colptr
+            && self.a.1 == a.rowval
+    }
+}
+
 /// Settings of one SQP run.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct SolveOptions {
@@ -714,6 +747,7 @@ pub(crate) fn solve(
     let mut mu = vec![0.0; ev.g.len()];
     let mut rho = RHO0;
     let mut force_elastic = false;
+    let mut cache: Option<QpCache> = None;
     for it in 0..max_iter {
         iterations = it + 1;
         let ne = ev.c.len();
@@ -834,10 +868,23 @@ pub(crate) fn solve(
             iterative_refinement_enable: false,
             ..DefaultSettings::default()
         };
-        let settings_copy = settings.clone();
-        let Ok(mut solver) = DefaultSolver::new(&p, &q, &a, &b, &cones, settings) else {
+        // The previous QP's solver (its ordering and symbolic factorisation) is reused when the
+        // sparsity pattern did not change, as near convergence it rarely does.
+        let shape = (nzero, r - nzero);
+        let reused = match cache.as_mut() {
+            Some(c) if c.matches(&p, &a, shape) => c.solver.update_data(&p, &q, &a, &b).is_ok(),
+            _ => false,
+        };
+        if !reused {
+            let Ok(solver) = DefaultSolver::new(&p, &q, &a, &b, &cones, settings) else {
+                break;
+            };
+            cache = Some(QpCache::new(solver, &p, &a, shape));
+        }
+        let Some(qp) = cache.as_mut() else {
             break;
         };
+        let solver = &mut qp.solver;
         solver.solve();
         let ok = matches!(
             solver.solution.status,
@@ -929,8 +976,9 @@ pub(crate) fn solve(
                     b2[nzero + slot[j]] = shifted;
                 }
             }
-            let settings2 = settings_copy.clone();
-            if let Ok(mut soc) = DefaultSolver::new(&p, &q, &a, &b2, &cones, settings2) {
+            // Same matrices: the cached solver only takes the new constants.
+            let soc = cache.as_mut().map(|c| &mut c.solver);
+            if let Some(soc) = soc.and_then(|c| c.update_b(&b2).is_ok().then_some(c)) {
                 soc.solve();
                 if matches!(
                     soc.solution.status,
@@ -1007,6 +1055,71 @@ pub(crate) fn solve(
 mod tests {
     use super::*;
     use crate::{Ellipse, Rectangle};
+
+    /// The Newton-refined closest points τ* against a brute-force search over 100 001 points of
+    /// one curved segment: same location (1e-4) and a value no higher than the brute-force
+    /// minimum (the grid can only miss the true minimum from above). Two placements of the
+    /// stationary robot give interior minima of the ring, the clearance and the ellipse rows,
+    /// all below the refinement's activity gate (value < 1).
+    #[test]
+    fn closest_points_match_a_brute_force_search() {
+        let mut checked = std::collections::BTreeSet::new();
+        for (stationary, r_max) in [([2.5, -2.0], 4.0), ([2.0, 2.3], 8.0)] {
+            let s = Scenario {
+                start: [0.0, 0.0, 0.0],
+                v_max: 5.0,
+                w_max: 0.4,
+                stationary,
+                r_max,
+                eps: 0.5,
+                x_bounds: [-5.0, 9.0],
+                y_bounds: [-2.0, 12.0],
+                heading_bounds: None,
+                target: [4.0, 1.0],
+                ellipses: vec![Ellipse {
+                    cx: 2.0,
+                    cy: 2.6,
+                    a: 1.0,
+                    b: 0.4,
+                    rho: 0.0,
+                }],
+                rectangles: vec![],
+            };
+            // One segment from (0, 0) to (4, 1), arching up to y ≈ 1.56 at x ≈ 2.
+            let l = Layout { n: 1 };
+            let mut z = vec![0.0; l.len()];
+            z[l.x(1)] = 4.0;
+            z[l.y(1)] = 1.0;
+            z[l.th(0)] = 0.3;
+            z[l.th(1)] = 2.0;
+            z[l.v(0)] = 3.0;
+            z[l.v(1)] = 3.0;
+            z[l.t()] = 2.0;
+            let taus = closest_taus(&s, &l, &z, 0.0);
+            for j in 0..row_count(&s) {
+                let g = |t: f64| row_value(&s, j, hermite_position(&l, &z, 0, t), 0.0).0;
+                let (mut best_t, mut best) = (0.0, f64::INFINITY);
+                for i in 0..=100_000 {
+                    let t = f64::from(i) / 100_000.0;
+                    if g(t) < best {
+                        (best_t, best) = (t, g(t));
+                    }
+                }
+                if !smooth_row(&s, j) || best >= 1.0 || best_t == 0.0 || best_t == 1.0 {
+                    continue;
+                }
+                checked.insert(j);
+                assert!(
+                    (taus[j] - best_t).abs() < 1e-4,
+                    "row {j}: τ* {} vs brute force {best_t}",
+                    taus[j]
+                );
+                assert!(g(taus[j]) <= best + 1e-12, "row {j}");
+            }
+        }
+        // Rows 0 (ring), 1 (clearance from the stationary robot) and 6 (the ellipse).
+        assert_eq!(checked.into_iter().collect::<Vec<_>>(), vec![0, 1, 6]);
+    }
 
     /// Every Jacobian entry of the defects and inequalities against central differences, at
     /// pseudo-random points (with an ellipse, a rectangle and a back-off, so every row kind is
