@@ -1096,7 +1096,7 @@ mod tests {
             z[l.v(1)] = 3.0;
             z[l.t()] = 2.0;
             let taus = closest_taus(&s, &l, &z, 0.0);
-            for j in 0..row_count(&s) {
+            for (j, &tau) in taus.iter().enumerate() {
                 let g = |t: f64| row_value(&s, j, hermite_position(&l, &z, 0, t), 0.0).0;
                 let (mut best_t, mut best) = (0.0, f64::INFINITY);
                 for i in 0..=100_000 {
@@ -1110,11 +1110,10 @@ mod tests {
                 }
                 checked.insert(j);
                 assert!(
-                    (taus[j] - best_t).abs() < 1e-4,
-                    "row {j}: τ* {} vs brute force {best_t}",
-                    taus[j]
+                    (tau - best_t).abs() < 1e-4,
+                    "row {j}: τ* {tau} vs brute force {best_t}"
                 );
-                assert!(g(taus[j]) <= best + 1e-12, "row {j}");
+                assert!(g(tau) <= best + 1e-12, "row {j}");
             }
         }
         // Rows 0 (ring), 1 (clearance from the stationary robot) and 6 (the ellipse).
