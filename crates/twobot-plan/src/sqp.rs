@@ -8,7 +8,7 @@ use clarabel::solver::{
     ZeroConeT,
 };
 
-use crate::scenario::{Scenario, ellipse_level, rectangle_level};
+use crate::scenario::{Rectangle, Scenario, ellipse_level};
 
 /// Layout of the decision vector `z = [x_0..x_N, y, θ, v, ω, T]`.
 #[derive(Debug, Clone, Copy)]
@@ -39,6 +39,15 @@ impl Layout {
         5 * (self.n + 1) + 1
     }
 }
+
+/// Lowest eigenvalue (scaled variables) kept in each segment's Hessian block. Clipping at 0
+/// (a convex QP) over-estimates the curvature: the per-block positive parts add up where the
+/// blocks' negative parts would have cancelled, and on the singular stretches of these
+/// minimum-time problems (speed between bounds while turning on the spot, or hugging the
+/// ellipse) the steps became too short — (c) needed 16 iterations at N = 200, (d) 17-25,
+/// stopping at t_f 2e-5 above the solution. A floor of −1e-2 needs 5 and 7 (measured −1e-4,
+/// −1e-3, −1e-2, −3e-2, −1e-1 and no floor: docs/planner.md).
+const NEGATIVE_CURVATURE: f64 = 1e-2;
 
 /// Weight of the ω-smoothness regulariser `λ Σ (ω_{k+1} − ω_k)²` (keeps ω from chattering on
 /// straight stretches; small against t_f).
@@ -281,8 +290,23 @@ fn segment(
             g.push(f64::INFINITY);
             continue;
         }
+        // A rectangle's corner crossing, followed to the current trajectory.
+        let crossing = (tau >= CROSSING)
+            .then(|| {
+                let r = &s.rectangles[j - 6 - s.ellipses.len()];
+                rectangle_crossing(s, l, z, k, r, tau - CROSSING, backoff)
+            })
+            .flatten();
+        let tau = match crossing {
+            Some((tc, _, _)) => tc,
+            None if tau >= CROSSING => tau - CROSSING,
+            None => tau,
+        };
         let (p, (dp, len)) = hermite_point(l, z, k, tau);
-        let (val, grad) = row_value(s, j, p, backoff);
+        let (val, grad) = match crossing {
+            Some((_, v, gr)) => (v, gr),
+            None => row_value(s, j, p, backoff),
+        };
         let row = g.len();
         g.push(val);
         for &(var, dx, dy) in &dp[..len] {
@@ -350,14 +374,9 @@ fn row_value(s: &Scenario, j: usize, p: [f64; 2], backoff: f64) -> (f64, [f64; 2
             (q - 1.0, [gr[0] + dq * gp[0], gr[1] + dq * gp[1]])
         }
         j => {
-            let r = &s.rectangles[j - 6 - ne];
-            let (m, gr) = rectangle_level(r, s.eps + pd, p);
-            // The active face's half size grows with the pad: ∂m/∂pad = −m/(half + ε + pad).
-            let (sp, sq) = (r.p + s.eps + pd, r.q + s.eps + pd);
-            let u = ((p[0] - r.cx) / sp).abs();
-            let w = ((p[1] - r.cy) / sq).abs();
-            let dm = if u >= w { -m / sp } else { -m / sq };
-            (m - 1.0, [gr[0] + dm * gp[0], gr[1] + dm * gp[1]])
+            let [u, w] = rectangle_faces(s, &s.rectangles[j - 6 - ne], p, backoff);
+            let (m, gr) = if u.0 >= w.0 { u } else { w };
+            (m - 1.0, gr)
         }
     }
 }
@@ -395,12 +414,41 @@ fn closest_taus(s: &Scenario, l: &Layout, z: &[f64], backoff: f64) -> Vec<f64> {
             let tau = tau.clamp(0.0, 1.0);
             out.push(tau);
         }
-        // Interior minima of the smooth rows near activity, refined by Newton's method.
+        // Interior minima of the smooth rows near activity, refined by Newton's method; the
+        // rectangles' minima at a corner crossing, located exactly.
         let base = out.len() - stride;
         for j in 0..stride {
             let tau = out[base + j];
-            if tau > 0.0 && tau < 1.0 && smooth_row(s, j) && vals[j].iter().any(|&v| v < 1.0) {
-                out[base + j] = refine_tau(s, l, z, k, j, tau, backoff, 3);
+            if !vals[j].iter().any(|&v| v < 1.0) {
+                continue;
+            }
+            if smooth_row(s, j) {
+                if tau > 0.0 && tau < 1.0 {
+                    out[base + j] = refine_tau(s, l, z, k, j, tau, backoff, 3);
+                }
+                continue;
+            }
+            let r = &s.rectangles[j - 6 - s.ellipses.len()];
+            let v = &vals[j];
+            let best = (0..=SAMPLES)
+                .min_by(|&a, &b| v[a].total_cmp(&v[b]))
+                .unwrap_or(0);
+            let at = |i: usize| i as f64 / SAMPLES as f64;
+            let mut found: Option<(f64, f64)> = None;
+            for (lo, hi) in [
+                (best.saturating_sub(1), best),
+                (best, (best + 1).min(SAMPLES)),
+            ] {
+                if lo == hi {
+                    continue;
+                }
+                let bound = found.map_or(v[best] + 1e-12, |f| f.1);
+                if let Some(c) = bracket_crossing(s, l, z, k, r, (at(lo), at(hi)), backoff, bound) {
+                    found = Some(c);
+                }
+            }
+            if let Some((tc, _)) = found {
+                out[base + j] = tc + CROSSING;
             }
         }
     }
@@ -410,6 +458,121 @@ fn closest_taus(s: &Scenario, l: &Layout, z: &[f64], backoff: f64) -> Vec<f64> {
 /// Whether row `j` is a smooth function of the position (every row but the rectangles').
 fn smooth_row(s: &Scenario, j: usize) -> bool {
     j < 6 + s.ellipses.len()
+}
+
+/// The two terms of eq. 61 for rectangle `r` at `p`, with the clearance ε and the back-off
+/// [`pad`]: `|x − cx|/(p + ε + pad)` and `|y − cy|/(q + ε + pad)`, each with its position
+/// gradient. The point is clear when the larger is ≥ 1.
+fn rectangle_faces(s: &Scenario, r: &Rectangle, p: [f64; 2], backoff: f64) -> [(f64, [f64; 2]); 2] {
+    let (pd, gp) = pad(s, backoff, p);
+    let mut out = [(0.0, [0.0; 2]); 2];
+    for (i, (half, centre)) in [(r.p, r.cx), (r.q, r.cy)].into_iter().enumerate() {
+        let size = half + s.eps + pd;
+        let d = p[i] - centre;
+        let v = d.abs() / size;
+        // The half size grows with the pad: ∂v/∂pad = −v/size.
+        let mut g = [-v / size * gp[0], -v / size * gp[1]];
+        g[i] += d.signum() / size;
+        out[i] = (v, g);
+    }
+    out
+}
+
+/// Offset marking a rectangle row's τ as a crossing: stored as `τ_c + CROSSING`.
+const CROSSING: f64 = 2.0;
+
+/// Where a segment passes a rectangle's corner, `max(U(τ), W(τ))` of eq. 61 is smallest at a
+/// kink, the crossing `U = W` on the corner's diagonal. Held at a fixed τ, that row would take
+/// one face's gradient and flip faces from one iterate to the next; instead its value is taken
+/// at the crossing `τ_c(z)` itself, `h(z) = U(τ_c(z), z)`, which is smooth (implicit function
+/// theorem) with gradient `β ∇U + α ∇W`, `α = U'/(U' − W')`, `β = −W'/(U' − W')` (primes: ∂/∂τ).
+/// From the start `tau0`, Newton's method on `U − W = 0` (τ-derivatives by central
+/// differences). Returns `(τ_c, value, position gradient)`, or `None` when the crossing is
+/// lost or is not a minimum of the max (then `α ∉ [0, 1]`).
+#[allow(clippy::too_many_arguments)]
+fn rectangle_crossing(
+    s: &Scenario,
+    l: &Layout,
+    z: &[f64],
+    k: usize,
+    r: &Rectangle,
+    tau0: f64,
+    backoff: f64,
+) -> Option<(f64, f64, [f64; 2])> {
+    const D: f64 = 1e-6;
+    let faces = |t: f64| rectangle_faces(s, r, hermite_position(l, z, k, t), backoff);
+    let diff = |t: f64| {
+        let [u, w] = faces(t);
+        u.0 - w.0
+    };
+    let mut tau = tau0;
+    for _ in 0..20 {
+        let f = diff(tau);
+        let df = (diff(tau + D) - diff(tau - D)) / (2.0 * D);
+        if df == 0.0 || !df.is_finite() {
+            return None;
+        }
+        let step = f / df;
+        tau -= step;
+        if !(0.0..=1.0).contains(&tau) {
+            return None;
+        }
+        if step.abs() < 1e-15 {
+            break;
+        }
+    }
+    let [u, w] = faces(tau);
+    if (u.0 - w.0).abs() > 1e-9 * u.0.max(1.0) {
+        return None;
+    }
+    let [up, wp] = faces(tau + D);
+    let [um, wm] = faces(tau - D);
+    let (du, dw) = ((up.0 - um.0) / (2.0 * D), (wp.0 - wm.0) / (2.0 * D));
+    let alpha = du / (du - dw);
+    if !(0.0..=1.0).contains(&alpha) {
+        return None;
+    }
+    let beta = 1.0 - alpha;
+    let grad = [
+        beta * u.1[0] + alpha * w.1[0],
+        beta * u.1[1] + alpha * w.1[1],
+    ];
+    Some((tau, 0.5 * (u.0 + w.0) - 1.0, grad))
+}
+
+/// The crossing of segment `k` with rectangle `r`'s corner diagonal inside the sample bracket
+/// `[lo, hi]` (where the larger face changes), if it is a minimum of the max and lower than
+/// `value`: `(τ_c, value there)`.
+#[allow(clippy::too_many_arguments)]
+fn bracket_crossing(
+    s: &Scenario,
+    l: &Layout,
+    z: &[f64],
+    k: usize,
+    r: &Rectangle,
+    (lo, hi): (f64, f64),
+    backoff: f64,
+    value: f64,
+) -> Option<(f64, f64)> {
+    let diff = |t: f64| {
+        let [u, w] = rectangle_faces(s, r, hermite_position(l, z, k, t), backoff);
+        u.0 - w.0
+    };
+    let (mut a, mut b) = (lo, hi);
+    let fa = diff(a);
+    if fa.signum() == diff(b).signum() {
+        return None;
+    }
+    for _ in 0..30 {
+        let m = 0.5 * (a + b);
+        if diff(m).signum() == fa.signum() {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    let (tau, v, _) = rectangle_crossing(s, l, z, k, r, 0.5 * (a + b), backoff)?;
+    (v < value).then_some((tau, v))
 }
 
 /// Newton's method on `∂g_j(p(τ))/∂τ = 0` from `tau` (derivatives in τ by central
@@ -462,12 +625,12 @@ fn segment_vars(l: &Layout, k: usize) -> [usize; 11] {
     ]
 }
 
-/// Upper-triangle triplets of a convex approximation of the Lagrangian's Hessian
-/// `Σ λ_i ∇²c_i − Σ μ_j ∇²g_j`, one segment at a time: each segment's 11 × 11 block (its
-/// defects and constraint points, in the segment's variables) by central differences of its
-/// analytic gradient, projected onto the positive semidefinite cone in scaled variables
-/// (eigen-decomposition by faer, negative eigenvalues dropped). A sum of such blocks is
-/// positive semidefinite, so every QP stays convex.
+/// Upper-triangle triplets of a modified Lagrangian Hessian `Σ λ_i ∇²c_i − Σ μ_j ∇²g_j`, one
+/// segment at a time: each segment's 11 × 11 block (its defects and constraint points, in the
+/// segment's variables) by central differences of its analytic gradient, its eigenvalues in
+/// scaled variables (eigen-decomposition by faer) raised to at least `floor`. With `floor = 0`
+/// every block, and so the sum, is positive semidefinite: the QP is convex. A negative floor
+/// keeps bounded negative curvature (the trust region keeps the QP bounded).
 #[allow(clippy::too_many_arguments)]
 fn hessian(
     s: &Scenario,
@@ -477,6 +640,7 @@ fn hessian(
     taus: &[f64],
     lam: &[f64],
     mu: &[f64],
+    floor: f64,
     out: &mut Vec<(usize, usize, f64)>,
 ) {
     let n = l.n;
@@ -562,9 +726,7 @@ fn hessian(
             for j in i..11 {
                 let mut acc = 0.0;
                 for e in 0..11 {
-                    if ev[e] > 0.0 {
-                        acc += ev[e] * u[(i, e)] * u[(j, e)];
-                    }
+                    acc += ev[e].max(floor) * u[(i, e)] * u[(j, e)];
                 }
                 let val = acc / (sc[i] * sc[j]);
                 if val != 0.0 {
@@ -747,6 +909,7 @@ pub(crate) fn solve(
     let mut mu = vec![0.0; ev.g.len()];
     let mut rho = RHO0;
     let mut force_elastic = false;
+    let mut convex_retry = false;
     let mut cache: Option<QpCache> = None;
     for it in 0..max_iter {
         iterations = it + 1;
@@ -794,9 +957,16 @@ pub(crate) fn solve(
             pt.push((i, i, 1e-6 / scale(&l, i).powi(2)));
         }
         let mut hl = Vec::new();
+        // Bounded negative curvature first; the convex model when that QP fails or returns a
+        // point its own model rates worse than no step (a nonconvex QP's KKT point need not be
+        // its minimum; Clarabel assumes convexity).
+        let indefinite = !convex_retry;
+        convex_retry = false;
         if second_order && violation(&ev) < 1e-2 {
-            hessian(s, &l, &z, backoff, &ev.taus, &lam, &mu, &mut hl);
+            let floor = if indefinite { -NEGATIVE_CURVATURE } else { 0.0 };
+            hessian(s, &l, &z, backoff, &ev.taus, &lam, &mu, floor, &mut hl);
         }
+        let indefinite = indefinite && !hl.is_empty();
         pt.extend_from_slice(&hl);
         for v in q.iter_mut().skip(nv) {
             *v = rho;
@@ -891,6 +1061,10 @@ pub(crate) fn solve(
             SolverStatus::Solved | SolverStatus::AlmostSolved
         );
         if !ok {
+            if indefinite {
+                convex_retry = true;
+                continue;
+            }
             if hard {
                 force_elastic = true;
                 continue;
@@ -948,6 +1122,10 @@ pub(crate) fn solve(
             .enumerate()
             .map(|(i, v)| v.abs() / scale(&l, i))
             .fold(0.0, f64::max);
+        if indefinite && pred <= 1e-12 {
+            convex_retry = true;
+            continue;
+        }
         // First-order optimality: the best linearised step inside the trust region cannot lower
         // the merit by more than 1e-6 of t_f, and the point is feasible (violation < 1e-6).
         if pred <= 1e-6 * ev.f.abs().max(1.0) && violation(&ev) < 1e-6 {
@@ -1118,6 +1296,95 @@ mod tests {
         }
         // Rows 0 (ring), 1 (clearance from the stationary robot) and 6 (the ellipse).
         assert_eq!(checked.into_iter().collect::<Vec<_>>(), vec![0, 1, 6]);
+    }
+
+    /// A segment passing a rectangle's corner: its row is the crossing of the corner's diagonal
+    /// (the brute-force minimum of eq. 61's max over the segment), and its gradient —
+    /// through the moving crossing, `β ∇U + α ∇W` — matches central differences of the value
+    /// with the crossing re-solved.
+    #[test]
+    fn corner_crossing_is_the_minimum_and_differentiable() {
+        let s = Scenario {
+            start: [0.0, 0.0, 0.0],
+            v_max: 5.0,
+            w_max: 0.4,
+            stationary: [3.0, 4.0],
+            r_max: 8.0,
+            eps: 0.5,
+            x_bounds: [-5.0, 9.0],
+            y_bounds: [-5.0, 12.0],
+            heading_bounds: None,
+            target: [4.0, 1.0],
+            ellipses: vec![],
+            // Inflated by ε: [0.5, 2.5] × [−2, 0.5]; the segment passes its corner (0.5, 0.5).
+            rectangles: vec![Rectangle {
+                cx: 1.5,
+                cy: -0.75,
+                p: 0.5,
+                q: 0.75,
+            }],
+        };
+        let l = Layout { n: 1 };
+        let mut z = vec![0.0; l.len()];
+        z[l.x(1)] = 4.0;
+        z[l.y(1)] = 1.0;
+        z[l.th(0)] = 0.3;
+        z[l.th(1)] = 2.0;
+        z[l.v(0)] = 3.0;
+        z[l.v(1)] = 3.0;
+        z[l.t()] = 2.0;
+        let j = 6;
+        let eval = |z: &[f64], taus: &[f64]| {
+            let mut ev = Eval::default();
+            segment(&s, &l, z, 0, 0.0, taus, None, &mut ev);
+            ev
+        };
+        let taus = closest_taus(&s, &l, &z, 0.0);
+        assert!(taus[j] >= CROSSING, "no crossing: τ = {}", taus[j]);
+        let g = |t: f64| row_value(&s, j, hermite_position(&l, &z, 0, t), 0.0).0;
+        let (mut best_t, mut best) = (0.0, f64::INFINITY);
+        for i in 0..=100_000 {
+            let t = f64::from(i) / 100_000.0;
+            if g(t) < best {
+                (best_t, best) = (t, g(t));
+            }
+        }
+        assert!(
+            (taus[j] - CROSSING - best_t).abs() < 1e-4,
+            "τ_c {} vs {best_t}",
+            taus[j]
+        );
+        let ev = eval(&z, &taus);
+        // The grid misses a kink's minimum from above by at most its slopes (≈ 3) × 5e-6.
+        assert!(
+            ev.g[j] <= best + 1e-12 && ev.g[j] > best - 2e-5,
+            "value {} vs {best}",
+            ev.g[j]
+        );
+        assert!(ev.g[j] > 0.0 && ev.g[j] < 1.0);
+        let mut analytic = vec![0.0; l.len()];
+        for &(r, c, v) in &ev.jg {
+            if r == j {
+                analytic[c] += v;
+            }
+        }
+        let mut moved = 0;
+        for (i, &a) in analytic.iter().enumerate() {
+            let h = 1e-6;
+            let (mut zp, mut zm) = (z.clone(), z.clone());
+            zp[i] += h;
+            zm[i] -= h;
+            let fd = (eval(&zp, &taus).g[j] - eval(&zm, &taus).g[j]) / (2.0 * h);
+            assert!(
+                (fd - a).abs() < 1e-6 * (1.0 + fd.abs()),
+                "var {i}: analytic {a}, fd {fd}"
+            );
+            if fd.abs() > 1e-3 {
+                moved += 1;
+            }
+        }
+        // Both faces' variables (x and y of both nodes, headings, speeds, t_f) move it.
+        assert!(moved >= 7, "only {moved} variables move the crossing");
     }
 
     /// Every Jacobian entry of the defects and inequalities against central differences, at
