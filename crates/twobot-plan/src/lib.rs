@@ -211,7 +211,7 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
                 if r.converged {
                     best.fetch_min(score.to_bits(), Ordering::Relaxed);
                 }
-                (resample(&r.z, nc, n), score)
+                (r.z, score)
             })
             .collect()
     } else {
@@ -251,19 +251,39 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     let results: Vec<(sqp::SqpResult, Verification)> = keep
         .par_iter()
         .map(|&i| {
-            let z0 = coarse[i].0.clone();
-            let r = sqp::solve(
-                s,
-                n,
-                z0,
-                &sqp::SolveOptions {
-                    max_iter: o.max_iterations,
-                    delta0: if nc < n { FINE_DELTA0 } else { 1.0 },
-                    backoff: o.backoff_m,
-                    second_order: o.second_order,
-                },
-                &hopeless,
-            );
+            // Through the intermediate grids to the requested one, each solve started from
+            // the previous grid's solution.
+            let mut grid = if nc < n { nc } else { n };
+            let mut z = coarse[i].0.clone();
+            let mut r = sqp::SqpResult::default();
+            let mut iterations = 0;
+            for m in refinement_grids(grid, n) {
+                let z0 = if m == grid {
+                    std::mem::take(&mut z)
+                } else {
+                    resample(&z, grid, m)
+                };
+                r = sqp::solve(
+                    s,
+                    m,
+                    z0,
+                    &sqp::SolveOptions {
+                        max_iter: o.max_iterations,
+                        delta0: if nc < n && grid == nc {
+                            FINE_DELTA0
+                        } else {
+                            1.0
+                        },
+                        backoff: o.backoff_m,
+                        second_order: o.second_order,
+                    },
+                    &hopeless,
+                );
+                iterations += r.iterations;
+                grid = m;
+                z = r.z.clone();
+            }
+            r.iterations = iterations;
             let v = verify(s, n, &r.z, o.verify_substeps);
             if ok(&r, &v) {
                 best_bits.fetch_min(r.z[l.t()].to_bits(), Ordering::Relaxed);
@@ -312,6 +332,22 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     })
 }
 
+/// The grids the candidates are solved on after the coarse phase: `n` itself, preceded by
+/// intermediate grids 8 times finer than the one before while `n` is more than 10 times finer
+/// (24 → 192 → 1000 for N = 1000; a direct 24 → 200 for N = 200). Each level's solution is
+/// nearly converged on the next, so the expensive fine QPs are few: at N = 1000, (a)-(d) took
+/// 3/3/5/15 iterations on the fine grid started from the coarse one, 1/1/3/4 started from 192.
+fn refinement_grids(from: usize, n: usize) -> Vec<usize> {
+    let mut grids = Vec::new();
+    let mut g = from;
+    while n > 10 * g {
+        g *= 8;
+        grids.push(g);
+    }
+    grids.push(n);
+    grids
+}
+
 /// Whether two trajectories agree to 1e-6 in every variable.
 fn same(a: &[f64], b: &[f64]) -> bool {
     a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6)
@@ -321,8 +357,10 @@ fn same(a: &[f64], b: &[f64]) -> bool {
 const COARSE_INTERVALS: usize = 24;
 /// SQP iterations per candidate in the first phase.
 const COARSE_ITERATIONS: usize = 40;
-/// Initial trust region (scaled) of the second phase: its start is already a converged coarse
-/// solution, which a full-size first step only overshoots (it was rejected on (a)-(d)).
+/// Initial trust region (scaled) of the first solve after the coarse grid: its start is
+/// already a converged coarse solution, which a full-size first step only overshoots (it was
+/// rejected on (a)-(d)). From an intermediate grid the start is closer still and the full
+/// region (1) is taken: (c) at N = 1000 then needs 3 fine iterations instead of 4.
 const FINE_DELTA0: f64 = 0.25;
 /// Candidates carried to the requested grid.
 const REFINED: usize = 2;

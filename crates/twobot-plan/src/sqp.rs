@@ -824,7 +824,7 @@ fn csc(m: usize, n: usize, mut t: Vec<(usize, usize, f64)>) -> CscMatrix<f64> {
 }
 
 /// Outcome of one SQP run.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub(crate) struct SqpResult {
     pub z: Vec<f64>,
     pub iterations: usize,
@@ -1114,6 +1114,10 @@ pub(crate) fn solve(
                     + lin_g.iter().map(|v| (-v).max(0.0)).sum::<f64>());
         let m0 = merit(&ev, rho);
         let pred = m0 - model;
+        // The objective's share of it (the rest is the penalty on the linearised violations,
+        // which over thousands of rows stays far above 1e-6 of t_f long after every row is
+        // feasible to 1e-6).
+        let gain = ev.f - model_f;
         let z_new: Vec<f64> = z.iter().zip(&d).map(|(a, b)| a + b).collect();
         let ev_new = evaluate(s, &l, &z_new, backoff);
         let actual = m0 - merit(&ev_new, rho);
@@ -1126,9 +1130,10 @@ pub(crate) fn solve(
             convex_retry = true;
             continue;
         }
-        // First-order optimality: the best linearised step inside the trust region cannot lower
-        // the merit by more than 1e-6 of t_f, and the point is feasible (violation < 1e-6).
-        if pred <= 1e-6 * ev.f.abs().max(1.0) && violation(&ev) < 1e-6 {
+        // First-order optimality: the best step inside the trust region that satisfies the
+        // linearised constraints changes the objective by at most 1e-6 of t_f, and the point is
+        // feasible (every row to 1e-6).
+        if gain.abs() <= 1e-6 * ev.f.abs().max(1.0) && violation(&ev) < 1e-6 {
             converged = true;
             break;
         }
@@ -1202,10 +1207,10 @@ pub(crate) fn solve(
                 converged = true;
                 break;
             }
-            // The step just taken predicted a merit reduction below the tolerance from a point
-            // that was not yet feasible to 1e-6, and made it so: the new point passes the
+            // The step just taken changed the objective by less than the tolerance, from a
+            // point that was not yet feasible to 1e-6, and made it so: the new point passes the
             // optimality test above without another QP.
-            if pred <= 1e-6 * f_old.abs().max(1.0) && violation(&ev) < 1e-6 {
+            if gain.abs() <= 1e-6 * f_old.abs().max(1.0) && violation(&ev) < 1e-6 {
                 converged = true;
                 break;
             }
