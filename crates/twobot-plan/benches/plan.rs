@@ -1,8 +1,8 @@
 //! Single-step solve time, global initialisation included (figures in docs/performance.md):
 //!
-//! - `grid/{a,d}_N{50,100,200,1000}`: scaling with the number of intervals on the thesis'
-//!   scenarios (a) (no obstacle) and (d) (ellipse and box);
-//! - `obstacles/k{1,5,20}`: scaling with the number of obstacles at N = 100 — the first k
+//! - `grid/{a,b,c,d}_N{50,100,200,1000}`: scaling with the number of intervals on the thesis'
+//!   scenarios (a) (no obstacle), (b) (ellipse), (c) (box) and (d) (ellipse and box);
+//! - `obstacles/k{1,5,20}`: scaling with the number of obstacles at N = 200 — the first k
 //!   obstacles of `fixtures/plan/twenty.toml`;
 //! - `baseline/…`: the same solves with the first-order method (`second_order: false`,
 //!   sequential linear programming in a trust region), the baseline measured in the same run.
@@ -31,7 +31,7 @@ fn options(n: usize, second_order: bool) -> PlanOptions {
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("grid");
     g.sample_size(10);
-    for name in ["a", "d"] {
+    for name in ["a", "b", "c", "d"] {
         let s = fixture(name);
         for n in [50, 100, 200, 1000] {
             let o = options(n, true);
@@ -51,7 +51,7 @@ fn bench(c: &mut Criterion) {
         let ne = s.ellipses.len().min(k - k / 3);
         s.ellipses.truncate(ne);
         s.rectangles.truncate(k - ne);
-        let o = options(100, true);
+        let o = options(200, true);
         g.bench_function(format!("k{k}"), |b| {
             b.iter(|| black_box(plan(&s, &o).expect("plan")))
         });
