@@ -10,23 +10,26 @@
 //!   between nodes (eq. 50 does not depend on the position, so the collocation midpoint's
 //!   heading and speed follow exactly from the node values and only the nodes are variables).
 //! - **Every segment clear:** each position constraint is imposed at every node and at the
-//!   point of each segment's Hermite cubic that comes closest to violating it (found anew at
-//!   every iterate), with a 2 mm back-off that tapers to 0 within 1 m of the start and target;
-//!   the RK4 re-integration then agrees with the transcription to micrometres.
+//!   point of each segment's Hermite cubic that comes closest to violating it (sampled, refined
+//!   by Newton's method, found anew at every iterate; a closest point at a node is that node's
+//!   row), with a 2 mm back-off that tapers to 0 within 1 m of the start and target; the RK4
+//!   re-integration then agrees with the transcription to micrometres.
+//! - **Eq. 61** (non-smooth) is used as `max(|u|, |w|) ≥ 1`; where a segment passes a corner,
+//!   its row is taken at the crossing of the corner's diagonal, a smooth function of the
+//!   trajectory.
 //! - **SQP:** ℓ1 merit with elastic slacks (the first QP is always feasible, even with start
-//!   and target on `r = r_max`), a trust region, and QPs on Clarabel whose Hessian is the
-//!   Lagrangian's, by central differences of the analytic gradients one segment at a time,
-//!   each 11 × 11 block projected onto the positive semidefinite cone (faer); the penalty
-//!   weight follows the multipliers (2 × the largest). Constraints whose linearisation cannot
-//!   become active inside the trust region are left out of the QP.
-//! - **Eq. 61** (non-smooth) is used as `max(|u|, |w|) ≥ 1`, the active face chosen from the
-//!   current iterate.
+//!   and target on `r = r_max`), a trust region, a second-order correction, and QPs on Clarabel
+//!   whose Hessian is the Lagrangian's, by central differences of the analytic gradients one
+//!   segment at a time, each 11 × 11 block's eigenvalues kept down to −0.01 (scaled; a convex
+//!   block when that QP fails). The penalty weight follows the multipliers (2 × the largest).
+//!   Constraints whose linearisation cannot become active inside the trust region are left out
+//!   of the QP; a QP with the previous one's sparsity reuses its factorisation pattern.
 //! - **Global optimum:** grid shortest paths in distinct homotopy classes (which side of each
 //!   obstacle and of the stationary robot they pass; a turn on the spot first when the start
 //!   heading is far from the path) are solved on a coarse grid (24 intervals) in parallel, the
-//!   best two resampled onto the requested grid and solved to convergence, the fastest verified
-//!   one kept. Every result is re-integrated with RK4 on a fine grid and checked against every
-//!   constraint.
+//!   best two resampled onto the requested grid (through grids 8× finer when it is more than
+//!   10× finer) and solved to convergence, the fastest verified one kept. Every result is
+//!   re-integrated with RK4 on a fine grid and checked against every constraint.
 //!
 //! Convention: the planner's (eq. 50) — heading θ clockwise from +y, ω clockwise positive.
 //!
