@@ -185,12 +185,21 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
                 starts.push(z0);
             }
         }
-        // A candidate still 25 % slower than one that already converged, from a nearly
-        // feasible point after 8 iterations, is abandoned: it would not be refined (that
-        // needs 10 %), and t_f rarely falls by another 12 % that late.
+        // The quickest initial guesses first: on two cores the third candidate waits, and the
+        // sooner the likely winner converges the sooner the others can be dropped.
+        let lc = Layout { n: nc };
+        starts.sort_by(|a, b| a[lc.t()].total_cmp(&b[lc.t()]));
+        // Once one candidate has converged, another is abandoned when it is still 25 % slower
+        // from a nearly feasible point after 8 iterations (it would not be refined, which
+        // needs 10 %, and t_f rarely falls by another 12 % that late), or still violates a
+        // constraint by more than 1 mm after 15 (it would be scored as infeasible; with twenty
+        // obstacles two such candidates ran all 40 iterations, 130 ms).
         let best = AtomicU64::new(f64::INFINITY.to_bits());
-        let hopeless =
-            |t: f64, it: usize| it >= 8 && t > 1.25 * f64::from_bits(best.load(Ordering::Relaxed));
+        let hopeless = |t: f64, it: usize, violation: f64| {
+            let b = f64::from_bits(best.load(Ordering::Relaxed));
+            b.is_finite()
+                && ((violation < 1e-4 && it >= 8 && t > 1.25 * b) || (violation > 1e-3 && it >= 15))
+        };
         starts
             .into_par_iter()
             .map(|z0| {
@@ -248,8 +257,8 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     // than 5 % from there to win). Which candidate finishes first depends on the thread
     // schedule; the cut only ever removes such clearly slower candidates.
     let best_bits = AtomicU64::new(f64::INFINITY.to_bits());
-    let hopeless = |t: f64, it: usize| {
-        it >= 20 && t > 1.05 * f64::from_bits(best_bits.load(Ordering::Relaxed))
+    let hopeless = |t: f64, it: usize, violation: f64| {
+        violation < 1e-4 && it >= 20 && t > 1.05 * f64::from_bits(best_bits.load(Ordering::Relaxed))
     };
     let results: Vec<(sqp::SqpResult, Verification)> = keep
         .par_iter()

@@ -878,15 +878,15 @@ pub(crate) struct SolveOptions {
     pub second_order: bool,
 }
 
-/// Runs the SQP from `z0` (clipped into the bounds first). `hopeless(t_f, iteration)` is asked after every accepted step from a nearly
-/// feasible point; when it answers true (another candidate already reached a clearly faster
-/// solution) the run stops unconverged.
+/// Runs the SQP from `z0` (clipped into the bounds first). `hopeless(t_f, iteration,
+/// violation)` is asked at the start of every iteration after the first; when it answers true
+/// (another candidate already reached a clearly better solution) the run stops unconverged.
 pub(crate) fn solve(
     s: &Scenario,
     n: usize,
     mut z: Vec<f64>,
     o: &SolveOptions,
-    hopeless: &(dyn Fn(f64, usize) -> bool + Sync),
+    hopeless: &(dyn Fn(f64, usize, f64) -> bool + Sync),
 ) -> SqpResult {
     let SolveOptions {
         max_iter,
@@ -912,6 +912,9 @@ pub(crate) fn solve(
     let mut convex_retry = false;
     let mut cache: Option<QpCache> = None;
     for it in 0..max_iter {
+        if it > 0 && hopeless(z[l.t()], it, violation(&ev)) {
+            break;
+        }
         iterations = it + 1;
         let ne = ev.c.len();
         // Inequalities that can become active inside the trust region: a row whose value exceeds
@@ -1212,9 +1215,6 @@ pub(crate) fn solve(
             // optimality test above without another QP.
             if gain.abs() <= 1e-6 * f_old.abs().max(1.0) && violation(&ev) < 1e-6 {
                 converged = true;
-                break;
-            }
-            if violation(&ev) < 1e-4 && hopeless(z[l.t()], it) {
                 break;
             }
         } else {
