@@ -185,10 +185,6 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
                 starts.push(z0);
             }
         }
-        // The quickest initial guesses first: on two cores the third candidate waits, and the
-        // sooner the likely winner converges the sooner the others can be dropped.
-        let lc = Layout { n: nc };
-        starts.sort_by(|a, b| a[lc.t()].total_cmp(&b[lc.t()]));
         // Once one candidate has converged, another is abandoned when it is still 25 % slower
         // from a nearly feasible point after 8 iterations (it would not be refined, which
         // needs 10 %, and t_f rarely falls by another 12 % that late), or still violates a
