@@ -1239,6 +1239,57 @@ mod tests {
     use super::*;
     use crate::{Ellipse, Rectangle};
 
+    /// A scenario around the test segment of [`arc_segment`]: stationary robot, ring and
+    /// obstacles as given, the rest fixed.
+    fn around_arc(
+        stationary: [f64; 2],
+        r_max: f64,
+        ellipses: Vec<Ellipse>,
+        rectangles: Vec<Rectangle>,
+    ) -> Scenario {
+        Scenario {
+            start: [0.0, 0.0, 0.0],
+            v_max: 5.0,
+            w_max: 0.4,
+            stationary,
+            r_max,
+            eps: 0.5,
+            x_bounds: [-5.0, 9.0],
+            y_bounds: [-5.0, 12.0],
+            heading_bounds: None,
+            target: [4.0, 1.0],
+            ellipses,
+            rectangles,
+        }
+    }
+
+    /// One segment from (0, 0) to (4, 1), arching up to y ≈ 1.56 at x ≈ 2.
+    fn arc_segment() -> (Layout, Vec<f64>) {
+        let l = Layout { n: 1 };
+        let mut z = vec![0.0; l.len()];
+        z[l.x(1)] = 4.0;
+        z[l.y(1)] = 1.0;
+        z[l.th(0)] = 0.3;
+        z[l.th(1)] = 2.0;
+        z[l.v(0)] = 3.0;
+        z[l.v(1)] = 3.0;
+        z[l.t()] = 2.0;
+        (l, z)
+    }
+
+    /// The smallest of `g` over 100 001 evenly spaced τ in [0, 1]: `(τ, value)`.
+    fn brute_force_min(g: impl Fn(f64) -> f64) -> (f64, f64) {
+        let (mut best_t, mut best) = (0.0, f64::INFINITY);
+        for i in 0..=100_000 {
+            let t = f64::from(i) / 100_000.0;
+            let v = g(t);
+            if v < best {
+                (best_t, best) = (t, v);
+            }
+        }
+        (best_t, best)
+    }
+
     /// The Newton-refined closest points τ* against a brute-force search over 100 001 points of
     /// one curved segment: same location (1e-4) and a value no higher than the brute-force
     /// minimum (the grid can only miss the true minimum from above). Two placements of the
@@ -1248,46 +1299,19 @@ mod tests {
     fn closest_points_match_a_brute_force_search() {
         let mut checked = std::collections::BTreeSet::new();
         for (stationary, r_max) in [([2.5, -2.0], 4.0), ([2.0, 2.3], 8.0)] {
-            let s = Scenario {
-                start: [0.0, 0.0, 0.0],
-                v_max: 5.0,
-                w_max: 0.4,
-                stationary,
-                r_max,
-                eps: 0.5,
-                x_bounds: [-5.0, 9.0],
-                y_bounds: [-2.0, 12.0],
-                heading_bounds: None,
-                target: [4.0, 1.0],
-                ellipses: vec![Ellipse {
-                    cx: 2.0,
-                    cy: 2.6,
-                    a: 1.0,
-                    b: 0.4,
-                    rho: 0.0,
-                }],
-                rectangles: vec![],
+            let ellipse = Ellipse {
+                cx: 2.0,
+                cy: 2.6,
+                a: 1.0,
+                b: 0.4,
+                rho: 0.0,
             };
-            // One segment from (0, 0) to (4, 1), arching up to y ≈ 1.56 at x ≈ 2.
-            let l = Layout { n: 1 };
-            let mut z = vec![0.0; l.len()];
-            z[l.x(1)] = 4.0;
-            z[l.y(1)] = 1.0;
-            z[l.th(0)] = 0.3;
-            z[l.th(1)] = 2.0;
-            z[l.v(0)] = 3.0;
-            z[l.v(1)] = 3.0;
-            z[l.t()] = 2.0;
+            let s = around_arc(stationary, r_max, vec![ellipse], vec![]);
+            let (l, z) = arc_segment();
             let taus = closest_taus(&s, &l, &z, 0.0);
             for (j, &tau) in taus.iter().enumerate() {
                 let g = |t: f64| row_value(&s, j, hermite_position(&l, &z, 0, t), 0.0).0;
-                let (mut best_t, mut best) = (0.0, f64::INFINITY);
-                for i in 0..=100_000 {
-                    let t = f64::from(i) / 100_000.0;
-                    if g(t) < best {
-                        (best_t, best) = (t, g(t));
-                    }
-                }
+                let (best_t, best) = brute_force_min(g);
                 if !smooth_row(&s, j) || best >= 1.0 || best_t == 0.0 || best_t == 1.0 {
                     continue;
                 }
@@ -1309,35 +1333,15 @@ mod tests {
     /// with the crossing re-solved.
     #[test]
     fn corner_crossing_is_the_minimum_and_differentiable() {
-        let s = Scenario {
-            start: [0.0, 0.0, 0.0],
-            v_max: 5.0,
-            w_max: 0.4,
-            stationary: [3.0, 4.0],
-            r_max: 8.0,
-            eps: 0.5,
-            x_bounds: [-5.0, 9.0],
-            y_bounds: [-5.0, 12.0],
-            heading_bounds: None,
-            target: [4.0, 1.0],
-            ellipses: vec![],
-            // Inflated by ε: [0.5, 2.5] × [−2, 0.5]; the segment passes its corner (0.5, 0.5).
-            rectangles: vec![Rectangle {
-                cx: 1.5,
-                cy: -0.75,
-                p: 0.5,
-                q: 0.75,
-            }],
+        // Inflated by ε: [0.5, 2.5] × [−2, 0.5]; the segment passes its corner (0.5, 0.5).
+        let rectangle = Rectangle {
+            cx: 1.5,
+            cy: -0.75,
+            p: 0.5,
+            q: 0.75,
         };
-        let l = Layout { n: 1 };
-        let mut z = vec![0.0; l.len()];
-        z[l.x(1)] = 4.0;
-        z[l.y(1)] = 1.0;
-        z[l.th(0)] = 0.3;
-        z[l.th(1)] = 2.0;
-        z[l.v(0)] = 3.0;
-        z[l.v(1)] = 3.0;
-        z[l.t()] = 2.0;
+        let s = around_arc([3.0, 4.0], 8.0, vec![], vec![rectangle]);
+        let (l, z) = arc_segment();
         let j = 6;
         let eval = |z: &[f64], taus: &[f64]| {
             let mut ev = Eval::default();
@@ -1347,13 +1351,7 @@ mod tests {
         let taus = closest_taus(&s, &l, &z, 0.0);
         assert!(taus[j] >= CROSSING, "no crossing: τ = {}", taus[j]);
         let g = |t: f64| row_value(&s, j, hermite_position(&l, &z, 0, t), 0.0).0;
-        let (mut best_t, mut best) = (0.0, f64::INFINITY);
-        for i in 0..=100_000 {
-            let t = f64::from(i) / 100_000.0;
-            if g(t) < best {
-                (best_t, best) = (t, g(t));
-            }
-        }
+        let (best_t, best) = brute_force_min(g);
         assert!(
             (taus[j] - CROSSING - best_t).abs() < 1e-4,
             "τ_c {} vs {best_t}",
