@@ -391,19 +391,19 @@ fn closest_taus(s: &Scenario, l: &Layout, z: &[f64], backoff: f64) -> Vec<f64> {
     let stride = row_count(s);
     let mut out = Vec::with_capacity(l.n * stride);
     let mut vals = vec![[0.0f64; SAMPLES + 1]; stride];
+    let at = |i: usize| i as f64 / SAMPLES as f64;
     for k in 0..l.n {
         for i in 0..=SAMPLES {
-            let tau = i as f64 / SAMPLES as f64;
-            let p = hermite_position(l, z, k, tau);
+            let p = hermite_position(l, z, k, at(i));
             for (j, v) in vals.iter_mut().enumerate() {
                 v[i] = row_value(s, j, p, backoff).0;
             }
         }
-        for v in &vals {
+        for (j, v) in vals.iter().enumerate() {
             let best = (0..=SAMPLES)
                 .min_by(|&a, &b| v[a].total_cmp(&v[b]))
                 .unwrap_or(0);
-            let mut tau = best as f64 / SAMPLES as f64;
+            let mut tau = at(best);
             if best > 0 && best < SAMPLES {
                 let (a, b, c) = (v[best - 1], v[best], v[best + 1]);
                 let den = a - 2.0 * b + c;
@@ -411,45 +411,36 @@ fn closest_taus(s: &Scenario, l: &Layout, z: &[f64], backoff: f64) -> Vec<f64> {
                     tau += 0.5 * (a - c) / den / SAMPLES as f64;
                 }
             }
-            let tau = tau.clamp(0.0, 1.0);
+            let mut tau = tau.clamp(0.0, 1.0);
+            // Near activity: interior minima of the smooth rows refined by Newton's method, the
+            // rectangles' minima at a corner crossing located exactly.
+            if v.iter().any(|&x| x < 1.0) {
+                if smooth_row(s, j) {
+                    if tau > 0.0 && tau < 1.0 {
+                        tau = refine_tau(s, l, z, k, j, tau, backoff, 3);
+                    }
+                } else {
+                    let r = &s.rectangles[j - 6 - s.ellipses.len()];
+                    let mut found: Option<(f64, f64)> = None;
+                    for (lo, hi) in [
+                        (best.saturating_sub(1), best),
+                        (best, (best + 1).min(SAMPLES)),
+                    ] {
+                        if lo == hi {
+                            continue;
+                        }
+                        let bound = found.map_or(v[best] + 1e-12, |f| f.1);
+                        let bracket = (at(lo), at(hi));
+                        if let Some(c) = bracket_crossing(s, l, z, k, r, bracket, backoff, bound) {
+                            found = Some(c);
+                        }
+                    }
+                    if let Some((tc, _)) = found {
+                        tau = tc + CROSSING;
+                    }
+                }
+            }
             out.push(tau);
-        }
-        // Interior minima of the smooth rows near activity, refined by Newton's method; the
-        // rectangles' minima at a corner crossing, located exactly.
-        let base = out.len() - stride;
-        for j in 0..stride {
-            let tau = out[base + j];
-            if !vals[j].iter().any(|&v| v < 1.0) {
-                continue;
-            }
-            if smooth_row(s, j) {
-                if tau > 0.0 && tau < 1.0 {
-                    out[base + j] = refine_tau(s, l, z, k, j, tau, backoff, 3);
-                }
-                continue;
-            }
-            let r = &s.rectangles[j - 6 - s.ellipses.len()];
-            let v = &vals[j];
-            let best = (0..=SAMPLES)
-                .min_by(|&a, &b| v[a].total_cmp(&v[b]))
-                .unwrap_or(0);
-            let at = |i: usize| i as f64 / SAMPLES as f64;
-            let mut found: Option<(f64, f64)> = None;
-            for (lo, hi) in [
-                (best.saturating_sub(1), best),
-                (best, (best + 1).min(SAMPLES)),
-            ] {
-                if lo == hi {
-                    continue;
-                }
-                let bound = found.map_or(v[best] + 1e-12, |f| f.1);
-                if let Some(c) = bracket_crossing(s, l, z, k, r, (at(lo), at(hi)), backoff, bound) {
-                    found = Some(c);
-                }
-            }
-            if let Some((tc, _)) = found {
-                out[base + j] = tc + CROSSING;
-            }
         }
     }
     out
