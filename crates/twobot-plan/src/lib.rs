@@ -20,7 +20,7 @@
 //! - **SQP:** ℓ1 merit with elastic slacks (the first QP is always feasible, even with start
 //!   and target on `r = r_max`), a trust region, a second-order correction, and QPs on Clarabel
 //!   whose Hessian is the Lagrangian's, by central differences of the analytic gradients one
-//!   segment at a time, each 11 × 11 block's eigenvalues kept down to −0.01 (scaled; a convex
+//!   segment at a time, each 11 × 11 block's eigenvalues kept down to −0.03 (scaled; a convex
 //!   block when that QP fails). The penalty weight follows the multipliers (2 × the largest).
 //!   Constraints whose linearisation cannot become active inside the trust region are left out
 //!   of the QP; a QP with the previous one's sparsity reuses its factorisation pattern.

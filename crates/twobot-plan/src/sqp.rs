@@ -45,9 +45,9 @@ impl Layout {
 /// blocks' negative parts would have cancelled, and on the singular stretches of these
 /// minimum-time problems (speed between bounds while turning on the spot, or hugging the
 /// ellipse) the steps became too short — (c) needed 16 iterations at N = 200, (d) 17-25,
-/// stopping at t_f 2e-5 above the solution. A floor of −1e-2 needs 5 and 7 (measured −1e-4,
-/// −1e-3, −1e-2, −3e-2, −1e-1 and no floor: docs/planner.md).
-const NEGATIVE_CURVATURE: f64 = 1e-2;
+/// stopping at t_f 2e-5 above the solution. A floor of −3e-2 needs 5 and 8, and 8 and 12 at
+/// N = 1000 where −1e-2 needed 18 (measured −1e-4 … −1e-1, −1 and no floor: docs/planner.md).
+const NEGATIVE_CURVATURE: f64 = 3e-2;
 
 /// Weight of the ω-smoothness regulariser `λ Σ (ω_{k+1} − ω_k)²` (keeps ω from chattering on
 /// straight stretches; small against t_f).
