@@ -208,6 +208,7 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
                         delta0: 1.0,
                         backoff: o.backoff_m,
                         second_order: o.second_order,
+                        midpoints: false,
                     },
                     &hopeless,
                 );
@@ -284,6 +285,7 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
                         },
                         backoff: o.backoff_m,
                         second_order: o.second_order,
+                        midpoints: nc < n,
                     },
                     &hopeless,
                 );

@@ -169,7 +169,7 @@ fn pad(s: &Scenario, backoff: f64, p: [f64; 2]) -> (f64, [f64; 2]) {
 /// `v_c = (v_k + v_{k+1})/2`; the position defects are Simpson's rule
 /// `x_{k+1} − x_k − h/6 (f_k + 4 f_c + f_{k+1})`, the heading defect (ω linear, so θ̇
 /// integrates exactly) the trapezoidal rule.
-fn evaluate(s: &Scenario, l: &Layout, z: &[f64], backoff: f64) -> Eval {
+fn evaluate(s: &Scenario, l: &Layout, z: &[f64], backoff: f64, midpoints: bool) -> Eval {
     let n = l.n;
     let t = z[l.t()];
     let mut ev = Eval {
@@ -177,7 +177,7 @@ fn evaluate(s: &Scenario, l: &Layout, z: &[f64], backoff: f64) -> Eval {
         jc: Vec::with_capacity(3 * n * 12),
         ..Eval::default()
     };
-    let taus = closest_taus(s, l, z, backoff);
+    let taus = closest_taus(s, l, z, backoff, midpoints);
     let stride = row_count(s);
     for k in 0..n {
         segment(
@@ -290,6 +290,8 @@ fn segment(
             g.push(f64::INFINITY);
             continue;
         }
+        // An ellipse contact at a node, held at the segment's midpoint (see `closest_taus`).
+        let tau = if !node && tau == MIDPOINT { 0.5 } else { tau };
         // A rectangle's corner crossing, followed to the current trajectory.
         let crossing = (tau >= CROSSING)
             .then(|| {
@@ -386,7 +388,14 @@ fn row_value(s: &Scenario, j: usize, p: [f64; 2], backoff: f64) -> (f64, [f64; 2
 /// through the best sample and its neighbours). Constraining the value there keeps the whole
 /// segment clear, not just its ends; its gradient at fixed τ* is the gradient of the minimum
 /// (envelope theorem).
-fn closest_taus(s: &Scenario, l: &Layout, z: &[f64], backoff: f64) -> Vec<f64> {
+///
+/// A minimum at a node is that node's own row, and the segment's row is left out. With
+/// `midpoints`, an ellipse row near activity whose minimum is at a node is held at the
+/// segment's midpoint instead ([`MIDPOINT`]): along a contact arc the row is nearly flat over
+/// the segment, its minimum jumps between a node and the interior from one iterate to the
+/// next, and a row the QP never saw was violated after the step (1e-5 … 4e-5; scenario (d)
+/// at N = 200 then needed 8-15 iterations depending on rounding, 6 with the midpoint rows).
+fn closest_taus(s: &Scenario, l: &Layout, z: &[f64], backoff: f64, midpoints: bool) -> Vec<f64> {
     const SAMPLES: usize = 9;
     let stride = row_count(s);
     let mut out = Vec::with_capacity(l.n * stride);
@@ -440,11 +449,36 @@ fn closest_taus(s: &Scenario, l: &Layout, z: &[f64], backoff: f64) -> Vec<f64> {
                     }
                 }
             }
+            if midpoints
+                && (tau == 0.0 || tau == 1.0)
+                && contact_row(s, j)
+                && v.iter().any(|&x| x < MIDPOINT_NEAR)
+            {
+                tau = MIDPOINT;
+            }
             out.push(tau);
         }
     }
     out
 }
+
+/// Whether row `j` is an ellipse's (eq. 60): a smooth convex obstacle, along which an optimal
+/// path slides in a contact arc.
+fn contact_row(s: &Scenario, j: usize) -> bool {
+    j >= 6 && smooth_row(s, j)
+}
+
+/// The τ of [`closest_taus`] that marks a row held at its segment's midpoint.
+const MIDPOINT: f64 = -1.0;
+
+/// How near activity (row value at some sample) an ellipse row must come for its midpoint
+/// row (see [`closest_taus`]).
+const MIDPOINT_NEAR: f64 = 0.02;
+
+/// Largest defect at which the QP goes without the defects' elastic slacks (the iteration is
+/// repeated elastic when that QP is infeasible). The resampled coarse solution starts the
+/// fine grid with violations of up to 1.4e-3 ((c), (d) at N = 200), which the first step closes.
+const HARD_DEFECTS: f64 = 1e-2;
 
 /// Whether row `j` is a smooth function of the position (every row but the rectangles').
 fn smooth_row(s: &Scenario, j: usize) -> bool {
@@ -867,6 +901,9 @@ pub(crate) struct SolveOptions {
     pub backoff: f64,
     /// Convexified second-order model (else first-order, the benchmark baseline).
     pub second_order: bool,
+    /// Rows at the segments' midpoints for obstacle contacts at a node (see
+    /// [`closest_taus`]); off on the coarse grid.
+    pub midpoints: bool,
 }
 
 /// Runs the SQP from `z0` (clipped into the bounds first). `hopeless(t_f, iteration,
@@ -884,6 +921,7 @@ pub(crate) fn solve(
         delta0,
         backoff,
         second_order,
+        midpoints,
     } = *o;
     let l = Layout { n };
     let nv = l.len();
@@ -892,7 +930,7 @@ pub(crate) fn solve(
         z[i] = z[i].clamp(lo[i], hi[i]);
     }
     let mut delta = delta0;
-    let mut ev = evaluate(s, &l, &z, backoff);
+    let mut ev = evaluate(s, &l, &z, backoff, midpoints);
     let mut iterations = 0;
     let mut converged = false;
     // Multiplier estimates from the last accepted QP (defects, inequalities).
@@ -929,7 +967,7 @@ pub(crate) fn solve(
         // QP then goes without their elastic slacks (a third smaller); if it turns out
         // infeasible, the iteration is repeated elastic.
         let defect_violation = ev.c.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let hard = !force_elastic && defect_violation < 1e-4;
+        let hard = !force_elastic && defect_violation < HARD_DEFECTS;
         force_elastic = false;
         let ns = if hard { 0 } else { ne };
         // QP variables: [d (nv) | s+ (ns) | s− (ns) | s_i (ni)].
@@ -1030,6 +1068,9 @@ pub(crate) fn solve(
             // change an SQP step (the static regularisation's 1e-8 perturbation is far below
             // the SQP's tolerances).
             iterative_refinement_enable: false,
+            // Closer to the boundary per interior-point step than the default 0.99: one
+            // Clarabel iteration fewer on many of these QPs (−1 … −6 % instructions).
+            max_step_fraction: 0.999,
             ..DefaultSettings::default()
         };
         // The previous QP's solver (its ordering and symbolic factorisation) is reused when the
@@ -1113,7 +1154,7 @@ pub(crate) fn solve(
         // feasible to 1e-6).
         let gain = ev.f - model_f;
         let z_new: Vec<f64> = z.iter().zip(&d).map(|(a, b)| a + b).collect();
-        let ev_new = evaluate(s, &l, &z_new, backoff);
+        let ev_new = evaluate(s, &l, &z_new, backoff, midpoints);
         let actual = m0 - merit(&ev_new, rho);
         let step = d
             .iter()
@@ -1163,7 +1204,7 @@ pub(crate) fn solve(
                 ) {
                     let d2 = &soc.solution.x[..nv];
                     let z2: Vec<f64> = z.iter().zip(d2).map(|(a, b)| a + b).collect();
-                    let ev2 = evaluate(s, &l, &z2, backoff);
+                    let ev2 = evaluate(s, &l, &z2, backoff, midpoints);
                     let ratio2 = (m0 - merit(&ev2, rho)) / pred;
                     if ratio2 > ratio {
                         ratio = ratio2;
@@ -1299,7 +1340,7 @@ mod tests {
             };
             let s = around_arc(stationary, r_max, vec![ellipse], vec![]);
             let (l, z) = arc_segment();
-            let taus = closest_taus(&s, &l, &z, 0.0);
+            let taus = closest_taus(&s, &l, &z, 0.0, false);
             for (j, &tau) in taus.iter().enumerate() {
                 let g = |t: f64| row_value(&s, j, hermite_position(&l, &z, 0, t), 0.0).0;
                 let (best_t, best) = brute_force_min(g);
@@ -1339,7 +1380,7 @@ mod tests {
             segment(&s, &l, z, 0, 0.0, taus, None, &mut ev);
             ev
         };
-        let taus = closest_taus(&s, &l, &z, 0.0);
+        let taus = closest_taus(&s, &l, &z, 0.0, false);
         assert!(taus[j] >= CROSSING, "no crossing: τ = {}", taus[j]);
         let g = |t: f64| row_value(&s, j, hermite_position(&l, &z, 0, t), 0.0).0;
         let (best_t, best) = brute_force_min(g);
@@ -1431,7 +1472,7 @@ mod tests {
                 z[l.w(k)] = 0.8 * rnd() - 0.4;
             }
             z[l.t()] = 2.0 + 3.0 * rnd();
-            let e = evaluate(&s, &l, &z, 0.01);
+            let e = evaluate(&s, &l, &z, 0.01, true);
             // The closest points τ* are held fixed (their own motion does not enter the
             // gradient of the minimum).
             let fixed = |z: &[f64]| {
