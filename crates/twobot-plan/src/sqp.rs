@@ -751,36 +751,25 @@ fn hessian(
         // exists, a fraction of an eigen-decomposition's cost): the block stays as it is.
         let shifted =
             faer::Mat::<f64>::from_fn(11, 11, |i, j| a[(i, j)] - if i == j { floor } else { 0.0 });
-        if shifted.llt(faer::Side::Lower).is_ok() {
-            for i in 0..11 {
-                for j in i..11 {
-                    let val = a[(i, j)] / (sc[i] * sc[j]);
-                    if val != 0.0 {
-                        let (p, q) = (vars[i], vars[j]);
-                        out.push((p.min(q), p.max(q), val));
-                    }
-                }
-            }
-            continue;
-        }
-        let Ok(eig) = a.self_adjoint_eigen(faer::Side::Lower) else {
-            continue;
+        let block = if shifted.llt(faer::Side::Lower).is_ok() {
+            a
+        } else {
+            let Ok(eig) = a.self_adjoint_eigen(faer::Side::Lower) else {
+                continue;
+            };
+            let (u, ev) = (eig.U(), eig.S());
+            faer::Mat::<f64>::from_fn(11, 11, |i, j| {
+                (0..11)
+                    .map(|e| ev[e].max(floor) * u[(i, e)] * u[(j, e)])
+                    .sum()
+            })
         };
-        let (u, ev) = (eig.U(), eig.S());
         for i in 0..11 {
             for j in i..11 {
-                let mut acc = 0.0;
-                for e in 0..11 {
-                    acc += ev[e].max(floor) * u[(i, e)] * u[(j, e)];
-                }
-                let val = acc / (sc[i] * sc[j]);
+                let val = block[(i, j)] / (sc[i] * sc[j]);
                 if val != 0.0 {
-                    let (a, b) = (vars[i], vars[j]);
-                    if a == b {
-                        out.push((a, a, val));
-                    } else {
-                        out.push((a.min(b), a.max(b), val));
-                    }
+                    let (p, q) = (vars[i], vars[j]);
+                    out.push((p.min(q), p.max(q), val));
                 }
             }
         }
@@ -921,7 +910,7 @@ pub(crate) struct SolveOptions {
     pub backoff: f64,
     /// Convexified second-order model (else first-order, the benchmark baseline).
     pub second_order: bool,
-    /// Rows at the segments' midpoints for obstacle contacts at a node (see
+    /// Rows at the segments' midpoints for ellipse contacts at a node (see
     /// [`closest_taus`]); off on the coarse grid.
     pub midpoints: bool,
 }
@@ -1327,6 +1316,45 @@ mod tests {
         z[l.v(1)] = 3.0;
         z[l.t()] = 2.0;
         (l, z)
+    }
+
+    #[test]
+    fn an_ellipse_contact_at_a_node_is_held_at_the_midpoint() {
+        // A circle of radius 1 (1.5 with ε) straight ahead of the segment's end, which comes
+        // within 0.01 of its level: the segment's closest point is its end node.
+        let (l, z) = arc_segment();
+        let (sn, cs) = z[l.th(1)].sin_cos();
+        let d = 1.5 * 1.01f64.sqrt();
+        let circle = Ellipse {
+            cx: 4.0 + d * sn,
+            cy: 1.0 + d * cs,
+            a: 1.0,
+            b: 1.0,
+            rho: 0.0,
+        };
+        let s = around_arc([2.0, -3.0], 20.0, vec![circle], vec![]);
+        let j = 6;
+        let plain = closest_taus(&s, &l, &z, 0.0, false);
+        let mid = closest_taus(&s, &l, &z, 0.0, true);
+        assert_eq!(plain[j], 1.0, "closest point not at the end node");
+        assert_eq!(mid[j], MIDPOINT);
+        for (i, (a, b)) in plain.iter().zip(&mid).enumerate() {
+            if i != j {
+                assert_eq!(a, b, "row {i} changed");
+            }
+        }
+        let rows = |taus: &[f64]| {
+            let mut ev = Eval::default();
+            segment(&s, &l, &z, 0, 0.0, taus, None, &mut ev);
+            ev.g
+        };
+        assert!(
+            rows(&plain)[j].is_infinite(),
+            "a node contact is the node's row"
+        );
+        let at_mid = row_value(&s, j, hermite_position(&l, &z, 0, 0.5), 0.0).0;
+        assert_eq!(rows(&mid)[j], at_mid);
+        assert!(at_mid > 0.01, "the midpoint is farther than the node");
     }
 
     /// The smallest of `g` over 100 001 evenly spaced τ in [0, 1]: `(τ, value)`.
