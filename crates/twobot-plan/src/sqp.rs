@@ -478,8 +478,8 @@ const MIDPOINT_NEAR: f64 = 0.02;
 /// Largest defect at which the QP goes without the defects' elastic slacks (the iteration is
 /// repeated elastic when that QP is infeasible). 1e-2 saved 5 % on (b), (c) but sent a
 /// `twobot explore` step (seed 2, step 7) to a 15 % worse local optimum in 143 iterations
-/// instead of 10: a QP forced onto the linearised defects far from feasibility steers
-/// (3e-4 already did).
+/// instead of 10 (3e-4 did too): a QP forced onto the linearised defects far from
+/// feasibility steers the coarse phase towards other optima.
 const HARD_DEFECTS: f64 = 1e-4;
 
 /// Whether row `j` is a smooth function of the position (every row but the rectangles').
