@@ -211,6 +211,7 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
                         backoff: o.backoff_m,
                         second_order: o.second_order,
                         midpoints: false,
+                        resampled: false,
                     },
                     &hopeless,
                 );
@@ -288,6 +289,7 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
                         backoff: o.backoff_m,
                         second_order: o.second_order,
                         midpoints: nc < n,
+                        resampled: nc < n,
                     },
                     &hopeless,
                 );

@@ -482,6 +482,21 @@ const MIDPOINT_NEAR: f64 = 0.02;
 /// feasibility steers the coarse phase towards other optima.
 const HARD_DEFECTS: f64 = 1e-4;
 
+/// The same threshold for the first QP of a solve started from a coarser grid's converged
+/// solution ([`SolveOptions::resampled`]): its defects (about 1e-3 on (a)-(d)) are that grid's
+/// discretisation error, which the linearised defects absorb inside the first trust region.
+/// That QP then goes without elastic slacks too: −5 % instructions on (c), −4 % on (d) at
+/// N = 200, −18 % on (c) at N = 100 (the coarse phase, where the explore step above went
+/// astray, keeps 1e-4).
+const HARD_DEFECTS_RESAMPLED: f64 = 1e-2;
+
+/// The second-order correction is tried only when the step's ratio of actual to predicted
+/// merit reduction is below this. It costs a second QP solve (Clarabel has no warm start);
+/// above 0.3 the step is accepted anyway and the next QP corrects the second-order error:
+/// −7 % instructions on (d), −3 % on (c), −21 % on (b) at N = 200, the thin ellipse −30 %
+/// (0.75, the threshold for growing the trust region, tried the correction on most steps).
+const SOC_BELOW: f64 = 0.3;
+
 /// Whether row `j` is a smooth function of the position (every row but the rectangles').
 fn smooth_row(s: &Scenario, j: usize) -> bool {
     j < 6 + s.ellipses.len()
@@ -913,6 +928,9 @@ pub(crate) struct SolveOptions {
     /// Rows at the segments' midpoints for ellipse contacts at a node (see
     /// [`closest_taus`]); off on the coarse grid.
     pub midpoints: bool,
+    /// `z0` is a coarser grid's converged solution, resampled (see
+    /// [`HARD_DEFECTS_RESAMPLED`]).
+    pub resampled: bool,
 }
 
 /// Runs the SQP from `z0` (clipped into the bounds first). `hopeless(t_f, iteration,
@@ -931,6 +949,7 @@ pub(crate) fn solve(
         backoff,
         second_order,
         midpoints,
+        resampled,
     } = *o;
     let l = Layout { n };
     let nv = l.len();
@@ -976,7 +995,12 @@ pub(crate) fn solve(
         // QP then goes without their elastic slacks (a third smaller); if it turns out
         // infeasible, the iteration is repeated elastic.
         let defect_violation = ev.c.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let hard = !force_elastic && defect_violation < HARD_DEFECTS;
+        let hard_below = if resampled && it == 0 {
+            HARD_DEFECTS_RESAMPLED
+        } else {
+            HARD_DEFECTS
+        };
+        let hard = !force_elastic && defect_violation < hard_below;
         force_elastic = false;
         let ns = if hard { 0 } else { ne };
         // QP variables: [d (nv) | s+ (ns) | s− (ns) | s_i (ni)].
@@ -1192,7 +1216,7 @@ pub(crate) fn solve(
         // see — the same QP is solved again with every constraint's constant shifted by
         // that measured second-order residual, `c(z+d) − J d` in place of `c(z)`, which
         // pulls the step back onto the constraints to third order.
-        if ratio < 0.75 && violation(&ev) < 1e-3 {
+        if ratio < SOC_BELOW && violation(&ev) < 1e-3 {
             let mut b2 = b.clone();
             for j in 0..ne {
                 b2[j] = -(ev_new.c[j] - (lin_c[j] - ev.c[j]));
