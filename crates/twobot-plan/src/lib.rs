@@ -211,7 +211,6 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
                         backoff: o.backoff_m,
                         second_order: o.second_order,
                         midpoints: false,
-                        resampled: false,
                     },
                     &hopeless,
                 );
@@ -289,7 +288,6 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
                         backoff: o.backoff_m,
                         second_order: o.second_order,
                         midpoints: nc < n,
-                        resampled: nc < n,
                     },
                     &hopeless,
                 );

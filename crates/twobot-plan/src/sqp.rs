@@ -479,16 +479,10 @@ const MIDPOINT_NEAR: f64 = 0.02;
 /// repeated elastic when that QP is infeasible). 1e-2 saved 5 % on (b), (c) but sent a
 /// `twobot explore` step (seed 2, step 7) to a 15 % worse local optimum in 143 iterations
 /// instead of 10 (3e-4 did too): a QP forced onto the linearised defects far from
-/// feasibility steers the coarse phase towards other optima.
+/// feasibility steers the coarse phase towards other optima. Session 7 tried 1e-2 for the first
+/// fine-grid QP only (started from the resampled coarse solution, defects about 1e-3): −5 % on
+/// (c), but that same step (first defect 5.8e-4) then ended at t_f 1.80 s instead of 1.40 s.
 const HARD_DEFECTS: f64 = 1e-4;
-
-/// The same threshold for the first QP of a solve started from a coarser grid's converged
-/// solution ([`SolveOptions::resampled`]): its defects (about 1e-3 on (a)-(d)) are that grid's
-/// discretisation error, which the linearised defects absorb inside the first trust region.
-/// That QP then goes without elastic slacks too: −5 % instructions on (c), −4 % on (d) at
-/// N = 200, −18 % on (c) at N = 100 (the coarse phase, where the explore step above went
-/// astray, keeps 1e-4).
-const HARD_DEFECTS_RESAMPLED: f64 = 1e-2;
 
 /// The second-order correction is tried only when the step's ratio of actual to predicted
 /// merit reduction is below this. It costs a second QP solve (Clarabel has no warm start);
@@ -928,9 +922,6 @@ pub(crate) struct SolveOptions {
     /// Rows at the segments' midpoints for ellipse contacts at a node (see
     /// [`closest_taus`]); off on the coarse grid.
     pub midpoints: bool,
-    /// `z0` is a coarser grid's converged solution, resampled (see
-    /// [`HARD_DEFECTS_RESAMPLED`]).
-    pub resampled: bool,
 }
 
 /// Runs the SQP from `z0` (clipped into the bounds first). `hopeless(t_f, iteration,
@@ -949,7 +940,6 @@ pub(crate) fn solve(
         backoff,
         second_order,
         midpoints,
-        resampled,
     } = *o;
     let l = Layout { n };
     let nv = l.len();
@@ -995,12 +985,7 @@ pub(crate) fn solve(
         // QP then goes without their elastic slacks (a third smaller); if it turns out
         // infeasible, the iteration is repeated elastic.
         let defect_violation = ev.c.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let hard_below = if resampled && it == 0 {
-            HARD_DEFECTS_RESAMPLED
-        } else {
-            HARD_DEFECTS
-        };
-        let hard = !force_elastic && defect_violation < hard_below;
+        let hard = !force_elastic && defect_violation < HARD_DEFECTS;
         force_elastic = false;
         let ns = if hard { 0 } else { ne };
         // QP variables: [d (nv) | s+ (ns) | s− (ns) | s_i (ni)].
