@@ -229,11 +229,34 @@ fn shortcut(s: &Scenario, pts: &[[f64; 2]]) -> Vec<[f64; 2]> {
     out
 }
 
+/// The initial trajectories along a polyline (see [`trajectory`]): the one that turns on the
+/// spot only when the start heading is more than 60° off the path's first direction, and, when
+/// that heading error is smaller but still more than the robot could turn in the first half of
+/// the drive at ω_max, a second one that turns on the spot first. Without that second start a
+/// short step whose start heading points towards a wall (`twobot explore`, default tunnel,
+/// seed 2, step 7: 25° off, a 2.6 m drive) began 0.59 s fast and 0.44 m infeasible, the coarse
+/// SQP crept up to 2.03 s in its 40 iterations without converging, and the fine grid at
+/// N = 200 ended in a 1.80 s local optimum where IPOPT and the N = 100 solve reach 1.400 s
+/// (`fixtures/plan/explore_seed2_step7.toml`).
+pub(crate) fn trajectories(s: &Scenario, n: usize, path: &[[f64; 2]]) -> Vec<Vec<f64>> {
+    let (drive_first, turn0, t_drive) = trajectory(s, n, path, false);
+    if turn0.abs() <= SPOT_TURN && turn0.abs() > 0.5 * s.w_max * t_drive {
+        vec![drive_first, trajectory(s, n, path, true).0]
+    } else {
+        vec![drive_first]
+    }
+}
+
+/// Start-heading error above which the initial trajectory always turns on the spot first.
+const SPOT_TURN: f64 = std::f64::consts::FRAC_PI_3;
+
 /// An initial trajectory along a polyline: a turn on the spot at ω_max from the start heading
-/// to the path's first direction (when they differ by more than 60°), then N + 1 nodes evenly
-/// spaced in time along the path at constant speed, heading along the path (planner
-/// convention); `t_f` from the turn, the length and the path's own turns.
-pub(crate) fn trajectory(s: &Scenario, n: usize, path: &[[f64; 2]]) -> Vec<f64> {
+/// to the path's first direction (when they differ by more than 60°, or always with
+/// `turn_first`), then N + 1 nodes evenly spaced in time along the path at constant speed,
+/// heading along the path (planner convention); `t_f` from the turn, the length and the path's
+/// own turns. Also returns the start heading's error against the path's first direction (rad)
+/// and the driving time (s).
+fn trajectory(s: &Scenario, n: usize, path: &[[f64; 2]], turn_first: bool) -> (Vec<f64>, f64, f64) {
     use std::f64::consts::PI;
     let l = Layout { n };
     let mut cum = vec![0.0];
@@ -270,7 +293,7 @@ pub(crate) fn trajectory(s: &Scenario, n: usize, path: &[[f64; 2]]) -> Vec<f64> 
     };
     let first = unwrap_near(dir(0.0), s.start[2]);
     let turn0 = first - s.start[2];
-    let t_turn = if turn0.abs() > 60f64.to_radians() {
+    let t_turn = if turn_first || turn0.abs() > SPOT_TURN {
         turn0.abs() / s.w_max
     } else {
         0.0
@@ -317,5 +340,5 @@ pub(crate) fn trajectory(s: &Scenario, n: usize, path: &[[f64; 2]]) -> Vec<f64> 
             z[l.w(k)] = ((z[l.th(kk + 1)] - z[l.th(kk)]) / h).clamp(-s.w_max, s.w_max);
         }
     }
-    z
+    (z, turn0, t_drive)
 }

@@ -94,7 +94,8 @@ pub enum PlanError {
 pub struct PlanOptions {
     /// Transcription intervals N.
     pub intervals: usize,
-    /// Initial trajectories (homotopy classes) tried.
+    /// Homotopy classes tried (each gives one initial trajectory, or two when the start heading
+    /// suggests turning on the spot first).
     pub candidates: usize,
     /// SQP iteration limit per candidate.
     pub max_iterations: usize,
@@ -181,8 +182,7 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     let coarse: Vec<(Vec<f64>, f64)> = if nc < n {
         // Different homotopy classes can give the same initial trajectory: solve it once.
         let mut starts: Vec<Vec<f64>> = Vec::new();
-        for p in &paths {
-            let z0 = init::trajectory(s, nc, p);
+        for z0 in paths.iter().flat_map(|p| init::trajectories(s, nc, p)) {
             if !starts.iter().any(|z| same(z, &z0)) {
                 starts.push(z0);
             }
@@ -228,7 +228,8 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     } else {
         paths
             .iter()
-            .map(|p| (init::trajectory(s, n, p), 0.0))
+            .flat_map(|p| init::trajectories(s, n, p))
+            .map(|z0| (z0, 0.0))
             .collect()
     };
     // Phase 2, on the requested grid: the candidates whose coarse t_f is within 10 % of the

@@ -60,6 +60,31 @@ fn scenarios_a_to_d_reach_the_independent_optimum_within_1_percent() {
     }
 }
 
+/// A short `twobot explore` step whose start heading points at the tunnel wall
+/// (`fixtures/plan/explore_seed2_step7.toml`): IPOPT, independently, reaches t_f = 1.40017 s at
+/// N = 100 and 200 (the fixture's header). Before the initial guess offered a turn on the spot
+/// for heading errors under 60°, the planner ended at 1.80 s at N = 200.
+#[test]
+fn a_short_step_pointing_at_a_wall_turns_first() {
+    for n in [100, 200] {
+        let p = plan(
+            &fixture("explore_seed2_step7"),
+            &PlanOptions {
+                intervals: n,
+                ..PlanOptions::default()
+            },
+        )
+        .expect("plan");
+        assert!(p.converged, "N = {n}: violation {}", p.max_violation);
+        assert!(
+            (p.t_f / 1.40017 - 1.0).abs() < 0.01,
+            "N = {n}: t_f {} s, IPOPT 1.40017 s",
+            p.t_f
+        );
+        assert!(p.min_clearance_m >= -1e-3, "N = {n}: {}", p.tightest);
+    }
+}
+
 const BASE: &str = r#"
 [robot]
 start = [0.0, 0.0, 0.0]
