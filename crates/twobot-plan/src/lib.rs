@@ -190,13 +190,18 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
         // Once one candidate has converged, another is abandoned when it is still 25 % slower
         // from a nearly feasible point after 8 iterations (it would not be refined, which
         // needs 10 %, and t_f rarely falls by another 12 % that late), or still violates a
-        // constraint by more than 1 mm after 15 (it would be scored as infeasible; with twenty
-        // obstacles two such candidates ran all 40 iterations, 130 ms).
+        // constraint by more than 1 mm after 15 and is already slower (it would be scored as
+        // infeasible; with twenty obstacles two such candidates ran all 40 iterations, 130 ms).
+        // Without "already slower" the cut depended on which candidate converged first, i.e.
+        // on the thread count: a `twobot explore` step (100 m tunnel, seed 6, step 12) lost on
+        // one thread the start that converges to 3.73 s on the coarse grid, still infeasible at
+        // its 15th iteration, and ended at 5.17 s instead of 3.66 s.
         let best = AtomicU64::new(f64::INFINITY.to_bits());
         let hopeless = |t: f64, it: usize, violation: f64| {
             let b = f64::from_bits(best.load(Ordering::Relaxed));
             b.is_finite()
-                && ((violation < 1e-4 && it >= 8 && t > 1.25 * b) || (violation > 1e-3 && it >= 15))
+                && ((violation < 1e-4 && it >= 8 && t > 1.25 * b)
+                    || (violation > 1e-3 && it >= 15 && t > b))
         };
         starts
             .into_par_iter()
