@@ -216,6 +216,7 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
                         backoff: o.backoff_m,
                         second_order: o.second_order,
                         midpoints: false,
+                        resampled: false,
                     },
                     &hopeless,
                 );
@@ -294,6 +295,7 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
                         backoff: o.backoff_m,
                         second_order: o.second_order,
                         midpoints: nc < n,
+                        resampled: nc < n,
                     },
                     &hopeless,
                 );

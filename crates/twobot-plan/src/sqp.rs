@@ -479,10 +479,17 @@ const MIDPOINT_NEAR: f64 = 0.02;
 /// repeated elastic when that QP is infeasible). 1e-2 saved 5 % on (b), (c) but sent a
 /// `twobot explore` step (seed 2, step 7) to a 15 % worse local optimum in 143 iterations
 /// instead of 10 (3e-4 did too): a QP forced onto the linearised defects far from
-/// feasibility steers the coarse phase towards other optima. Session 7 tried 1e-2 for the first
-/// fine-grid QP only (started from the resampled coarse solution, defects about 1e-3): −5 % on
-/// (c), but that same step (first defect 5.8e-4) then ended at t_f 1.80 s instead of 1.40 s.
+/// feasibility steers the coarse phase towards other optima.
 const HARD_DEFECTS: f64 = 1e-4;
+
+/// The same threshold for the first QP of a solve started from a coarser grid's converged
+/// solution ([`SolveOptions::resampled`]): its defects (about 1e-3 on (a)-(d)) are that grid's
+/// discretisation error, which the linearised defects absorb inside the first trust region, so
+/// that QP goes without the defects' slacks too: −5 % instructions on (c), −4 % on (d) at
+/// N = 200, −18 % on (c) at N = 100. (Tried first before the turn-first initial trajectory of
+/// `init::trajectories`, it sent the same explore step to 1.80 s instead of 1.40 s: that step's
+/// coarse solution was 47 % off the fine optimum; with the turn-first start it is not.)
+const HARD_DEFECTS_RESAMPLED: f64 = 1e-2;
 
 /// The second-order correction is tried only when the step's ratio of actual to predicted
 /// merit reduction is below this. It costs a second QP solve (Clarabel has no warm start);
@@ -922,6 +929,9 @@ pub(crate) struct SolveOptions {
     /// Rows at the segments' midpoints for ellipse contacts at a node (see
     /// [`closest_taus`]); off on the coarse grid.
     pub midpoints: bool,
+    /// `z0` is a coarser grid's converged solution, resampled (see
+    /// [`HARD_DEFECTS_RESAMPLED`]).
+    pub resampled: bool,
 }
 
 /// Runs the SQP from `z0` (clipped into the bounds first). `hopeless(t_f, iteration,
@@ -940,6 +950,7 @@ pub(crate) fn solve(
         backoff,
         second_order,
         midpoints,
+        resampled,
     } = *o;
     let l = Layout { n };
     let nv = l.len();
@@ -985,7 +996,12 @@ pub(crate) fn solve(
         // QP then goes without their elastic slacks (a third smaller); if it turns out
         // infeasible, the iteration is repeated elastic.
         let defect_violation = ev.c.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let hard = !force_elastic && defect_violation < HARD_DEFECTS;
+        let hard_below = if resampled && it == 0 {
+            HARD_DEFECTS_RESAMPLED
+        } else {
+            HARD_DEFECTS
+        };
+        let hard = !force_elastic && defect_violation < hard_below;
         force_elastic = false;
         let ns = if hard { 0 } else { ne };
         // QP variables: [d (nv) | s+ (ns) | s− (ns) | s_i (ni)].
