@@ -215,8 +215,7 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
                         delta0: 1.0,
                         backoff: o.backoff_m,
                         second_order: o.second_order,
-                        midpoints: false,
-                        resampled: false,
+                        refining: false,
                     },
                     &hopeless,
                 );
@@ -294,8 +293,7 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
                         },
                         backoff: o.backoff_m,
                         second_order: o.second_order,
-                        midpoints: nc < n,
-                        resampled: nc < n,
+                        refining: nc < n,
                     },
                     &hopeless,
                 );

@@ -483,7 +483,7 @@ const MIDPOINT_NEAR: f64 = 0.02;
 const HARD_DEFECTS: f64 = 1e-4;
 
 /// The same threshold for the first QP of a solve started from a coarser grid's converged
-/// solution ([`SolveOptions::resampled`]): its defects (about 1e-3 on (a)-(d)) are that grid's
+/// solution ([`SolveOptions::refining`]): its defects (about 1e-3 on (a)-(d)) are that grid's
 /// discretisation error, which the linearised defects absorb inside the first trust region, so
 /// that QP goes without the defects' slacks too: −5 % instructions on (c), −4 % on (d) at
 /// N = 200, −18 % on (c) at N = 100. (Tried first before the turn-first initial trajectory of
@@ -926,12 +926,11 @@ pub(crate) struct SolveOptions {
     pub backoff: f64,
     /// Convexified second-order model (else first-order, the benchmark baseline).
     pub second_order: bool,
-    /// Rows at the segments' midpoints for ellipse contacts at a node (see
-    /// [`closest_taus`]); off on the coarse grid.
-    pub midpoints: bool,
-    /// `z0` is a coarser grid's converged solution, resampled (see
-    /// [`HARD_DEFECTS_RESAMPLED`]).
-    pub resampled: bool,
+    /// A solve on a grid finer than the coarse one, started from the coarser grid's solution
+    /// resampled: rows at the segments' midpoints for ellipse contacts at a node (see
+    /// [`closest_taus`]) and the first QP without defect slacks below
+    /// [`HARD_DEFECTS_RESAMPLED`]. Off on the coarse grid.
+    pub refining: bool,
 }
 
 /// Runs the SQP from `z0` (clipped into the bounds first). `hopeless(t_f, iteration,
@@ -949,8 +948,7 @@ pub(crate) fn solve(
         delta0,
         backoff,
         second_order,
-        midpoints,
-        resampled,
+        refining,
     } = *o;
     let l = Layout { n };
     let nv = l.len();
@@ -959,7 +957,7 @@ pub(crate) fn solve(
         z[i] = z[i].clamp(lo[i], hi[i]);
     }
     let mut delta = delta0;
-    let mut ev = evaluate(s, &l, &z, backoff, midpoints);
+    let mut ev = evaluate(s, &l, &z, backoff, refining);
     let mut iterations = 0;
     let mut converged = false;
     // Multiplier estimates from the last accepted QP (defects, inequalities).
@@ -996,7 +994,7 @@ pub(crate) fn solve(
         // QP then goes without their elastic slacks (a third smaller); if it turns out
         // infeasible, the iteration is repeated elastic.
         let defect_violation = ev.c.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let hard_below = if resampled && it == 0 {
+        let hard_below = if refining && it == 0 {
             HARD_DEFECTS_RESAMPLED
         } else {
             HARD_DEFECTS
@@ -1188,7 +1186,7 @@ pub(crate) fn solve(
         // feasible to 1e-6).
         let gain = ev.f - model_f;
         let z_new: Vec<f64> = z.iter().zip(&d).map(|(a, b)| a + b).collect();
-        let ev_new = evaluate(s, &l, &z_new, backoff, midpoints);
+        let ev_new = evaluate(s, &l, &z_new, backoff, refining);
         let actual = m0 - merit(&ev_new, rho);
         let step = d
             .iter()
@@ -1238,7 +1236,7 @@ pub(crate) fn solve(
                 ) {
                     let d2 = &soc.solution.x[..nv];
                     let z2: Vec<f64> = z.iter().zip(d2).map(|(a, b)| a + b).collect();
-                    let ev2 = evaluate(s, &l, &z2, backoff, midpoints);
+                    let ev2 = evaluate(s, &l, &z2, backoff, refining);
                     let ratio2 = (m0 - merit(&ev2, rho)) / pred;
                     if ratio2 > ratio {
                         ratio = ratio2;
