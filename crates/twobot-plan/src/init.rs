@@ -192,16 +192,31 @@ pub(crate) fn candidate_paths(s: &Scenario, k: usize) -> Vec<Vec<[f64; 2]>> {
         }
     }
     found.sort_by(|x, y| x.0.total_cmp(&y.0));
-    found
-        .into_iter()
-        .take(k)
-        .map(|(_, _, mut pts)| {
-            pts[0] = [s.start[0], s.start[1]];
-            let last = pts.len() - 1;
-            pts[last] = s.target;
-            shortcut(s, &pts)
-        })
-        .collect()
+    // The classes are told apart on the grid paths, whose cell-by-cell wiggles can flip the
+    // winding around a centre the path passes nearly in line with: two grid paths of different
+    // signatures can string-pull to polylines of the same. Those are one class; the shorter
+    // is kept. (Scenario (d): the stationary robot lies on the start-target line; two of the
+    // three grid classes became the same polyline between ellipse and box, and both starts
+    // converged to the same 6.05 s coarse path, 12 and 13 SQP iterations that delayed the
+    // winner's start on two cores.)
+    let mut out: Vec<(Vec<bool>, Vec<[f64; 2]>)> = Vec::new();
+    for (_, _, mut pts) in found {
+        if out.len() == k {
+            break;
+        }
+        pts[0] = [s.start[0], s.start[1]];
+        let last = pts.len() - 1;
+        pts[last] = s.target;
+        let pulled = shortcut(s, &pts);
+        let sig: Vec<bool> = centres
+            .iter()
+            .map(|&cc| winding(&pulled, cc) > 0.0)
+            .collect();
+        if !out.iter().any(|o| o.0 == sig) {
+            out.push((sig, pulled));
+        }
+    }
+    out.into_iter().map(|o| o.1).collect()
 }
 
 /// String pulling: drop intermediate points while the straight segment keeps the grid margin.

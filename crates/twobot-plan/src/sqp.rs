@@ -498,6 +498,19 @@ const HARD_DEFECTS_RESAMPLED: f64 = 1e-2;
 /// (0.75, the threshold for growing the trust region, tried the correction on most steps).
 const SOC_BELOW: f64 = 0.3;
 
+/// Largest constraint violation after a step at which a refining solve grows its trust
+/// region on the objective's ratio alone (see `solve`). Scenarios (c) and (d) at N = 200 move
+/// v by up to 3.3 m/s where their fine optimum stops and turns on the spot (the coarse grid
+/// averages that into a slow-down): with the merit's ratio alone (0.52-0.71 on those steps)
+/// the region stayed at 0.5-1 and (c) took 6 fine iterations, (d) 7; with this rule 5 and 6
+/// (−15 % instructions on both, (a), (b) within 2 %; docs/performance.md, session 8).
+const GROW_NEAR_FEASIBLE: f64 = 1e-5;
+
+/// Largest trust region (scaled) of a refining solve. At 4, (d)'s step from TR 2 (which wanted
+/// 0.05-1) came out of Clarabel as a numerical error on the bounded-negative-curvature QP and
+/// was repeated convex: one wasted QP. At 1, (d) needs 11 iterations.
+const FINE_DELTA_MAX: f64 = 2.0;
+
 /// Whether row `j` is a smooth function of the position (every row but the rectangles').
 fn smooth_row(s: &Scenario, j: usize) -> bool {
     j < 6 + s.ellipses.len()
@@ -1267,8 +1280,21 @@ pub(crate) fn solve(
                 .filter(|&v| v < 0.9 * rho)
                 .fold(0.0f64, f64::max);
             rho = rho.max(2.0 * largest);
-            if ratio > 0.75 && step > 0.9 * delta {
-                delta = (delta * 2.0).min(20.0);
+            // On a refining solve the merit's ratio understates the model near feasibility:
+            // the step leaves second-order residuals of about 1e-5 in the constraints, which
+            // ρ times thousands of rows weighs against a gain of 1e-3 of t_f, and which the
+            // next QP (without defect slacks) removes anyway. The trust region then also grows
+            // when the objective fell as predicted and the new point is that nearly feasible.
+            let objective_ratio = (f_old - ev.f) / gain;
+            let grow = ratio > 0.75
+                || (refining
+                    && ratio > SOC_BELOW
+                    && gain > 0.0
+                    && objective_ratio > 0.75
+                    && violation(&ev) < GROW_NEAR_FEASIBLE);
+            if grow && step > 0.9 * delta {
+                let largest = if refining { FINE_DELTA_MAX } else { 20.0 };
+                delta = (delta * 2.0).min(largest);
             }
             if violation(&ev) < 1e-7 && step < 1e-6 {
                 converged = true;
