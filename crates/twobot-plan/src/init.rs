@@ -4,6 +4,8 @@
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
+use rayon::prelude::*;
+
 use crate::scenario::Scenario;
 use crate::sqp::Layout;
 
@@ -32,17 +34,19 @@ impl Grid {
         }
         let nx = ((x1 - x0) / RES).ceil() as usize + 1;
         let ny = ((y1 - y0) / RES).ceil() as usize + 1;
+        // Every cell against every constraint: rows in parallel (with twenty obstacles this
+        // was a third of the initialisation).
         let mut free = vec![false; nx * ny];
-        for j in 0..ny {
-            for i in 0..nx {
+        free.par_chunks_mut(nx).enumerate().for_each(|(j, row)| {
+            for (i, cell) in row.iter_mut().enumerate() {
                 let p = [x0 + RES * i as f64, y0 + RES * j as f64];
                 let near_end = [[s.start[0], s.start[1]], s.target]
                     .iter()
                     .any(|e| (e[0] - p[0]).hypot(e[1] - p[1]) < 1.0);
                 let need = if near_end { -0.05 } else { MARGIN };
-                free[j * nx + i] = s.min_margin(p).0 >= need;
+                *cell = s.min_margin(p).0 >= need;
             }
-        }
+        });
         Some(Grid {
             x0,
             y0,
@@ -65,18 +69,21 @@ impl Grid {
         ]
     }
 
-    /// Dijkstra distances and parents from `src` over free cells (8-connected).
-    fn dijkstra(&self, src: usize) -> (Vec<f64>, Vec<usize>) {
+    /// Dijkstra distances and parents from `src` over free cells (8-connected), and the cells in
+    /// the order they were settled (every parent before its children).
+    fn dijkstra(&self, src: usize) -> Tree {
         let n = self.nx * self.ny;
         let mut dist = vec![f64::INFINITY; n];
         let mut parent = vec![usize::MAX; n];
         let mut heap = BinaryHeap::new();
         dist[src] = 0.0;
         heap.push(Node(0.0, src));
+        let mut order = Vec::new();
         while let Some(Node(d, c)) = heap.pop() {
             if d > dist[c] {
                 continue;
             }
+            order.push(c);
             let (i, j) = ((c % self.nx) as i64, (c / self.nx) as i64);
             for (di, dj) in [
                 (-1, 0),
@@ -109,8 +116,19 @@ impl Grid {
                 }
             }
         }
-        (dist, parent)
+        Tree {
+            dist,
+            parent,
+            order,
+        }
     }
+}
+
+/// A shortest-path tree on the grid (see [`Grid::dijkstra`]).
+struct Tree {
+    dist: Vec<f64>,
+    parent: Vec<usize>,
+    order: Vec<usize>,
 }
 
 #[derive(PartialEq)]
@@ -136,20 +154,27 @@ fn chain(parent: &[usize], mut c: usize) -> Vec<usize> {
     out
 }
 
-/// Winding of a polyline around a point (sum of angle increments, rad).
+/// Signed angle (rad) that the segment `a → b` sweeps around `c`.
+fn sweep(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
+    let (u, v) = ([a[0] - c[0], a[1] - c[1]], [b[0] - c[0], b[1] - c[1]]);
+    (u[0] * v[1] - u[1] * v[0]).atan2(u[0] * v[0] + u[1] * v[1])
+}
+
+/// Winding of a polyline around a point (sum of the segments' sweeps, rad).
 fn winding(path: &[[f64; 2]], c: [f64; 2]) -> f64 {
-    let mut w = 0.0;
-    for s in path.windows(2) {
-        let a = (s[0][1] - c[1]).atan2(s[0][0] - c[0]);
-        let b = (s[1][1] - c[1]).atan2(s[1][0] - c[0]);
-        let mut d = b - a;
-        while d > std::f64::consts::PI {
-            d -= 2.0 * std::f64::consts::PI;
+    path.windows(2).map(|s| sweep(s[0], s[1], c)).sum()
+}
+
+/// For every cell reached by a shortest-path tree, the winding around `c` of its tree path
+/// from the root: accumulated parent to child in the order the cells were settled, one sweep
+/// per cell.
+fn tree_winding(g: &Grid, t: &Tree, c: [f64; 2]) -> Vec<f64> {
+    let mut w = vec![0.0; t.dist.len()];
+    for &i in &t.order {
+        let p = t.parent[i];
+        if p != usize::MAX {
+            w[i] = w[p] + sweep(g.pos(p), g.pos(i), c);
         }
-        while d < -std::f64::consts::PI {
-            d += 2.0 * std::f64::consts::PI;
-        }
-        w += d;
     }
     w
 }
@@ -161,16 +186,22 @@ pub(crate) fn candidate_paths(s: &Scenario, k: usize) -> Vec<Vec<[f64; 2]>> {
         return Vec::new();
     };
     let (a, b) = (g.cell([s.start[0], s.start[1]]), g.cell(s.target));
-    let (da, pa) = g.dijkstra(a);
-    let (db, pb) = g.dijkstra(b);
+    let (ta, tb) = (g.dijkstra(a), g.dijkstra(b));
+    let (da, pa, db, pb) = (&ta.dist, &ta.parent, &tb.dist, &tb.parent);
     if !da[b].is_finite() {
         return Vec::new();
     }
     let mut centres: Vec<[f64; 2]> = vec![s.stationary];
     centres.extend(s.ellipses.iter().map(|e| [e.cx, e.cy]));
     centres.extend(s.rectangles.iter().map(|r| [r.cx, r.cy]));
-    // Via cells on a coarse lattice; path = start → via → target.
-    let mut found: Vec<(f64, Vec<bool>, Vec<[f64; 2]>)> = Vec::new();
+    // The winding of start → via → target around each centre, from the two trees: the path to
+    // the via cell along the start's tree, then back along the target's (its sweep reversed).
+    let windings: Vec<(Vec<f64>, Vec<f64>)> = centres
+        .par_iter()
+        .map(|&cc| (tree_winding(&g, &ta, cc), tree_winding(&g, &tb, cc)))
+        .collect();
+    // Via cells on a coarse lattice; path = start → via → target, the shortest per class.
+    let mut best: Vec<(f64, Vec<bool>, usize)> = Vec::new();
     let step = 5;
     for j in (0..g.ny).step_by(step) {
         for i in (0..g.nx).step_by(step) {
@@ -179,19 +210,28 @@ pub(crate) fn candidate_paths(s: &Scenario, k: usize) -> Vec<Vec<[f64; 2]>> {
                 continue;
             }
             let len = da[c] + db[c];
-            let mut cells = chain(&pa, c);
-            cells.reverse();
-            cells.extend(chain(&pb, c).into_iter().skip(1));
-            let pts: Vec<[f64; 2]> = cells.iter().map(|&c| g.pos(c)).collect();
-            let sig: Vec<bool> = centres.iter().map(|&cc| winding(&pts, cc) > 0.0).collect();
-            match found.iter_mut().find(|f| f.1 == sig) {
-                Some(f) if len < f.0 => *f = (len, sig, pts),
+            let sig: Vec<bool> = windings
+                .iter()
+                .map(|(wa, wb)| wa[c] - wb[c] > 0.0)
+                .collect();
+            match best.iter_mut().find(|f| f.1 == sig) {
+                Some(f) if len < f.0 => *f = (len, sig, c),
                 Some(_) => {}
-                None => found.push((len, sig, pts)),
+                None => best.push((len, sig, c)),
             }
         }
     }
-    found.sort_by(|x, y| x.0.total_cmp(&y.0));
+    best.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let found = best.into_iter().map(|(len, sig, c)| {
+        let mut cells = chain(pa, c);
+        cells.reverse();
+        cells.extend(chain(pb, c).into_iter().skip(1));
+        (
+            len,
+            sig,
+            cells.iter().map(|&c| g.pos(c)).collect::<Vec<[f64; 2]>>(),
+        )
+    });
     // The classes are told apart on the grid paths, whose cell-by-cell wiggles can flip the
     // winding around a centre the path passes nearly in line with: two grid paths of different
     // signatures can string-pull to polylines of the same. Those are one class; the shorter
