@@ -861,27 +861,42 @@ fn scale(l: &Layout, i: usize) -> f64 {
     }
 }
 
-/// Triplets → CSC (duplicates summed).
-fn csc(m: usize, n: usize, mut t: Vec<(usize, usize, f64)>) -> CscMatrix<f64> {
-    t.sort_by_key(|&(r, c, _)| (c, r));
-    let mut colptr = vec![0usize; n + 1];
-    let mut rowval = Vec::with_capacity(t.len());
-    let mut nzval: Vec<f64> = Vec::with_capacity(t.len());
-    let mut last: Option<(usize, usize)> = None;
-    for (r, c, v) in t {
-        if last == Some((r, c)) {
-            if let Some(x) = nzval.last_mut() {
-                *x += v;
-            }
-            continue;
-        }
-        rowval.push(r);
-        nzval.push(v);
-        colptr[c + 1] += 1;
-        last = Some((r, c));
+/// Triplets → CSC (duplicates summed in the order given). A counting sort by column, then a
+/// stable sort by row within each column: the same matrix as one stable sort of all triplets by
+/// (column, row), at a fraction of its cost (this ran twice per QP over 10⁴ triplets).
+fn csc(m: usize, n: usize, t: Vec<(usize, usize, f64)>) -> CscMatrix<f64> {
+    let mut start = vec![0usize; n + 1];
+    for &(_, c, _) in &t {
+        start[c + 1] += 1;
     }
     for c in 0..n {
-        colptr[c + 1] += colptr[c];
+        start[c + 1] += start[c];
+    }
+    let mut next = start.clone();
+    let mut by_col = vec![(0usize, 0.0f64); t.len()];
+    for (r, c, v) in t {
+        by_col[next[c]] = (r, v);
+        next[c] += 1;
+    }
+    let mut colptr = vec![0usize; n + 1];
+    let mut rowval = Vec::with_capacity(by_col.len());
+    let mut nzval: Vec<f64> = Vec::with_capacity(by_col.len());
+    for c in 0..n {
+        let col = &mut by_col[start[c]..start[c + 1]];
+        col.sort_by_key(|&(r, _)| r);
+        let mut last = None;
+        for &(r, v) in col.iter() {
+            if last == Some(r) {
+                if let Some(x) = nzval.last_mut() {
+                    *x += v;
+                }
+                continue;
+            }
+            rowval.push(r);
+            nzval.push(v);
+            last = Some(r);
+        }
+        colptr[c + 1] = rowval.len();
     }
     CscMatrix::new(m, n, colptr, rowval, nzval)
 }
