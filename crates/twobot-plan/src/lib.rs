@@ -188,8 +188,10 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
             }
         }
         // Once one candidate has converged, another is abandoned when it is still 25 % slower
-        // from a nearly feasible point after 8 iterations (it would not be refined, which
-        // needs 10 %, and t_f rarely falls by another 12 % that late), or still violates a
+        // after 8 iterations from a point within 1 cm of feasible (it would not be refined,
+        // which needs 10 %, and t_f rarely falls by another 12 % that late; with 0.1 mm here,
+        // scenario (d)'s losing start, 1.3 mm off at its 8th iteration, ran 4 more on the
+        // critical path: 8 ms of a 75 ms solve; every explore step unchanged), or still violates a
         // constraint by more than 1 mm after 15 and is already slower (it would be scored as
         // infeasible; with twenty obstacles two such candidates ran all 40 iterations, 130 ms).
         // Without "already slower" the cut depended on which candidate converged first, i.e.
@@ -200,7 +202,7 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
         let hopeless = |t: f64, it: usize, violation: f64| {
             let b = f64::from_bits(best.load(Ordering::Relaxed));
             b.is_finite()
-                && ((violation < 1e-4 && it >= 8 && t > 1.25 * b)
+                && ((violation < 1e-2 && it >= 8 && t > 1.25 * b)
                     || (violation > 1e-3 && it >= 15 && t > b))
         };
         starts
