@@ -27,8 +27,8 @@
 //!   Constraints whose linearisation cannot become active inside the trust region are left out
 //!   of the QP; a QP with the previous one's sparsity reuses its factorisation pattern.
 //! - **Global optimum:** grid shortest paths in distinct homotopy classes (which side of each
-//!   obstacle and of the stationary robot they pass; a turn on the spot first when the start
-//!   heading is far from the path) are solved on a coarse grid (24 intervals) in parallel, the
+//!   obstacle and of the stationary robot their string-pulled polylines pass; a turn on the
+//!   spot first when the start heading is far from the path) are solved on a coarse grid (24 intervals) in parallel, the
 //!   best two resampled onto the requested grid (through grids 8× finer when it is more than
 //!   10× finer) and solved to convergence, the fastest verified one kept. Every result is
 //!   re-integrated with RK4 on a fine grid and checked against every constraint.
