@@ -222,15 +222,11 @@ pub(crate) fn candidate_paths(s: &Scenario, k: usize) -> Vec<Vec<[f64; 2]>> {
         }
     }
     best.sort_by(|x, y| x.0.total_cmp(&y.0));
-    let found = best.into_iter().map(|(len, sig, c)| {
+    let found = best.into_iter().map(|(_, _, c)| {
         let mut cells = chain(pa, c);
         cells.reverse();
         cells.extend(chain(pb, c).into_iter().skip(1));
-        (
-            len,
-            sig,
-            cells.iter().map(|&c| g.pos(c)).collect::<Vec<[f64; 2]>>(),
-        )
+        cells.iter().map(|&c| g.pos(c)).collect::<Vec<[f64; 2]>>()
     });
     // The classes are told apart on the grid paths, whose cell-by-cell wiggles can flip the
     // winding around a centre the path passes nearly in line with: two grid paths of different
@@ -240,7 +236,7 @@ pub(crate) fn candidate_paths(s: &Scenario, k: usize) -> Vec<Vec<[f64; 2]>> {
     // converged to the same 6.05 s coarse path, 12 and 13 SQP iterations that delayed the
     // winner's start on two cores.)
     let mut out: Vec<(Vec<bool>, Vec<[f64; 2]>)> = Vec::new();
-    for (_, _, mut pts) in found {
+    for mut pts in found {
         if out.len() == k {
             break;
         }

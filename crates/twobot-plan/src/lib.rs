@@ -28,10 +28,11 @@
 //!   of the QP; a QP with the previous one's sparsity reuses its factorisation pattern.
 //! - **Global optimum:** grid shortest paths in distinct homotopy classes (which side of each
 //!   obstacle and of the stationary robot their string-pulled polylines pass; a turn on the
-//!   spot first when the start heading is far from the path) are solved on a coarse grid (24 intervals) in parallel, the
-//!   best two resampled onto the requested grid (through grids 8× finer when it is more than
-//!   10× finer) and solved to convergence, the fastest verified one kept. Every result is
-//!   re-integrated with RK4 on a fine grid and checked against every constraint.
+//!   spot first when the start heading is far from the path) are solved on a coarse grid (24
+//!   intervals) in parallel, the best two resampled onto the requested grid (through grids 8×
+//!   finer when it is more than 10× finer) and solved to convergence, the fastest verified one
+//!   kept. Every result is re-integrated with RK4 on a fine grid and checked against every
+//!   constraint.
 //!
 //! Convention: the planner's (eq. 50) — heading θ clockwise from +y, ω clockwise positive.
 //!
@@ -191,9 +192,10 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
         // after 8 iterations from a point within 1 cm of feasible (it would not be refined,
         // which needs 10 %, and t_f rarely falls by another 12 % that late; with 0.1 mm here,
         // scenario (d)'s losing start, 1.3 mm off at its 8th iteration, ran 4 more on the
-        // critical path: 8 ms of a 75 ms solve; every explore step unchanged), or still violates a
-        // constraint by more than 1 mm after 15 and is already slower (it would be scored as
-        // infeasible; with twenty obstacles two such candidates ran all 40 iterations, 130 ms).
+        // critical path: 8 ms of a 75 ms solve; every explore step unchanged), or still
+        // violates a constraint by more than 1 mm after 15 and is already slower (it would be
+        // scored as infeasible; with twenty obstacles two such candidates ran all 40
+        // iterations, 130 ms).
         // Without "already slower" the cut depended on which candidate converged first, i.e.
         // on the thread count: a `twobot explore` step (100 m tunnel, seed 6, step 12) lost on
         // one thread the start that converges to 3.73 s on the coarse grid, still infeasible at

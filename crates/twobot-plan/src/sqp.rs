@@ -1299,7 +1299,8 @@ pub(crate) fn solve(
             // the step leaves second-order residuals of about 1e-5 in the constraints, which
             // ρ times thousands of rows weighs against a gain of 1e-3 of t_f, and which the
             // next QP (without defect slacks) removes anyway. The trust region then also grows
-            // when the objective fell as predicted and the new point is that nearly feasible.
+            // when the objective fell as predicted and the new point is that nearly feasible
+            // (and the step needed no second-order correction: ratio above `SOC_BELOW`).
             let objective_ratio = (f_old - ev.f) / gain;
             let grow = ratio > 0.75
                 || (refining
