@@ -1309,8 +1309,8 @@ pub(crate) fn solve(
                     && objective_ratio > 0.75
                     && violation(&ev) < GROW_NEAR_FEASIBLE);
             if grow && step > 0.9 * delta {
-                let largest = if refining { FINE_DELTA_MAX } else { 20.0 };
-                delta = (delta * 2.0).min(largest);
+                let delta_max = if refining { FINE_DELTA_MAX } else { 20.0 };
+                delta = (delta * 2.0).min(delta_max);
             }
             if violation(&ev) < 1e-7 && step < 1e-6 {
                 converged = true;
