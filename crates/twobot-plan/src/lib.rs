@@ -12,8 +12,9 @@
 //! - **Every segment clear:** each position constraint is imposed at every node and at the
 //!   point of each segment's Hermite cubic that comes closest to violating it (sampled, refined
 //!   by Newton's method, found anew at every iterate; a closest point at a node is that node's
-//!   row, except that on the fine grids an ellipse contact there is held at the segment's
-//!   midpoint, so that a contact arc's rows do not vanish between iterates), with a 2 mm
+//!   row, except that on the fine grids a contact with an ellipse or the stationary robot
+//!   there is held at the segment's midpoint, so that a contact arc's rows do not vanish
+//!   between iterates), with a 2 mm
 //!   back-off that tapers to 0 within 1 m of the start and target; the RK4 re-integration
 //!   then agrees with the transcription to micrometres.
 //! - **Eq. 61** (non-smooth) is used as `max(|u|, |w|) ≥ 1`; where a segment passes a corner,

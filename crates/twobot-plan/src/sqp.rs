@@ -390,8 +390,9 @@ fn row_value(s: &Scenario, j: usize, p: [f64; 2], backoff: f64) -> (f64, [f64; 2
 /// (envelope theorem).
 ///
 /// A minimum at a node is that node's own row, and the segment's row is left out. With
-/// `midpoints`, an ellipse row near activity whose minimum is at a node is held at the
-/// segment's midpoint instead ([`MIDPOINT`]): along a contact arc the row is nearly flat over
+/// `midpoints`, a convex obstacle's row ([`contact_row`]: an ellipse or the stationary robot)
+/// near activity whose minimum is at a node is held at the segment's midpoint instead
+/// ([`MIDPOINT`]): along a contact arc the row is nearly flat over
 /// the segment, its minimum jumps between a node and the interior from one iterate to the
 /// next, and a row the QP never saw was violated after the step (1e-5 … 4e-5; scenario (d)
 /// at N = 200 then needed 8-15 iterations depending on rounding, 6 with the midpoint rows).
@@ -462,17 +463,28 @@ fn closest_taus(s: &Scenario, l: &Layout, z: &[f64], backoff: f64, midpoints: bo
     out
 }
 
-/// Whether row `j` is an ellipse's (eq. 60): a smooth convex obstacle, along which an optimal
-/// path slides in a contact arc.
+/// Whether row `j` is a smooth convex obstacle's, along which an optimal path slides in a
+/// contact arc: an ellipse's (eq. 60) or the stationary robot's clearance (row 1, r ≥ ε, a
+/// circle). Not the visibility ring (row 0: the path stays inside that circle) nor the walls
+/// (straight).
+///
+/// The stationary robot joined the ellipses in session 9: in `twobot explore` (100 m tunnel,
+/// seed 3, step 3) a segment whose closest point to it sat at a node (its row left out) dipped
+/// 7e-5 m into the clearance after every step, however small — the QP never saw that row —
+/// and the trust region collapsed over 14 iterations (ratios down to −15 644). With the row
+/// held at the midpoint the step ends at 8.111 s instead of 8.181 s; over the 175 explore
+/// steps SQP iterations fell 1781 → 1631 and driving time 712.22 → 712.17 s, no step more than
+/// 0.26 % slower (that one from a start heading 0.015° apart; on its own file unchanged);
+/// (a)-(d), twenty obstacles and seed-2 step 7 unchanged at N = 50-1000.
 fn contact_row(s: &Scenario, j: usize) -> bool {
-    j >= 6 && smooth_row(s, j)
+    j == 1 || (j >= 6 && smooth_row(s, j))
 }
 
 /// The τ of [`closest_taus`] that marks a row held at its segment's midpoint.
 const MIDPOINT: f64 = -1.0;
 
-/// How near activity (row value at some sample) an ellipse row must come for its midpoint
-/// row (see [`closest_taus`]).
+/// How near activity (row value at some sample) a convex obstacle's row must come for its
+/// midpoint row (see [`closest_taus`]).
 const MIDPOINT_NEAR: f64 = 0.02;
 
 /// Largest defect at which the QP goes without the defects' elastic slacks (the iteration is
@@ -1383,6 +1395,33 @@ mod tests {
         (l, z)
     }
 
+    /// Row `j` of the one-segment scenario `s`: its closest point is the end node, so it is left
+    /// out without midpoint rows and held at the midpoint (where it is clear by more than 0.01)
+    /// with them; no other row changes.
+    fn assert_held_at_midpoint(s: &Scenario, l: &Layout, z: &[f64], j: usize) {
+        let plain = closest_taus(s, l, z, 0.0, false);
+        let mid = closest_taus(s, l, z, 0.0, true);
+        assert_eq!(plain[j], 1.0, "closest point not at the end node");
+        assert_eq!(mid[j], MIDPOINT);
+        for (i, (a, b)) in plain.iter().zip(&mid).enumerate() {
+            if i != j {
+                assert_eq!(a, b, "row {i} changed");
+            }
+        }
+        let rows = |taus: &[f64]| {
+            let mut ev = Eval::default();
+            segment(s, l, z, 0, 0.0, taus, None, &mut ev);
+            ev.g
+        };
+        assert!(
+            rows(&plain)[j].is_infinite(),
+            "a node contact is the node's row"
+        );
+        let at_mid = row_value(s, j, hermite_position(l, z, 0, 0.5), 0.0).0;
+        assert_eq!(rows(&mid)[j], at_mid);
+        assert!(at_mid > 0.01, "the midpoint is farther than the node");
+    }
+
     #[test]
     fn an_ellipse_contact_at_a_node_is_held_at_the_midpoint() {
         // A circle of radius 1 (1.5 with ε) straight ahead of the segment's end, which comes
@@ -1398,28 +1437,18 @@ mod tests {
             rho: 0.0,
         };
         let s = around_arc([2.0, -3.0], 20.0, vec![circle], vec![]);
-        let j = 6;
-        let plain = closest_taus(&s, &l, &z, 0.0, false);
-        let mid = closest_taus(&s, &l, &z, 0.0, true);
-        assert_eq!(plain[j], 1.0, "closest point not at the end node");
-        assert_eq!(mid[j], MIDPOINT);
-        for (i, (a, b)) in plain.iter().zip(&mid).enumerate() {
-            if i != j {
-                assert_eq!(a, b, "row {i} changed");
-            }
-        }
-        let rows = |taus: &[f64]| {
-            let mut ev = Eval::default();
-            segment(&s, &l, &z, 0, 0.0, taus, None, &mut ev);
-            ev.g
-        };
-        assert!(
-            rows(&plain)[j].is_infinite(),
-            "a node contact is the node's row"
-        );
-        let at_mid = row_value(&s, j, hermite_position(&l, &z, 0, 0.5), 0.0).0;
-        assert_eq!(rows(&mid)[j], at_mid);
-        assert!(at_mid > 0.01, "the midpoint is farther than the node");
+        assert_held_at_midpoint(&s, &l, &z, 6);
+    }
+
+    #[test]
+    fn a_contact_with_the_stationary_robot_at_a_node_is_held_at_the_midpoint() {
+        // The stationary robot straight ahead of the segment's end, 1 cm beyond its clearance
+        // ε = 0.5 m (row 1, r ≥ ε). Without its midpoint row an explore step's segment dipped
+        // 7e-5 m into the clearance after every step (docs/planner.md, session 9).
+        let (l, z) = arc_segment();
+        let (sn, cs) = z[l.th(1)].sin_cos();
+        let s = around_arc([4.0 + 0.51 * sn, 1.0 + 0.51 * cs], 20.0, vec![], vec![]);
+        assert_held_at_midpoint(&s, &l, &z, 1);
     }
 
     /// The smallest of `g` over 100 001 evenly spaced τ in [0, 1]: `(τ, value)`.
