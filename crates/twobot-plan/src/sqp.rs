@@ -383,9 +383,14 @@ fn row_value(s: &Scenario, j: usize, p: [f64; 2], backoff: f64) -> (f64, [f64; 2
     }
 }
 
+/// Samples per segment of [`closest_taus`]' search (at τ = 0, 1/9, …, 1).
+const CLOSEST_SAMPLES: usize = 9;
+
 /// For every segment and position constraint, the fraction τ* ∈ [0, 1] of the segment where the
 /// Hermite cubic comes closest to violating it (sampled at ninths, refined by a parabola
-/// through the best sample and its neighbours). Constraining the value there keeps the whole
+/// through the best sample and its neighbours; near activity, smooth rows by Newton's method,
+/// and a best sample at a node checked for a dip between it and the next sample,
+/// [`edge_minimum`]). Constraining the value there keeps the whole
 /// segment clear, not just its ends; its gradient at fixed τ* is the gradient of the minimum
 /// (envelope theorem).
 ///
@@ -397,28 +402,27 @@ fn row_value(s: &Scenario, j: usize, p: [f64; 2], backoff: f64) -> (f64, [f64; 2
 /// next, and a row the QP never saw was violated after the step (1e-5 … 4e-5; scenario (d)
 /// at N = 200 then needed 8-15 iterations depending on rounding, 6 with the midpoint rows).
 fn closest_taus(s: &Scenario, l: &Layout, z: &[f64], backoff: f64, midpoints: bool) -> Vec<f64> {
-    const SAMPLES: usize = 9;
     let stride = row_count(s);
     let mut out = Vec::with_capacity(l.n * stride);
-    let mut vals = vec![[0.0f64; SAMPLES + 1]; stride];
-    let at = |i: usize| i as f64 / SAMPLES as f64;
+    let mut vals = vec![[0.0f64; CLOSEST_SAMPLES + 1]; stride];
+    let at = |i: usize| i as f64 / CLOSEST_SAMPLES as f64;
     for k in 0..l.n {
-        for i in 0..=SAMPLES {
+        for i in 0..=CLOSEST_SAMPLES {
             let p = hermite_position(l, z, k, at(i));
             for (j, v) in vals.iter_mut().enumerate() {
                 v[i] = row_value(s, j, p, backoff).0;
             }
         }
         for (j, v) in vals.iter().enumerate() {
-            let best = (0..=SAMPLES)
+            let best = (0..=CLOSEST_SAMPLES)
                 .min_by(|&a, &b| v[a].total_cmp(&v[b]))
                 .unwrap_or(0);
             let mut tau = at(best);
-            if best > 0 && best < SAMPLES {
+            if best > 0 && best < CLOSEST_SAMPLES {
                 let (a, b, c) = (v[best - 1], v[best], v[best + 1]);
                 let den = a - 2.0 * b + c;
                 if den > 0.0 {
-                    tau += 0.5 * (a - c) / den / SAMPLES as f64;
+                    tau += 0.5 * (a - c) / den / CLOSEST_SAMPLES as f64;
                 }
             }
             let mut tau = tau.clamp(0.0, 1.0);
@@ -428,13 +432,15 @@ fn closest_taus(s: &Scenario, l: &Layout, z: &[f64], backoff: f64, midpoints: bo
                 if smooth_row(s, j) {
                     if tau > 0.0 && tau < 1.0 {
                         tau = refine_tau(s, l, z, k, j, tau, backoff, 3);
+                    } else {
+                        tau = edge_minimum(s, l, z, k, j, tau, v[best], backoff);
                     }
                 } else {
                     let r = &s.rectangles[j - 6 - s.ellipses.len()];
                     let mut found: Option<(f64, f64)> = None;
                     for (lo, hi) in [
                         (best.saturating_sub(1), best),
-                        (best, (best + 1).min(SAMPLES)),
+                        (best, (best + 1).min(CLOSEST_SAMPLES)),
                     ] {
                         if lo == hi {
                             continue;
@@ -649,6 +655,46 @@ fn bracket_crossing(
 /// Hessian's finite differences so that τ* follows the perturbed trajectory — the minimum's
 /// curvature then includes the envelope term `−g_zτ g_ττ⁻¹ g_τz` that a fixed τ* would miss.
 #[allow(clippy::too_many_arguments)]
+/// The minimum of smooth row `j` on segment `k` when its best sample is the node at `tau`
+/// (0 or 1, value `at_node`): the row can still dip between that node and the next sample, a
+/// ninth of the segment away ([`CLOSEST_SAMPLES`]), where no sample sees it. If it falls from
+/// the node inwards, the interior minimum is found by Newton's method from half-way to the
+/// next sample and taken when it is lower than the node's value.
+///
+/// Without it (session 9) the segment's row was left out or held at the midpoint while the
+/// true minimum, at τ ≈ 0.92, was already violated by 8e-5: invisible to the QP at the current
+/// point, found after every step however small, so every step was rejected until the trust
+/// region collapsed. The hardest `twobot explore` steps took 24-35 fine iterations that way
+/// (100 m tunnel seed 1 step 15: 35 → 7, seed 5 step 11: 26 → 9, seed 5 step 12: 24 → 12);
+/// over the 175 explore steps SQP iterations fell 1631 → 1368 with the same t_f (−0.35 …
+/// +0.10 % per step); (a)-(d) and twenty obstacles are unchanged at N = 50-1000.
+#[allow(clippy::too_many_arguments)]
+fn edge_minimum(
+    s: &Scenario,
+    l: &Layout,
+    z: &[f64],
+    k: usize,
+    j: usize,
+    tau: f64,
+    at_node: f64,
+    backoff: f64,
+) -> f64 {
+    const D: f64 = 1e-4;
+    let g = |t: f64| row_value(s, j, hermite_position(l, z, k, t), backoff).0;
+    let inward = if tau == 0.0 { D } else { 1.0 - D };
+    if g(inward) >= at_node {
+        return tau;
+    }
+    let half = 0.5 / CLOSEST_SAMPLES as f64;
+    let start = if tau == 0.0 { half } else { 1.0 - half };
+    let t = refine_tau(s, l, z, k, j, start, backoff, 6);
+    if t > 0.0 && t < 1.0 && g(t) < at_node {
+        t
+    } else {
+        tau
+    }
+}
+
 fn refine_tau(
     s: &Scenario,
     l: &Layout,
@@ -1499,6 +1545,42 @@ mod tests {
         }
         // Rows 0 (ring), 1 (clearance from the stationary robot) and 6 (the ellipse).
         assert_eq!(checked.into_iter().collect::<Vec<_>>(), vec![0, 1, 6]);
+    }
+
+    /// A clearance minimum between the end node and the last interior sample (τ = 8/9): the
+    /// best sample is the node, yet the segment comes 8 cm closer than the node at τ = 0.95.
+    /// The closest point must be found there, not left at the node (where the QP would not
+    /// see the dip; docs/planner.md, session 9).
+    #[test]
+    fn a_dip_between_a_node_and_the_next_sample_is_found() {
+        let (l, z) = arc_segment();
+        let at = |t: f64| hermite_position(&l, &z, 0, t);
+        let (p, q) = (at(0.95), at(0.95 + 1e-6));
+        let (tx, ty) = (q[0] - p[0], q[1] - p[1]);
+        let norm = tx.hypot(ty);
+        // On the left of the direction of travel: the segment bends away from it (clockwise).
+        let gap = 0.5 + 0.02;
+        let stationary = [p[0] - ty / norm * gap, p[1] + tx / norm * gap];
+        let s = around_arc(stationary, 20.0, vec![], vec![]);
+        let g = |t: f64| row_value(&s, 1, at(t), 0.0).0;
+        let (best_t, best) = brute_force_min(g);
+        assert!(
+            best_t > 8.0 / 9.0 && best_t < 1.0,
+            "set-up: minimum at τ = {best_t}"
+        );
+        assert!(
+            g(1.0) < g(8.0 / 9.0),
+            "set-up: the end node is the best sample"
+        );
+        assert!(g(1.0) - best > 0.05, "set-up: the dip is {}", g(1.0) - best);
+        for midpoints in [false, true] {
+            let tau = closest_taus(&s, &l, &z, 0.0, midpoints)[1];
+            assert!(
+                (tau - best_t).abs() < 1e-4,
+                "τ* {tau} vs brute force {best_t}"
+            );
+            assert!(g(tau) <= best + 1e-12);
+        }
     }
 
     /// A segment passing a rectangle's corner: its row is the crossing of the corner's diagonal
