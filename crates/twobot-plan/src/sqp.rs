@@ -649,12 +649,6 @@ fn bracket_crossing(
     (v < value).then_some((tau, v))
 }
 
-/// Newton's method on `∂g_j(p(τ))/∂τ = 0` from `tau` (derivatives in τ by central
-/// differences), `iterations` steps; stays inside `[0, 1]`. Used for the closest points
-/// τ* of the smooth rows: at the base point to locate the minimum accurately, and inside the
-/// Hessian's finite differences so that τ* follows the perturbed trajectory — the minimum's
-/// curvature then includes the envelope term `−g_zτ g_ττ⁻¹ g_τz` that a fixed τ* would miss.
-#[allow(clippy::too_many_arguments)]
 /// The minimum of smooth row `j` on segment `k` when its best sample is the node at `tau`
 /// (0 or 1, value `at_node`): the row can still dip between that node and the next sample, a
 /// ninth of the segment away ([`CLOSEST_SAMPLES`]), where no sample sees it. If it falls from
@@ -695,6 +689,12 @@ fn edge_minimum(
     }
 }
 
+/// Newton's method on `∂g_j(p(τ))/∂τ = 0` from `tau` (derivatives in τ by central
+/// differences), `iterations` steps; stays inside `[0, 1]`. Used for the closest points
+/// τ* of the smooth rows: at the base point to locate the minimum accurately, and inside the
+/// Hessian's finite differences so that τ* follows the perturbed trajectory — the minimum's
+/// curvature then includes the envelope term `−g_zτ g_ττ⁻¹ g_τz` that a fixed τ* would miss.
+#[allow(clippy::too_many_arguments)]
 fn refine_tau(
     s: &Scenario,
     l: &Layout,
