@@ -70,6 +70,7 @@ use rayon::prelude::*;
 
 pub mod explore;
 mod init;
+mod race;
 mod scenario;
 mod sqp;
 
@@ -200,41 +201,49 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
         // Without "already slower" the cut depended on which candidate converged first, i.e.
         // on the thread count: a `twobot explore` step (100 m tunnel, seed 6, step 12) lost on
         // one thread the start that converges to 3.73 s on the coarse grid, still infeasible at
-        // its 15th iteration, and ended at 5.17 s instead of 3.66 s.
-        let best = AtomicU64::new(f64::INFINITY.to_bits());
-        let hopeless = |t: f64, it: usize, violation: f64| {
-            let b = f64::from_bits(best.load(Ordering::Relaxed));
-            b.is_finite()
-                && ((violation < 1e-2 && it >= 8 && t > 1.25 * b)
-                    || (violation > 1e-3 && it >= 15 && t > b))
-        };
-        starts
-            .into_par_iter()
-            .map(|z0| {
-                let r = sqp::solve(
-                    s,
-                    nc,
-                    z0,
-                    &sqp::SolveOptions {
-                        max_iter: COARSE_ITERATIONS,
-                        delta0: 1.0,
-                        backoff: o.backoff_m,
-                        second_order: o.second_order,
-                        refining: false,
-                    },
-                    &hopeless,
-                );
-                let score = if r.max_violation < 1e-3 {
-                    r.z[Layout { n: nc }.t()]
-                } else {
-                    f64::INFINITY
-                };
-                if r.converged {
-                    best.fetch_min(score.to_bits(), Ordering::Relaxed);
-                }
-                (r.z, score)
-            })
-            .collect()
+        // its 15th iteration, and ended at 5.17 s instead of 3.66 s. Which candidates count as
+        // converged is decided by iteration counts, not wall time ([`race`]).
+        let race = race::Race::new(starts.len());
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = starts
+                .into_iter()
+                .enumerate()
+                .map(|(c, z0)| {
+                    let race = &race;
+                    scope.spawn(move || {
+                        let _finished = race.guard(c);
+                        let r = sqp::solve(
+                            s,
+                            nc,
+                            z0,
+                            &sqp::SolveOptions {
+                                max_iter: COARSE_ITERATIONS,
+                                delta0: 1.0,
+                                backoff: o.backoff_m,
+                                second_order: o.second_order,
+                                refining: false,
+                            },
+                            &|t, it, violation| race.hopeless(c, t, it, violation),
+                        );
+                        let score = if r.max_violation < 1e-3 {
+                            r.z[Layout { n: nc }.t()]
+                        } else {
+                            f64::INFINITY
+                        };
+                        race.finish(
+                            c,
+                            r.iterations,
+                            if r.converged { score } else { f64::INFINITY },
+                        );
+                        (r.z, score)
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .collect()
+        })
     } else {
         paths
             .iter()
