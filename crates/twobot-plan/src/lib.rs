@@ -30,7 +30,9 @@
 //! - **Global optimum:** grid shortest paths in distinct homotopy classes (which side of each
 //!   obstacle and of the stationary robot their string-pulled polylines pass; a turn on the
 //!   spot first when the start heading is far from the path) are solved on a coarse grid (24
-//!   intervals) in parallel, the best two resampled onto the requested grid (through grids 8×
+//!   intervals) in parallel (a thread each; a slower one is cut by those converged within as
+//!   many iterations, so the result does not depend on the thread schedule), the best two
+//!   resampled onto the requested grid (through grids 8×
 //!   finer when it is more than 10× finer) and solved to convergence, the fastest verified one
 //!   kept. Every result is re-integrated with RK4 on a fine grid and checked against every
 //!   constraint.
