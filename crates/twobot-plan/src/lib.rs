@@ -65,10 +65,7 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
-
-use rayon::prelude::*;
 
 pub mod explore;
 mod init;
@@ -205,46 +202,31 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
         // one thread the start that converges to 3.73 s on the coarse grid, still infeasible at
         // its 15th iteration, and ended at 5.17 s instead of 3.66 s. Which candidates count as
         // converged is decided by iteration counts, not wall time ([`race`]).
-        let race = race::Race::new(starts.len());
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = starts
-                .into_iter()
-                .enumerate()
-                .map(|(c, z0)| {
-                    let race = &race;
-                    scope.spawn(move || {
-                        let _finished = race.guard(c);
-                        let r = sqp::solve(
-                            s,
-                            nc,
-                            z0,
-                            &sqp::SolveOptions {
-                                max_iter: COARSE_ITERATIONS,
-                                delta0: 1.0,
-                                backoff: o.backoff_m,
-                                second_order: o.second_order,
-                                refining: false,
-                            },
-                            &|t, it, violation| race.hopeless(c, t, it, violation),
-                        );
-                        let score = if r.max_violation < 1e-3 {
-                            r.z[Layout { n: nc }.t()]
-                        } else {
-                            f64::INFINITY
-                        };
-                        race.finish(
-                            c,
-                            r.iterations,
-                            if r.converged { score } else { f64::INFINITY },
-                        );
-                        (r.z, score)
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
-                .collect()
+        race::Race::run(starts.len(), |c, race| {
+            let r = sqp::solve(
+                s,
+                nc,
+                starts[c].clone(),
+                &sqp::SolveOptions {
+                    max_iter: COARSE_ITERATIONS,
+                    delta0: 1.0,
+                    backoff: o.backoff_m,
+                    second_order: o.second_order,
+                    refining: false,
+                },
+                &|t, it, violation| race.hopeless(c, t, it, violation),
+            );
+            let score = if r.max_violation < 1e-3 {
+                r.z[Layout { n: nc }.t()]
+            } else {
+                f64::INFINITY
+            };
+            race.finish(
+                c,
+                r.iterations,
+                if r.converged { score } else { f64::INFINITY },
+            );
+            (r.z, score)
         })
     } else {
         paths
@@ -273,58 +255,59 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     } else {
         order
     };
-    // The best verified t_f so far (f64 bits); a candidate still 5 % slower than it after 20
-    // iterations, from a nearly feasible point, is abandoned (it would have to improve by more
-    // than 5 % from there to win). Which candidate finishes first depends on the thread
-    // schedule; the cut only ever removes such clearly slower candidates.
-    let best_bits = AtomicU64::new(f64::INFINITY.to_bits());
-    let hopeless = |t: f64, it: usize, violation: f64| {
-        violation < 1e-4 && it >= 20 && t > 1.05 * f64::from_bits(best_bits.load(Ordering::Relaxed))
-    };
-    let results: Vec<(sqp::SqpResult, Verification)> = keep
-        .par_iter()
-        .map(|&i| {
-            // Through the intermediate grids to the requested one, each solve started from
-            // the previous grid's solution.
-            let mut grid = if nc < n { nc } else { n };
-            let mut z = coarse[i].0.clone();
-            let mut r = sqp::SqpResult::default();
-            let mut iterations = 0;
-            for m in refinement_grids(grid, n) {
-                let z0 = if m == grid {
-                    std::mem::take(&mut z)
-                } else {
-                    resample(&z, grid, m)
-                };
-                r = sqp::solve(
-                    s,
-                    m,
-                    z0,
-                    &sqp::SolveOptions {
-                        max_iter: o.max_iterations,
-                        delta0: if nc < n && grid == nc {
-                            FINE_DELTA0
-                        } else {
-                            1.0
-                        },
-                        backoff: o.backoff_m,
-                        second_order: o.second_order,
-                        refining: nc < n,
+    // A candidate still 5 % slower than one already verified after 20 iterations of a solve,
+    // from a nearly feasible point, is abandoned (it would have to improve by more than 5 %
+    // from there to win). "Already" counts iterations over all grids, not wall time
+    // ([`race`]), so which candidate finishes first does not matter.
+    let results: Vec<(sqp::SqpResult, Verification)> = race::Race::run(keep.len(), |c, race| {
+        // Through the intermediate grids to the requested one, each solve started from the
+        // previous grid's solution.
+        let mut grid = if nc < n { nc } else { n };
+        let mut z = coarse[keep[c]].0.clone();
+        let mut r = sqp::SqpResult::default();
+        let mut iterations = 0;
+        for m in refinement_grids(grid, n) {
+            let z0 = if m == grid {
+                std::mem::take(&mut z)
+            } else {
+                resample(&z, grid, m)
+            };
+            let before = iterations;
+            r = sqp::solve(
+                s,
+                m,
+                z0,
+                &sqp::SolveOptions {
+                    max_iter: o.max_iterations,
+                    delta0: if nc < n && grid == nc {
+                        FINE_DELTA0
+                    } else {
+                        1.0
                     },
-                    &hopeless,
-                );
-                iterations += r.iterations;
-                grid = m;
-                z = r.z.clone();
-            }
-            r.iterations = iterations;
-            let v = verify(s, n, &r.z, o.verify_substeps);
-            if ok(&r, &v) {
-                best_bits.fetch_min(r.z[l.t()].to_bits(), Ordering::Relaxed);
-            }
-            (r, v)
-        })
-        .collect();
+                    backoff: o.backoff_m,
+                    second_order: o.second_order,
+                    refining: nc < n,
+                },
+                &|t, it, violation| {
+                    race.cut(c, before + it, violation < 1e-4 && it >= 20, |best| {
+                        t > 1.05 * best
+                    })
+                },
+            );
+            iterations += r.iterations;
+            grid = m;
+            z = r.z.clone();
+        }
+        r.iterations = iterations;
+        let v = verify(s, n, &r.z, o.verify_substeps);
+        let score = if ok(&r, &v) {
+            r.z[l.t()]
+        } else {
+            f64::INFINITY
+        };
+        race.finish(c, iterations, score);
+        (r, v)
+    });
     let candidate_t_f = results
         .iter()
         .map(|(r, v)| if ok(r, v) { r.z[l.t()] } else { f64::NAN })

@@ -1,6 +1,7 @@
-//! The coarse phase's cut of hopeless candidates, made independent of the thread schedule.
+//! The cuts of hopeless candidates (the coarse phase's and the fine phase's), made independent
+//! of the thread schedule.
 //!
-//! Each candidate runs on its own thread. A candidate is abandoned once another has
+//! Each candidate runs on its own thread ([`Race::run`]). A candidate is abandoned once another has
 //! converged to a clearly better coarse solution (see [`Race::hopeless`]); which others
 //! count is decided by their iteration counts, not by which finished first in wall time: a
 //! candidate at its `it`-th iteration counts exactly those that converged within `it`
@@ -52,10 +53,26 @@ impl Race {
     /// within 1 cm of feasible, or still violates a constraint by more than 1 mm after 15 and is
     /// already slower.
     pub(crate) fn hopeless(&self, c: usize, t: f64, it: usize, violation: f64) -> bool {
+        let could = it >= 8 && (violation < 1e-2 || (violation > 1e-3 && it >= 15));
+        self.cut(c, it, could, |best| {
+            (violation < 1e-2 && t > 1.25 * best) || (violation > 1e-3 && it >= 15 && t > best)
+        })
+    }
+
+    /// Candidate `c` reached iteration `it`; when `could` (the cut can apply to it at all),
+    /// waits until every other candidate has finished or reached `it` too and answers `rule`
+    /// of the best score among those that finished within `it` iterations (never when there is
+    /// none).
+    pub(crate) fn cut(
+        &self,
+        c: usize,
+        it: usize,
+        could: bool,
+        rule: impl FnOnce(f64) -> bool,
+    ) -> bool {
         let mut runners = self.lock();
         runners[c].progress = it;
         self.changed.notify_all();
-        let could = it >= 8 && (violation < 1e-2 || (violation > 1e-3 && it >= 15));
         if !could {
             return false;
         }
@@ -73,8 +90,7 @@ impl Race {
             .filter(|&(iterations, _)| iterations <= it)
             .map(|(_, score)| score)
             .fold(f64::INFINITY, f64::min);
-        best.is_finite()
-            && ((violation < 1e-2 && t > 1.25 * best) || (violation > 1e-3 && it >= 15 && t > best))
+        best.is_finite() && rule(best)
     }
 
     /// Marks candidate `c` finished after `iterations` with `score` (+∞ unless it converged).
@@ -83,15 +99,32 @@ impl Race {
         self.changed.notify_all();
     }
 
-    /// Marks candidate `c` finished without a score unless [`Race::finish`] did (a panic in
-    /// its solve must not leave the others waiting).
-    pub(crate) fn guard(&self, c: usize) -> FinishGuard<'_> {
-        FinishGuard { race: self, c }
+    /// Runs `solve(c, race)` for every candidate `c` in `0..n`, each on its own thread, and
+    /// returns the results in candidate order. A candidate that panics is marked finished
+    /// without a score (so that none waits for it) and the panic is resumed here.
+    pub(crate) fn run<T: Send>(n: usize, solve: impl Fn(usize, &Race) -> T + Sync) -> Vec<T> {
+        let race = Race::new(n);
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..n)
+                .map(|c| {
+                    let (race, solve) = (&race, &solve);
+                    scope.spawn(move || {
+                        let _finished = FinishGuard { race, c };
+                        solve(c, race)
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .collect()
+        })
     }
 }
 
-/// See [`Race::guard`].
-pub(crate) struct FinishGuard<'a> {
+/// Marks its candidate finished without a score unless [`Race::finish`] did (see
+/// [`Race::run`]).
+struct FinishGuard<'a> {
     race: &'a Race,
     c: usize,
 }
