@@ -8,7 +8,8 @@ use serde::Serialize;
 use twobot_plan::explore::{Exploration, ExploreStep, TunnelConfig, explore};
 use twobot_plan::{Ellipse, PlanOptions};
 
-use crate::io::{Outputs, csv_bytes, input_err};
+use crate::io::{csv_bytes, input_err};
+use crate::output::Outputs;
 
 /// Arguments of `twobot explore`.
 #[derive(clap::Args)]
@@ -25,8 +26,30 @@ pub struct Args {
     /// Output folder: step_NN.csv (trajectory), step_NN.toml (the step's problem, for
     /// `twobot plan`), summary.json, run.svg, frames/frame_NN.svg, and failed_step.toml when a
     /// step's plan failed.
+    /// The folder must be new or empty.
     #[arg(long, short, value_name = "DIR", default_value = "explore-out")]
     pub out: PathBuf,
+    /// Write into a non-empty --out folder: the files an earlier run wrote there (step_NN.*,
+    /// frames/frame_NN.svg, run.svg, summary.json, failed_step.toml) are replaced or removed;
+    /// every other file is kept.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// The files `twobot explore` writes in its folder (relative paths).
+fn owned(rel: &Path) -> bool {
+    let Some(name) = rel.to_str() else {
+        return false;
+    };
+    let numbered = |s: &str, prefix: &str, ext: &str| {
+        s.strip_prefix(prefix)
+            .and_then(|r| r.strip_suffix(ext))
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+    };
+    matches!(name, "summary.json" | "run.svg" | "failed_step.toml")
+        || numbered(name, "step_", ".csv")
+        || numbered(name, "step_", ".toml")
+        || numbered(name, "frames/frame_", ".svg")
 }
 
 #[derive(Serialize)]
@@ -183,6 +206,8 @@ fn trajectory_csv(st: &ExploreStep) -> Result<Vec<u8>> {
 
 /// Runs the subcommand.
 pub fn run(a: &Args) -> Result<()> {
+    let mut out = Outputs::new(a.config.as_slice());
+    let dir = out.declare_dir("--out", &a.out, a.force, owned)?;
     let cfg = match &a.config {
         None => TunnelConfig::default(),
         Some(p) => {
@@ -202,6 +227,9 @@ pub fn run(a: &Args) -> Result<()> {
         intervals: a.intervals,
         ..PlanOptions::default()
     };
+    options
+        .validate()
+        .map_err(|e| input_err(format!("--intervals: {e}")))?;
     let bar = indicatif::ProgressBar::new(cfg.max_steps as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{spinner} step {pos} {msg} [{elapsed}]")
@@ -220,24 +248,23 @@ pub fn run(a: &Args) -> Result<()> {
     })
     .map_err(|e| input_err(e.to_string()))?;
     bar.finish_and_clear();
-    let dir: &Path = &a.out;
-    std::fs::create_dir_all(dir.join("frames"))
-        .map_err(|e| anyhow!("cannot create {}: {e}", dir.display()))?;
-    let mut out = Outputs::default();
     let mut per_step = Vec::new();
     for (k, st) in run.steps.iter().enumerate() {
-        out.add(
-            Some(&dir.join(format!("step_{:02}.csv", k + 1))),
+        out.add_in_dir(
+            &dir,
+            Path::new(&format!("step_{:02}.csv", k + 1)),
             trajectory_csv(st)?,
-        );
-        out.add(
-            Some(&dir.join("frames").join(format!("frame_{:02}.svg", k + 1))),
+        )?;
+        out.add_in_dir(
+            &dir,
+            &Path::new("frames").join(format!("frame_{:02}.svg", k + 1)),
             tunnel_svg(&cfg, &run, k + 1, &st.scenario.ellipses, true)?.into_bytes(),
-        );
-        out.add(
-            Some(&dir.join(format!("step_{:02}.toml", k + 1))),
+        )?;
+        out.add_in_dir(
+            &dir,
+            Path::new(&format!("step_{:02}.toml", k + 1)),
             st.scenario.to_toml()?.into_bytes(),
-        );
+        )?;
         let p = &st.plan;
         per_step.push(StepSummary {
             step: k + 1,
@@ -256,15 +283,17 @@ pub fn run(a: &Args) -> Result<()> {
         });
     }
     if let Some(f) = &run.failed {
-        out.add(
-            Some(&dir.join("failed_step.toml")),
+        out.add_in_dir(
+            &dir,
+            Path::new("failed_step.toml"),
             f.to_toml()?.into_bytes(),
-        );
+        )?;
     }
-    out.add(
-        Some(&dir.join("run.svg")),
+    out.add_in_dir(
+        &dir,
+        Path::new("run.svg"),
         tunnel_svg(&cfg, &run, run.steps.len(), &run.obstacles, false)?.into_bytes(),
-    );
+    )?;
     let summary = Summary {
         status: if run.reached_end {
             "reached_end"
@@ -282,10 +311,12 @@ pub fn run(a: &Args) -> Result<()> {
         final_y_m: [run.robots[0][1], run.robots[1][1]],
         per_step,
     };
-    out.add(
-        Some(&dir.join("summary.json")),
+    out.add_in_dir(
+        &dir,
+        Path::new("summary.json"),
         serde_json::to_vec_pretty(&summary)?,
-    );
+    )?;
+    out.clear_stale(&dir);
     out.commit()?;
     eprintln!(
         "twobot explore: {} steps, {} obstacles, robots at y = {:.2} / {:.2} m, {:.2} s of driving, {:.0} ms solving{}",

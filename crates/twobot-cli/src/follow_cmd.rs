@@ -10,7 +10,8 @@ use twobot_follow::{
     Controller, DesiredPath, Gains, PolarFrame, PolyPath, Pose, SimConfig, StraightLine, simulate,
 };
 
-use crate::io::{Outputs, Table, csv_bytes, input_err};
+use crate::io::{Table, csv_bytes, input_err};
+use crate::output::Outputs;
 use crate::plot::{self, Series};
 
 /// Arguments of `twobot follow`. Defaults are the thesis' Table 7.8 scenario. Headings are in
@@ -143,6 +144,13 @@ fn read_trajectory(file: &std::path::Path) -> Result<Vec<(f64, f64, Option<f64>)
     let cx = t.column("x_m")?;
     let cy = t.column("y_m")?;
     let ch = t.column("heading_deg").ok();
+    if t.rows().len() < 2 {
+        return Err(input_err(format!(
+            "{}: a trajectory needs at least two points, the file has {}",
+            file.display(),
+            t.rows().len()
+        )));
+    }
     t.rows()
         .iter()
         .map(|row| {
@@ -178,6 +186,10 @@ pub fn run(args: &Args) -> Result<()> {
     };
 
     // Start, target and the desired path.
+    let mut out = Outputs::new(args.path.as_slice());
+    let series_slot = out.declare("--out", args.out.as_deref())?;
+    let json_slot = out.declare_opt("--json", args.json.as_deref())?;
+    let plot_slot = out.declare_opt("--plot", args.plot.as_deref())?;
     let traj = args.path.as_deref().map(read_trajectory).transpose()?;
     let start_given = args
         .start
@@ -321,9 +333,8 @@ pub fn run(args: &Args) -> Result<()> {
             w_deg_s: -frame.world_rate(m.command.w).to_degrees(),
         })
         .collect();
-    let mut out = Outputs::default();
-    out.add(args.out.as_deref(), csv_bytes(&rows)?);
-    if let Some(p) = &args.json {
+    out.set(series_slot, csv_bytes(&rows)?);
+    if let Some(slot) = json_slot {
         let j = SummaryJson {
             max_cross_track_m: s.max_cross_track_m,
             final_position_error_m: s.final_position_error_m,
@@ -345,9 +356,9 @@ pub fn run(args: &Args) -> Result<()> {
             poly_residual_rms_m: poly.as_ref().map(|p| p.residual_rms),
             poly_residual_max_m: poly.as_ref().map(|p| p.residual_max),
         };
-        out.add(Some(p), serde_json::to_vec_pretty(&j)?);
+        out.set(slot, serde_json::to_vec_pretty(&j)?);
     }
-    if let Some(p) = &args.plot {
+    if let Some(slot) = plot_slot {
         let n = 400;
         let desired: Vec<(f64, f64)> = (0..=n)
             .map(|i| {
@@ -406,7 +417,7 @@ pub fn run(args: &Args) -> Result<()> {
                 ),
             ],
         )?;
-        out.add(Some(p), svg.into_bytes());
+        out.set(slot, svg.into_bytes());
     }
     out.commit()
 }

@@ -1,10 +1,9 @@
-//! Reading CSV tables with located errors, and writing outputs atomically.
+//! Reading CSV tables with located errors; input errors (exit 2).
 
 use std::fmt;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 
 /// A problem with the user's input: the process exits with code 2.
 #[derive(Debug)]
@@ -145,88 +144,6 @@ fn csv_reason(e: &csv::Error) -> String {
             pos.as_ref().map_or(0, csv::Position::line)
         ),
         _ => e.to_string(),
-    }
-}
-
-/// Writes `bytes` to `path` atomically: a temporary file in the same directory, renamed into
-/// place only when complete, so a failure never leaves a half-written output. A path that exists
-/// and is not a regular file (`/dev/null`, a pipe) is written directly: renaming over it would
-/// replace the device or pipe itself.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    if let Ok(meta) = std::fs::metadata(path) {
-        if !meta.is_file() {
-            let mut f = std::fs::OpenOptions::new()
-                .write(true)
-                .open(path)
-                .with_context(|| format!("cannot open {}", path.display()))?;
-            return f
-                .write_all(bytes)
-                .with_context(|| format!("cannot write {}", path.display()));
-        }
-    }
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_owned(),
-        _ => PathBuf::from("."),
-    };
-    let mut tmp = tempfile::NamedTempFile::new_in(&dir)
-        .with_context(|| format!("cannot create a file in {}", dir.display()))?;
-    tmp.write_all(bytes)
-        .and_then(|()| tmp.flush())
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    // Temporary files are private (0600); give the output the permissions an ordinary new file
-    // gets, or keep those of the file it replaces.
-    let perms = std::fs::metadata(path)
-        .map(|m| m.permissions())
-        .ok()
-        .or_else(default_permissions);
-    if let Some(perms) = perms {
-        tmp.as_file()
-            .set_permissions(perms)
-            .with_context(|| format!("cannot set permissions of {}", path.display()))?;
-    }
-    tmp.persist(path)
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {}", path.display(), e.error))?;
-    Ok(())
-}
-
-#[cfg(unix)]
-fn default_permissions() -> Option<std::fs::Permissions> {
-    use std::os::unix::fs::PermissionsExt;
-    Some(std::fs::Permissions::from_mode(0o644))
-}
-
-#[cfg(not(unix))]
-fn default_permissions() -> Option<std::fs::Permissions> {
-    None
-}
-
-/// Outputs collected in memory and written only after every computation succeeded.
-#[derive(Default)]
-pub struct Outputs {
-    files: Vec<(PathBuf, Vec<u8>)>,
-    stdout: Vec<u8>,
-}
-
-impl Outputs {
-    /// Queues `bytes` for `path`, or for standard output when `path` is `None` or `-`.
-    pub fn add(&mut self, path: Option<&Path>, bytes: Vec<u8>) {
-        match path {
-            Some(p) if p != Path::new("-") => self.files.push((p.to_owned(), bytes)),
-            _ => self.stdout.extend(bytes),
-        }
-    }
-
-    /// Writes everything. Files are written atomically one by one.
-    pub fn commit(self) -> Result<()> {
-        for (p, b) in &self.files {
-            write_atomic(p, b)?;
-        }
-        if !self.stdout.is_empty() {
-            let mut out = std::io::stdout().lock();
-            out.write_all(&self.stdout)?;
-            out.flush()?;
-        }
-        Ok(())
     }
 }
 

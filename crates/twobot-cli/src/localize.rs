@@ -8,7 +8,8 @@ use twobot_geom::{PoseEstimate, Robot, Step, StepMeasurement, localize_with_cova
 use twobot_mc::Ellipse;
 
 use crate::common;
-use crate::io::{Outputs, Table, csv_bytes};
+use crate::io::{Table, csv_bytes};
+use crate::output::Outputs;
 use crate::plot;
 
 /// Defaults: the thesis experiment's repeatability (sec. 6.3).
@@ -111,6 +112,9 @@ pub fn run(args: &Args) -> Result<()> {
     let sd = args.sigma_d.unwrap_or(DEFAULT_SIGMA_D);
     let sa = args.sigma_alpha_deg.unwrap_or(DEFAULT_SIGMA_ALPHA_DEG);
     let noise = common::noise(sd, sa)?;
+    let mut out = Outputs::new(&[&args.steps]);
+    let csv_slot = out.declare("--out", args.out.as_deref())?;
+    let plot_slot = out.declare_opt("--plot", args.plot.as_deref())?;
     let table = Table::read(&args.steps)?;
     let steps = read_steps(&table)?;
     eprintln!(
@@ -143,9 +147,8 @@ pub fn run(args: &Args) -> Result<()> {
             .enumerate()
             .map(|(k, (e, s))| PoseRow::new(k + 1, s.mover, e)),
     );
-    let mut out = Outputs::default();
-    out.add(args.out.as_deref(), csv_bytes(&rows)?);
-    if let Some(p) = &args.plot {
+    out.set(csv_slot, csv_bytes(&rows)?);
+    if let Some(slot) = plot_slot {
         let mut tracks = [
             vec![(initial[0].x, initial[0].y)],
             vec![(initial[1].x, initial[1].y)],
@@ -171,7 +174,7 @@ pub fn run(args: &Args) -> Result<()> {
             clouds: Vec::new(),
             sigmas: None,
         };
-        out.add(Some(p), plot::render(&fig)?.into_bytes());
+        out.set(slot, plot::render(&fig)?.into_bytes());
     }
     out.commit()
 }

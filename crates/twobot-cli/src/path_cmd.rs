@@ -6,7 +6,8 @@ use anyhow::Result;
 use serde::Serialize;
 use twobot_mc::{Advance, Path, PathSpec, Shape};
 
-use crate::io::{Outputs, Table, csv_bytes, input_err};
+use crate::io::{Table, csv_bytes, input_err};
+use crate::output::Outputs;
 use crate::plot;
 
 /// Arguments of `twobot path`.
@@ -116,6 +117,16 @@ pub fn read_poses(file: &FsPath) -> Result<Path> {
                     return Err(t.at(row, "robot", format!("step 0 lists robot {robot} twice")));
                 }
             }
+            Ok(k) if k > t.rows().len() => {
+                return Err(t.at(
+                    row,
+                    "step",
+                    format!(
+                        "step {k} in a file of {} rows (steps must run 1, 2, …, n)",
+                        t.rows().len()
+                    ),
+                ));
+            }
             Ok(k) => {
                 if steps.len() < k {
                     steps.resize(k, None);
@@ -173,10 +184,13 @@ pub fn run(args: &Args) -> Result<()> {
             _ => 6.0,
         }),
     };
+    let mut out = Outputs::new::<&FsPath>(&[]);
+    let poses_slot = out.declare("--out", args.out.as_deref())?;
+    let steps_slot = out.declare_opt("--steps-out", args.steps_out.as_deref())?;
+    let plot_slot = out.declare_opt("--plot", args.plot.as_deref())?;
     let path = spec.generate().map_err(|e| input_err(e.to_string()))?;
-    let mut out = Outputs::default();
-    out.add(args.out.as_deref(), csv_bytes(&pose_rows(&path))?);
-    if let Some(p) = &args.steps_out {
+    out.set(poses_slot, csv_bytes(&pose_rows(&path))?);
+    if let Some(slot) = steps_slot {
         let rows: Vec<StepRow> = path
             .measurements()
             .iter()
@@ -189,9 +203,9 @@ pub fn run(args: &Args) -> Result<()> {
                 alpha_t_deg: s.measurement.alpha_t().to_degrees(),
             })
             .collect();
-        out.add(Some(p), csv_bytes(&rows)?);
+        out.set(slot, csv_bytes(&rows)?);
     }
-    if let Some(p) = &args.plot {
+    if let Some(slot) = plot_slot {
         let fig = plot::TrackFigure {
             title: format!(
                 "{} path, {} advancing: {} steps, {} m, spacing {} m",
@@ -204,7 +218,7 @@ pub fn run(args: &Args) -> Result<()> {
             clouds: Vec::new(),
             sigmas: None,
         };
-        out.add(Some(p), plot::render(&fig)?.into_bytes());
+        out.set(slot, plot::render(&fig)?.into_bytes());
     }
     out.commit()
 }

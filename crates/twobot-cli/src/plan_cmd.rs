@@ -6,7 +6,8 @@ use anyhow::Result;
 use serde::Serialize;
 use twobot_plan::{PlanError, PlanOptions, Scenario, plan};
 
-use crate::io::{Outputs, csv_bytes, input_err};
+use crate::io::{csv_bytes, input_err};
+use crate::output::Outputs;
 use crate::plot::{self, Series};
 
 /// Arguments of `twobot plan`.
@@ -78,21 +79,28 @@ pub fn trajectory_rows(p: &twobot_plan::Plan) -> Vec<Row> {
 /// Runs the subcommand.
 pub fn run(args: &Args) -> Result<()> {
     let shown = args.scenario.display().to_string();
+    let mut out = Outputs::new(&[&args.scenario]);
+    let csv_slot = out.declare("--out", args.out.as_deref())?;
+    let json_slot = out.declare_opt("--json", args.json.as_deref())?;
+    let plot_slot = out.declare_opt("--plot", args.plot.as_deref())?;
     let text = std::fs::read_to_string(&args.scenario)
         .map_err(|e| input_err(format!("{shown}: cannot read: {e}")))?;
     let s = Scenario::from_toml(&text).map_err(|e| input_err(format!("{shown}: {e}")))?;
-    if args.intervals < 4 || args.candidates == 0 {
-        return Err(input_err("--intervals must be ≥ 4 and --candidates ≥ 1"));
-    }
     let opts = PlanOptions {
         intervals: args.intervals,
         candidates: args.candidates,
         ..PlanOptions::default()
     };
+    if args.intervals < 4 || args.candidates == 0 {
+        return Err(input_err("--intervals must be ≥ 4 and --candidates ≥ 1"));
+    }
+    opts.validate()
+        .map_err(|e| input_err(format!("--intervals/--candidates: {e}")))?;
     let p = plan(&s, &opts).map_err(|e| match e {
-        PlanError::Parse(_) | PlanError::Invalid(_) | PlanError::Infeasible(_) => {
-            input_err(format!("{shown}: {e}"))
-        }
+        PlanError::Parse(_)
+        | PlanError::Invalid(_)
+        | PlanError::Infeasible(_)
+        | PlanError::Limit { .. } => input_err(format!("{shown}: {e}")),
     })?;
     let rows = trajectory_rows(&p);
     eprintln!(
@@ -109,9 +117,8 @@ pub fn run(args: &Args) -> Result<()> {
         p.tightest,
         p.solve_ms
     );
-    let mut out = Outputs::default();
-    out.add(args.out.as_deref(), csv_bytes(&rows)?);
-    if let Some(j) = &args.json {
+    out.set(csv_slot, csv_bytes(&rows)?);
+    if let Some(slot) = json_slot {
         let sum = Summary {
             status: if p.converged {
                 "converged"
@@ -133,11 +140,9 @@ pub fn run(args: &Args) -> Result<()> {
                 .map(|t| t.is_finite().then_some(*t))
                 .collect(),
         };
-        out.add(Some(j), serde_json::to_vec_pretty(&sum)?);
+        out.set(slot, serde_json::to_vec_pretty(&sum)?);
     }
-    if let Some(f) = &args.plot {
-        out.add(Some(f), figure(&s, &p)?.into_bytes());
-    }
+    out.set_opt(plot_slot, || Ok(figure(&s, &p)?.into_bytes()))?;
     out.commit()?;
     if !p.converged {
         anyhow::bail!(

@@ -8,8 +8,9 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 use twobot_mc::{ErrorStats, McConfig, McResult, MethodResult, Methods, StepResult};
 
-use crate::io::{Outputs, csv_bytes, input_err};
-use crate::{common, path_cmd, plot};
+use crate::io::{csv_bytes, input_err};
+use crate::output::Outputs;
+use crate::{common, limits, path_cmd, plot};
 
 /// Arguments of `twobot simulate`.
 #[derive(clap::Args)]
@@ -167,10 +168,28 @@ pub fn run(args: &Args) -> Result<()> {
             args.samples
         )));
     }
-    if args.threads == Some(0) {
-        return Err(input_err("--threads must be at least 1"));
+    let threads = limits::threads(args.threads)?;
+    if args.cloud > limits::MAX_CLOUD {
+        return Err(input_err(format!(
+            "--cloud {}: at most {} samples per step are drawn",
+            args.cloud,
+            limits::MAX_CLOUD
+        )));
     }
+    let mut out = Outputs::new(&[&args.poses]);
+    let stats_slot = out.declare("--out", args.out.as_deref())?;
+    let json_slot = out.declare_opt("--json", args.json.as_deref())?;
+    let plot_slot = out.declare_opt("--plot", args.plot.as_deref())?;
     let path = path_cmd::read_poses(&args.poses)?;
+    let estimate = limits::monte_carlo(args.samples, path.len(), threads)?;
+    if estimate > 10.0 {
+        eprintln!(
+            "twobot simulate: {} samples × {} steps on {threads} threads: about {}",
+            args.samples,
+            path.len(),
+            limits::duration(estimate)
+        );
+    }
     let config = McConfig {
         samples: args.samples,
         seed: args.seed,
@@ -179,7 +198,7 @@ pub fn run(args: &Args) -> Result<()> {
         cloud: if args.plot.is_some() { args.cloud } else { 0 },
     };
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.unwrap_or(0))
+        .num_threads(threads)
         .build()
         .context("cannot start worker threads")?;
     let threads = pool.current_num_threads();
@@ -208,18 +227,14 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let result = result.map_err(|e| input_err(e.to_string()))?;
 
-    let mut out = Outputs::default();
-    out.add(args.out.as_deref(), csv_bytes(&stat_rows(&result))?);
-    if let Some(p) = &args.json {
+    out.set(stats_slot, csv_bytes(&stat_rows(&result))?);
+    out.set_opt(json_slot, || {
         let summary = summary(args, &path, &result, threads, elapsed);
-        out.add(Some(p), serde_json::to_vec_pretty(&summary)?);
-    }
-    if let Some(p) = &args.plot {
-        out.add(
-            Some(p),
-            plot::render(&figure(args, &path, &result))?.into_bytes(),
-        );
-    }
+        Ok(serde_json::to_vec_pretty(&summary)?)
+    })?;
+    out.set_opt(plot_slot, || {
+        Ok(plot::render(&figure(args, &path, &result))?.into_bytes())
+    })?;
     eprintln!(
         "twobot simulate: {} samples x {} steps in {:.3} s on {threads} threads",
         args.samples,

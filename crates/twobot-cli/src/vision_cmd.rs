@@ -14,7 +14,8 @@ use twobot_vision::{
     measure,
 };
 
-use crate::io::{Outputs, Table, csv_bytes, input_err};
+use crate::io::{Table, csv_bytes, input_err};
+use crate::output::Outputs;
 
 /// Detector backend.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -144,6 +145,11 @@ fn process(
 
 /// Runs `twobot vision`.
 pub fn run(a: &Args) -> Result<()> {
+    let mut out = Outputs::new(&a.frames);
+    if let Some(c) = &a.common.camera {
+        out.add_input(c);
+    }
+    let slot = out.declare("--out", a.out.as_deref())?;
     let config = load_config(a.common.camera.as_deref())?;
     let det = detector(a.common.backend, &config)?;
     let model = a.common.model.into();
@@ -193,16 +199,15 @@ pub fn run(a: &Args) -> Result<()> {
             }
         }
     }
-    let mut out = Outputs::default();
-    out.add(a.out.as_deref(), csv_bytes(&rows)?);
-    out.commit()?;
     if failed > 0 {
-        return Err(anyhow!(
-            "{failed} of {} frames could not be read",
+        // Nothing is written: an existing output stays as it was.
+        return Err(input_err(format!(
+            "{failed} of {} frames could not be read (nothing written)",
             a.frames.len()
-        ));
+        )));
     }
-    Ok(())
+    out.set(slot, csv_bytes(&rows)?);
+    out.commit()
 }
 
 #[derive(Serialize)]
@@ -221,6 +226,10 @@ struct StepRow {
 
 /// Runs `twobot vision-steps`.
 pub fn run_steps(a: &StepsArgs) -> Result<()> {
+    let mut out = Outputs::new(&[&a.turret]);
+    if let Some(c) = &a.common.camera {
+        out.add_input(c);
+    }
     let config = load_config(a.common.camera.as_deref())?;
     let det = detector(a.common.backend, &config)?;
     let model: RangeModel = a.common.model.into();
@@ -300,8 +309,10 @@ pub fn run_steps(a: &StepsArgs) -> Result<()> {
         let (ts, tm) = if mover == 1 { (t2, t1) } else { (t1, t2) };
         plan.push((step, mover, ts, tm));
     }
-    let one = |step: u32, robot: Robot| -> Result<FrameMeasurement> {
-        let path = find_frame(&a.frames, step, robot)
+    // Every frame is found before anything is computed, so the output can be checked against
+    // all of them.
+    let frame = |step: u32, robot: Robot| -> Result<PathBuf> {
+        find_frame(&a.frames, step, robot)
             .map_err(|e| input_err(e.to_string()))?
             .ok_or_else(|| {
                 input_err(format!(
@@ -309,8 +320,22 @@ pub fn run_steps(a: &StepsArgs) -> Result<()> {
                     a.frames.display(),
                     frame_stem(step, robot)
                 ))
-            })?;
-        match process(&path, det.as_ref(), &config, model) {
+            })
+    };
+    let mut frames = BTreeMap::new();
+    for &(step, _, _, _) in &plan {
+        for robot in Robot::BOTH {
+            let p = frame(step, robot)?;
+            out.add_input(&p);
+            frames.insert((step, robot.number()), p);
+        }
+    }
+    let slot = out.declare("--out", a.out.as_deref())?;
+    let one = |step: u32, robot: Robot| -> Result<FrameMeasurement> {
+        let path = frames
+            .get(&(step, robot.number()))
+            .ok_or_else(|| anyhow!("step {step}: frame of robot {robot} not located"))?;
+        match process(path, det.as_ref(), &config, model) {
             Err(why) => Err(input_err(format!("{}: {why}", path.display()))),
             Ok(Err(e)) => Err(anyhow!("{}: {e}", path.display())),
             Ok(Ok(m)) => Ok(m),
@@ -339,7 +364,6 @@ pub fn run_steps(a: &StepsArgs) -> Result<()> {
         })
         .collect();
     let rows: Vec<StepRow> = rows.into_iter().collect::<Result<_>>()?;
-    let mut out = Outputs::default();
-    out.add(a.out.as_deref(), csv_bytes(&rows)?);
+    out.set(slot, csv_bytes(&rows)?);
     out.commit()
 }

@@ -40,7 +40,10 @@ mod sim;
 pub use control::{Command, Controller, Errors, Gains, errors};
 pub use path::{DesiredPath, PolyPath, StraightLine};
 pub use polar::{PolarFrame, PolarState, Pose};
-pub use sim::{MeasurementNoise, Sample, SimConfig, SimResult, Summary, lyapunov_matrix, simulate};
+pub use sim::{
+    MAX_SPEED_M_S, MAX_TICKS, MeasurementNoise, Sample, SimConfig, SimResult, Summary,
+    lyapunov_matrix, simulate,
+};
 
 /// Errors of the path-following layer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -57,4 +60,17 @@ pub enum FollowError {
     /// Any other invalid input, explained.
     #[error("{0}")]
     Invalid(String),
+    /// A request beyond what the simulation serves ([`MAX_SPEED_M_S`],
+    /// [`MAX_TICKS`]).
+    #[error("{what} = {requested:e} exceeds the limit of {limit:e} ({why})")]
+    Limit {
+        /// What was asked for.
+        what: &'static str,
+        /// The amount asked for.
+        requested: f64,
+        /// The largest amount served.
+        limit: f64,
+        /// Why the limit is there.
+        why: &'static str,
+    },
 }

@@ -23,6 +23,13 @@ pub struct MeasurementNoise {
     pub seed: u64,
 }
 
+/// Fastest speed simulated, m/s (the thesis' robots drive 1 m/s).
+pub const MAX_SPEED_M_S: f64 = 100.0;
+
+/// Most control ticks of one run (rate per metre × the longest distance allowed): the thesis'
+/// Table 7.8 run needs about 10⁶.
+pub const MAX_TICKS: f64 = 1e8;
+
 /// Simulation settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimConfig {
@@ -141,6 +148,14 @@ pub fn simulate(
     if !(cfg.rate_per_m.is_finite() && cfg.rate_per_m > 0.0) {
         return Err(FollowError::Invalid("control rate must be positive".into()));
     }
+    if controller.v > MAX_SPEED_M_S {
+        return Err(FollowError::Limit {
+            what: "speed [m/s]",
+            requested: controller.v,
+            limit: MAX_SPEED_M_S,
+            why: "the control period 1/(rate·v) must stay resolvable",
+        });
+    }
     let alpha_e = path.alpha_end();
     let (f_e, _, _) = path.eval(alpha_e);
     let target = frame.point(alpha_e, f_e);
@@ -154,6 +169,15 @@ pub fn simulate(
     }
     let dt = 1.0 / (cfg.rate_per_m * controller.v);
     let max_s = cfg.max_distance_factor * direct.max(path_chord(frame, path));
+    let ticks = max_s * cfg.rate_per_m;
+    if ticks.is_nan() || ticks > MAX_TICKS {
+        return Err(FollowError::Limit {
+            what: "control ticks (rate per metre × the longest distance allowed)",
+            requested: ticks,
+            limit: MAX_TICKS,
+            why: "about 0.1 µs… 1 µs each: the run would not finish in reasonable time",
+        });
+    }
     let desired = Polyline::new(frame, path);
     let mut rng = cfg.noise.map(|n| Xoshiro256PlusPlus::seed_from_u64(n.seed));
 

@@ -232,12 +232,20 @@ impl PathSpec {
         }
     }
 
+    /// Most steps a path may have: far beyond any exploration (a 200 m path has 25), and
+    /// about 100 MB of poses and measurements.
+    pub const MAX_STEPS: usize = 1_000_000;
+
     /// Generates the path.
     pub fn generate(&self) -> Result<Path, McError> {
-        if self.steps == 0 {
+        if self.steps == 0 || self.steps > Self::MAX_STEPS {
             return Err(McError::InvalidSpec {
                 field: "steps",
-                reason: "must be at least 1".into(),
+                reason: format!(
+                    "must be from 1 to {} (each step holds a pose and a measurement), got {}",
+                    Self::MAX_STEPS,
+                    self.steps
+                ),
             });
         }
         if !(self.length.is_finite() && self.length > 0.0) {

@@ -29,6 +29,13 @@ use serde::Deserialize;
 
 use crate::{Ellipse, Plan, PlanError, PlanOptions, Scenario, ellipse_margin, plan};
 
+/// Most steps of one exploration (`max_steps`): at 0.05-1 s of solving per step, up to about a
+/// quarter of an hour.
+pub const MAX_STEPS: usize = 1000;
+
+/// Most new obstacles per step (`obstacles.per_step`).
+pub const MAX_OBSTACLES_PER_STEP: usize = 100;
+
 /// `TUNNEL.toml`; every table and field is optional, defaults are Table 7.7 and Appendix E.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -197,6 +204,31 @@ impl TunnelConfig {
         }
         if self.max_steps == 0 {
             return bad("max_steps must be at least 1".into());
+        }
+        if self.max_steps > MAX_STEPS {
+            return Err(PlanError::Limit {
+                what: "max_steps",
+                requested: self.max_steps as u64,
+                limit: MAX_STEPS as u64,
+                why: "each step is a minimum-time solve of 0.05-1 s",
+            });
+        }
+        if o.per_step > MAX_OBSTACLES_PER_STEP {
+            return Err(PlanError::Limit {
+                what: "obstacles.per_step",
+                requested: o.per_step as u64,
+                limit: MAX_OBSTACLES_PER_STEP as u64,
+                why: "every obstacle adds constraint rows to every step's solve",
+            });
+        }
+        let cells = crate::grid_cells(t.x, t.y);
+        if cells > crate::MAX_GRID_CELLS {
+            return Err(PlanError::Limit {
+                what: "tunnel grid cells (0.2 m over the tunnel)",
+                requested: cells,
+                limit: crate::MAX_GRID_CELLS,
+                why: "the passability check grids the whole tunnel",
+            });
         }
         let (r1, r2) = (self.robots.robot1, self.robots.robot2);
         let d = (r1[0] - r2[0]).hypot(r1[1] - r2[1]);
@@ -435,6 +467,7 @@ pub fn explore(
     mut on_step: impl FnMut(usize, &ExploreStep),
 ) -> Result<Exploration, PlanError> {
     cfg.validate()?;
+    options.validate()?;
     let mut rng = Rng(seed);
     let heading = |deg: f64| deg.to_radians();
     let mut robots = [

@@ -89,6 +89,62 @@ pub enum PlanError {
     /// Start or target violate a constraint, or no path exists.
     #[error("infeasible: {0}")]
     Infeasible(String),
+    /// A request larger than the planner serves (memory or time a real use never needs).
+    #[error("{what} = {requested} exceeds the limit of {limit} ({why})")]
+    Limit {
+        /// What was asked for (an option or a derived size).
+        what: &'static str,
+        /// The amount asked for.
+        requested: u64,
+        /// The largest amount served.
+        limit: u64,
+        /// Why the limit is there.
+        why: &'static str,
+    },
+}
+
+/// Most transcription intervals per step: 100 is the default; scenario (d) solves in about
+/// 0.3 s at 1000 and 4 s at 10 000 (`twobot plan fixtures/plan/d.toml --intervals 10000`).
+pub const MAX_INTERVALS: usize = 10_000;
+
+/// Most homotopy classes tried per step: each runs on its own thread.
+pub const MAX_CANDIDATES: usize = 32;
+
+/// Most cells of an occupancy grid (0.2 m cells; the initialisation's grid spans the
+/// visibility ring, the exploration's the tunnel): 4·10⁶ cells is a ring of r_max ≈ 200 m or a
+/// 9 m × 17 km tunnel, and about 100 MB of grid data.
+pub const MAX_GRID_CELLS: u64 = 4_000_000;
+
+impl PlanOptions {
+    /// Checks the options against the limits ([`MAX_INTERVALS`], [`MAX_CANDIDATES`]).
+    pub fn validate(&self) -> Result<(), PlanError> {
+        if self.intervals < 4 {
+            return Err(PlanError::Invalid("at least 4 intervals".into()));
+        }
+        if self.intervals > MAX_INTERVALS {
+            return Err(PlanError::Limit {
+                what: "intervals",
+                requested: self.intervals as u64,
+                limit: MAX_INTERVALS as u64,
+                why: "the solve's memory and time grow with the intervals",
+            });
+        }
+        if self.candidates > MAX_CANDIDATES {
+            return Err(PlanError::Limit {
+                what: "candidates",
+                requested: self.candidates as u64,
+                limit: MAX_CANDIDATES as u64,
+                why: "each candidate runs on a thread of its own",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Cells of a 0.2 m grid over `[x0, x1] × [y0, y1]`, saturating (for checks before allocating).
+pub(crate) fn grid_cells(x: [f64; 2], y: [f64; 2]) -> u64 {
+    let side = |a: f64, b: f64| ((b - a) / 0.2).max(0.0).ceil().min(1e12) as u64 + 2;
+    side(x[0], x[1]).saturating_mul(side(y[0], y[1]))
 }
 
 /// Solver options.
@@ -162,9 +218,7 @@ pub struct Plan {
 pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     let t0 = Instant::now();
     s.validate()?;
-    if o.intervals < 4 {
-        return Err(PlanError::Invalid("at least 4 intervals".into()));
-    }
+    o.validate()?;
     let mut paths = init::candidate_paths(s, o.candidates.max(1));
     if paths.is_empty() {
         return Err(PlanError::Infeasible(

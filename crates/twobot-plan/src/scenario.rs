@@ -272,6 +272,25 @@ impl Scenario {
                 )));
             }
         }
+        let (c, r) = (self.stationary, self.r_max);
+        let cells = crate::grid_cells(
+            [
+                (c[0] - r).max(self.x_bounds[0]),
+                (c[0] + r).min(self.x_bounds[1]),
+            ],
+            [
+                (c[1] - r).max(self.y_bounds[0]),
+                (c[1] + r).min(self.y_bounds[1]),
+            ],
+        );
+        if cells > crate::MAX_GRID_CELLS {
+            return Err(PlanError::Limit {
+                what: "initialisation grid cells (0.2 m over the visibility ring)",
+                requested: cells,
+                limit: crate::MAX_GRID_CELLS,
+                why: "visibility.r_max sizes the grid",
+            });
+        }
         if (self.start[0] - self.target[0]).hypot(self.start[1] - self.target[1]) < 1e-6 {
             return Err(PlanError::Invalid("the target equals the start".into()));
         }

@@ -167,3 +167,39 @@ fn known_hard_thin_ellipses_converge() {
         }
     }
 }
+
+/// A tunnel TOML that sets every key (the defaults of Table 7.7).
+const TUNNEL: &str = "max_steps = 40\nswap_when_stuck = true\n[tunnel]\nx = [-2.0, 7.0]\ny = [0.0, 30.0]\n[robots]\nrobot1 = [5.0, 0.0, 0.0]\nrobot2 = [0.0, 0.0, 0.0]\nv_max = 5.0\nw_max_deg_s = 22.5\n[visibility]\nr_max = 5.0\neps = 1.0\n[obstacles]\nper_step = 1\nsemi_axes = [0.5, 2.0]\nrobot_clearance_m = 0.5\ntarget_clearance_m = 0.5\n";
+
+/// `TUNNEL` with `edits` (position, replacement) applied, each replacing one character.
+fn mutated(edits: &[(usize, String)]) -> String {
+    let mut chars: Vec<String> = TUNNEL.chars().map(String::from).collect();
+    for (p, s) in edits {
+        let n = chars.len();
+        chars[p % n].clone_from(s);
+    }
+    chars.concat()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, rng_seed: proptest::test_runner::RngSeed::Fixed(23), ..ProptestConfig::default() })]
+
+    /// Random text and mutated valid files never panic: they parse and validate, or give an
+    /// error that says what is wrong (a TOML error carries its line and column).
+    #[test]
+    fn tunnel_toml_parses_or_is_refused_with_a_reason(
+        random in "\\PC{0,200}",
+        edits in proptest::collection::vec((any::<usize>(), prop_oneof![
+            Just(String::new()), Just("\n".to_owned()), Just("1e9".to_owned()), Just("-".to_owned()),
+            Just("nan".to_owned()), Just("[".to_owned()), Just("\"".to_owned()), Just("0".to_owned()),
+            "\\PC{1,4}",
+        ]), 1..4),
+    ) {
+        for text in [random, mutated(&edits)] {
+            match twobot_plan::explore::TunnelConfig::from_toml(&text) {
+                Ok(cfg) => prop_assert!(cfg.validate().is_ok()),
+                Err(e) => prop_assert!(!e.to_string().trim().is_empty()),
+            }
+        }
+    }
+}
