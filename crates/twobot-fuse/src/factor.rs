@@ -1,0 +1,302 @@
+//! Factors: one measurement each, with its residual, its Jacobians with respect to the poses it
+//! involves, and its whitening (the residual divided by its standard deviation, so that the
+//! cost is ½‖e_w‖²).
+//!
+//! A pose is the coordinate triple `(x, y, θ)` in the world frame (metres, radians,
+//! counter-clockwise from +x); Jacobians are with respect to those coordinates, as in
+//! `twobot-geom` (eq. 35), and covariances come out in world axes.
+
+use nalgebra::{Matrix3, Vector2, Vector3};
+use twobot_geom::{Se2, wrap_angle};
+
+use crate::FuseError;
+
+/// What an observer measured of a target: range, bearing, or both.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Observation {
+    /// Range (m) and bearing (rad, counter-clockwise from the observer's heading).
+    RangeBearing {
+        /// m.
+        range: f64,
+        /// rad.
+        bearing: f64,
+    },
+    /// Range only, m.
+    Range(f64),
+    /// Bearing only, rad.
+    Bearing(f64),
+}
+
+impl Observation {
+    /// Number of scalar measurements (1 or 2).
+    pub fn dim(&self) -> usize {
+        match self {
+            Observation::RangeBearing { .. } => 2,
+            _ => 1,
+        }
+    }
+
+    /// The range, if measured.
+    pub fn range(&self) -> Option<f64> {
+        match *self {
+            Observation::RangeBearing { range, .. } | Observation::Range(range) => Some(range),
+            Observation::Bearing(_) => None,
+        }
+    }
+
+    /// The bearing, if measured.
+    pub fn bearing(&self) -> Option<f64> {
+        match *self {
+            Observation::RangeBearing { bearing, .. } | Observation::Bearing(bearing) => {
+                Some(bearing)
+            }
+            Observation::Range(_) => None,
+        }
+    }
+
+    /// The noise-free observation of `target` from `observer` with the same parts as `self`.
+    pub fn predicted(&self, observer: &Se2, target: &Vector2<f64>) -> Observation {
+        let (dx, dy) = (target.x - observer.x, target.y - observer.y);
+        let range = dx.hypot(dy);
+        let bearing = wrap_angle(dy.atan2(dx) - observer.theta);
+        match self {
+            Observation::RangeBearing { .. } => Observation::RangeBearing { range, bearing },
+            Observation::Range(_) => Observation::Range(range),
+            Observation::Bearing(_) => Observation::Bearing(bearing),
+        }
+    }
+}
+
+/// Standard deviations of an observation's parts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObservationNoise {
+    /// Range, m (used when the range is measured).
+    pub sigma_range: f64,
+    /// Bearing, rad (used when the bearing is measured).
+    pub sigma_bearing: f64,
+}
+
+/// One measurement. Pose operands are indices into the graph's poses.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Factor {
+    /// An observer robot's pose sees a target robot's position.
+    Robot {
+        /// The observing pose.
+        observer: usize,
+        /// The observed pose (its position only enters).
+        target: usize,
+        /// What was measured.
+        observation: Observation,
+        /// Its noise.
+        noise: ObservationNoise,
+    },
+    /// An observer sees a known fixed point (a landmark), world coordinates in m.
+    Landmark {
+        /// The observing pose.
+        observer: usize,
+        /// The landmark's position.
+        point: [f64; 2],
+        /// What was measured.
+        observation: Observation,
+        /// Its noise.
+        noise: ObservationNoise,
+    },
+    /// The motion from one pose to another, in the frame of the first:
+    /// `delta ≈ from⁻¹ ∘ to`, with the covariance of `delta`'s coordinates.
+    Odometry {
+        /// The earlier pose.
+        from: usize,
+        /// The later pose.
+        to: usize,
+        /// The measured increment.
+        delta: Se2,
+        /// Its covariance (m², m·rad, rad²).
+        covariance: Matrix3<f64>,
+    },
+    /// A Gaussian prior on a pose (world axes).
+    Prior {
+        /// The pose.
+        pose: usize,
+        /// The prior mean.
+        mean: Se2,
+        /// Its covariance.
+        covariance: Matrix3<f64>,
+    },
+}
+
+/// A factor linearized at a point: whitened residual `e` (first `dim` rows used) and whitened
+/// Jacobians with respect to up to two poses.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Linearized {
+    pub dim: usize,
+    pub e: Vector3<f64>,
+    pub jac: [Option<(usize, Matrix3<f64>)>; 2],
+}
+
+/// The whitening `W` of a covariance `Σ` (`Wᵀ W = Σ⁻¹`, `W = L⁻¹` for `Σ = L Lᵀ`).
+pub(crate) fn whitening(cov: &Matrix3<f64>, what: &'static str) -> Result<Matrix3<f64>, FuseError> {
+    if cov.iter().any(|v| !v.is_finite()) {
+        return Err(FuseError::NonFinite {
+            what,
+            value: f64::NAN,
+        });
+    }
+    let sym = (cov + cov.transpose()) * 0.5;
+    let chol = sym.cholesky().ok_or_else(|| FuseError::NonPositive {
+        what,
+        value: sym.symmetric_eigenvalues().min(),
+    })?;
+    chol.l()
+        .try_inverse()
+        .ok_or(FuseError::NonPositive { what, value: 0.0 })
+}
+
+/// Range and bearing of `target` from `observer` with their Jacobians: rows `(range, bearing)`,
+/// columns `(x, y, θ)` of the observer and `(x, y)` of the target (θ column zero).
+fn range_bearing_jacobians(
+    observer: &Se2,
+    target: &Vector2<f64>,
+) -> (f64, f64, [[f64; 3]; 2], [[f64; 3]; 2]) {
+    let (dx, dy) = (target.x - observer.x, target.y - observer.y);
+    let r2 = (dx * dx + dy * dy).max(f64::MIN_POSITIVE);
+    let r = r2.sqrt();
+    let bearing = wrap_angle(dy.atan2(dx) - observer.theta);
+    let j_obs = [[-dx / r, -dy / r, 0.0], [dy / r2, -dx / r2, -1.0]];
+    let j_tgt = [[dx / r, dy / r, 0.0], [-dy / r2, dx / r2, 0.0]];
+    (r, bearing, j_obs, j_tgt)
+}
+
+/// Residual rows of an observation: (value, observer Jacobian row, target Jacobian row, σ).
+fn observation_rows(
+    observation: &Observation,
+    noise: &ObservationNoise,
+    observer: &Se2,
+    target: &Vector2<f64>,
+) -> Vec<(f64, [f64; 3], [f64; 3], f64)> {
+    let (r, b, jo, jt) = range_bearing_jacobians(observer, target);
+    let mut rows = Vec::with_capacity(2);
+    if let Some(range) = observation.range() {
+        rows.push((r - range, jo[0], jt[0], noise.sigma_range));
+    }
+    if let Some(bearing) = observation.bearing() {
+        rows.push((wrap_angle(b - bearing), jo[1], jt[1], noise.sigma_bearing));
+    }
+    rows
+}
+
+impl Factor {
+    /// The poses this factor involves.
+    pub fn poses(&self) -> [Option<usize>; 2] {
+        match *self {
+            Factor::Robot {
+                observer, target, ..
+            } => [Some(observer), Some(target)],
+            Factor::Landmark { observer, .. } => [Some(observer), None],
+            Factor::Odometry { from, to, .. } => [Some(from), Some(to)],
+            Factor::Prior { pose, .. } => [Some(pose), None],
+        }
+    }
+
+    /// Number of scalar residuals.
+    pub fn dim(&self) -> usize {
+        match self {
+            Factor::Robot { observation, .. } | Factor::Landmark { observation, .. } => {
+                observation.dim()
+            }
+            Factor::Odometry { .. } | Factor::Prior { .. } => 3,
+        }
+    }
+
+    /// The whitened residual at `poses` (the graph's current values), `dim` rows.
+    pub fn whitened_residual(&self, poses: &[Se2]) -> Vector3<f64> {
+        self.linearize(poses).e
+    }
+
+    /// Linearizes at `poses`. Whitening matrices for odometry and priors are computed by the
+    /// graph once and passed in `w`.
+    pub(crate) fn linearize_with(&self, poses: &[Se2], w: Option<&Matrix3<f64>>) -> Linearized {
+        let mut e = Vector3::zeros();
+        match self {
+            Factor::Robot {
+                observer,
+                target,
+                observation,
+                noise,
+            } => {
+                let t = poses[*target].translation();
+                let rows = observation_rows(observation, noise, &poses[*observer], &t);
+                let (mut jo, mut jt) = (Matrix3::zeros(), Matrix3::zeros());
+                for (i, (v, ro, rt, s)) in rows.iter().enumerate() {
+                    e[i] = v / s;
+                    for c in 0..3 {
+                        jo[(i, c)] = ro[c] / s;
+                        jt[(i, c)] = rt[c] / s;
+                    }
+                }
+                Linearized {
+                    dim: rows.len(),
+                    e,
+                    jac: [Some((*observer, jo)), Some((*target, jt))],
+                }
+            }
+            Factor::Landmark {
+                observer,
+                point,
+                observation,
+                noise,
+            } => {
+                let t = Vector2::new(point[0], point[1]);
+                let rows = observation_rows(observation, noise, &poses[*observer], &t);
+                let mut jo = Matrix3::zeros();
+                for (i, (v, ro, _, s)) in rows.iter().enumerate() {
+                    e[i] = v / s;
+                    for c in 0..3 {
+                        jo[(i, c)] = ro[c] / s;
+                    }
+                }
+                Linearized {
+                    dim: rows.len(),
+                    e,
+                    jac: [Some((*observer, jo)), None],
+                }
+            }
+            Factor::Odometry {
+                from, to, delta, ..
+            } => {
+                let (pred, ja, jb) = poses[*from].between_with_jacobians(&poses[*to]);
+                let raw = Vector3::new(
+                    pred.x - delta.x,
+                    pred.y - delta.y,
+                    wrap_angle(pred.theta - delta.theta),
+                );
+                let w = w.copied().unwrap_or_else(Matrix3::identity);
+                Linearized {
+                    dim: 3,
+                    e: w * raw,
+                    jac: [Some((*from, w * ja)), Some((*to, w * jb))],
+                }
+            }
+            Factor::Prior { pose, mean, .. } => {
+                let p = &poses[*pose];
+                let raw =
+                    Vector3::new(p.x - mean.x, p.y - mean.y, wrap_angle(p.theta - mean.theta));
+                let w = w.copied().unwrap_or_else(Matrix3::identity);
+                Linearized {
+                    dim: 3,
+                    e: w * raw,
+                    jac: [Some((*pose, w)), None],
+                }
+            }
+        }
+    }
+
+    fn linearize(&self, poses: &[Se2]) -> Linearized {
+        let w = match self {
+            Factor::Odometry { covariance, .. } | Factor::Prior { covariance, .. } => {
+                whitening(covariance, "covariance").ok()
+            }
+            _ => None,
+        };
+        self.linearize_with(poses, w.as_ref())
+    }
+}

@@ -1,0 +1,3 @@
+//! Integration tests of twobot-fuse, one module per feature (one test binary).
+
+mod equivalence;
