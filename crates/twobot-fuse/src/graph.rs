@@ -76,6 +76,19 @@ fn finite_pose(p: &Se2) -> Result<(), FuseError> {
     Ok(())
 }
 
+/// Checks an observation's values and standard deviations.
+pub(crate) fn check_observation(o: &Observation, n: &ObservationNoise) -> Result<(), FuseError> {
+    if let Some(r) = o.range() {
+        positive("range", r)?;
+        positive("range sigma", n.sigma_range)?;
+    }
+    if let Some(b) = o.bearing() {
+        finite("bearing", b)?;
+        positive("bearing sigma", n.sigma_bearing)?;
+    }
+    Ok(())
+}
+
 impl Graph {
     /// An empty graph.
     pub fn new() -> Self {
@@ -152,18 +165,6 @@ impl Graph {
         self.entries.len()
     }
 
-    fn check_observation(o: &Observation, n: &ObservationNoise) -> Result<(), FuseError> {
-        if let Some(r) = o.range() {
-            positive("range", r)?;
-            positive("range sigma", n.sigma_range)?;
-        }
-        if let Some(b) = o.bearing() {
-            finite("bearing", b)?;
-            positive("bearing sigma", n.sigma_bearing)?;
-        }
-        Ok(())
-    }
-
     /// Adds a measurement of `target`'s position from `observer`'s pose.
     pub fn add_robot_observation(
         &mut self,
@@ -176,7 +177,7 @@ impl Graph {
         if observer == target {
             return Err(FuseError::SelfMeasurement(observer));
         }
-        Self::check_observation(&observation, &noise)?;
+        check_observation(&observation, &noise)?;
         let (observer, target) = (self.pose(observer)?, self.pose(target)?);
         self.entries.push(Entry {
             factor: Factor::Robot {
@@ -202,7 +203,7 @@ impl Graph {
     ) -> Result<(), FuseError> {
         finite("landmark x", point[0])?;
         finite("landmark y", point[1])?;
-        Self::check_observation(&observation, &noise)?;
+        check_observation(&observation, &noise)?;
         let observer = self.pose(observer)?;
         self.entries.push(Entry {
             factor: Factor::Landmark {

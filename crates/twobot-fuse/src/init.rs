@@ -16,10 +16,88 @@ use crate::{Factor, Graph, Observation};
 
 /// How much of a pose is known.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Known {
+pub(crate) enum Known {
     Nothing,
     Position,
     Pose,
+}
+
+/// Applies the rules once over `factors` (indices into `value` / `known`); true if anything
+/// became known.
+pub(crate) fn apply_rules<'a>(
+    factors: impl Iterator<Item = &'a Factor>,
+    value: &mut [Se2],
+    known: &mut [Known],
+) -> bool {
+    let mut changed = false;
+    for f in factors {
+        match f {
+            Factor::Odometry {
+                from, to, delta, ..
+            } => {
+                if known[*from] == Known::Pose && known[*to] != Known::Pose {
+                    value[*to] = value[*from].compose(delta);
+                    known[*to] = Known::Pose;
+                    changed = true;
+                } else if known[*to] == Known::Pose && known[*from] == Known::Nothing {
+                    value[*from] = value[*to].compose(&delta.inverse());
+                    known[*from] = Known::Pose;
+                    changed = true;
+                }
+            }
+            Factor::Robot {
+                observer,
+                target,
+                observation,
+                ..
+            } => {
+                let (o, t) = (*observer, *target);
+                if let Observation::RangeBearing { range, bearing } = observation {
+                    if known[o] == Known::Pose && known[t] == Known::Nothing {
+                        let a = value[o].theta + bearing;
+                        value[t] = Se2::new(
+                            value[o].x + range * a.cos(),
+                            value[o].y + range * a.sin(),
+                            0.0,
+                        );
+                        known[t] = Known::Position;
+                        changed = true;
+                    }
+                }
+                if let Some(b) = observation.bearing() {
+                    if known[o] == Known::Position && known[t] != Known::Nothing {
+                        let d = value[t].translation() - value[o].translation();
+                        value[o].theta = wrap_angle(d.y.atan2(d.x) - b);
+                        known[o] = Known::Pose;
+                        changed = true;
+                    }
+                }
+            }
+            Factor::Landmark {
+                observer,
+                point,
+                observation,
+                ..
+            } => {
+                if let Some(b) = observation.bearing() {
+                    if known[*observer] == Known::Position {
+                        let d = Vector2::new(point[0], point[1]) - value[*observer].translation();
+                        value[*observer].theta = wrap_angle(d.y.atan2(d.x) - b);
+                        known[*observer] = Known::Pose;
+                        changed = true;
+                    }
+                }
+            }
+            Factor::Prior { pose, mean, .. } => {
+                if known[*pose] != Known::Pose {
+                    value[*pose] = *mean;
+                    known[*pose] = Known::Pose;
+                    changed = true;
+                }
+            }
+        }
+    }
+    changed
 }
 
 /// Starting values of every pose of `graph`.
@@ -41,80 +119,11 @@ pub(crate) fn initial_values(graph: &Graph) -> Vec<Se2> {
             }
         })
         .collect();
-    loop {
-        let mut changed = false;
-        for e in &graph.entries {
-            match &e.factor {
-                Factor::Odometry {
-                    from, to, delta, ..
-                } => {
-                    if known[*from] == Known::Pose && known[*to] != Known::Pose {
-                        value[*to] = value[*from].compose(delta);
-                        known[*to] = Known::Pose;
-                        changed = true;
-                    } else if known[*to] == Known::Pose && known[*from] == Known::Nothing {
-                        value[*from] = value[*to].compose(&delta.inverse());
-                        known[*from] = Known::Pose;
-                        changed = true;
-                    }
-                }
-                Factor::Robot {
-                    observer,
-                    target,
-                    observation,
-                    ..
-                } => {
-                    let (o, t) = (*observer, *target);
-                    if let Observation::RangeBearing { range, bearing } = observation {
-                        if known[o] == Known::Pose && known[t] == Known::Nothing {
-                            let a = value[o].theta + bearing;
-                            value[t] = Se2::new(
-                                value[o].x + range * a.cos(),
-                                value[o].y + range * a.sin(),
-                                0.0,
-                            );
-                            known[t] = Known::Position;
-                            changed = true;
-                        }
-                    }
-                    if let Some(b) = observation.bearing() {
-                        if known[o] == Known::Position && known[t] != Known::Nothing {
-                            let d = value[t].translation() - value[o].translation();
-                            value[o].theta = wrap_angle(d.y.atan2(d.x) - b);
-                            known[o] = Known::Pose;
-                            changed = true;
-                        }
-                    }
-                }
-                Factor::Landmark {
-                    observer,
-                    point,
-                    observation,
-                    ..
-                } => {
-                    if let Some(b) = observation.bearing() {
-                        if known[*observer] == Known::Position {
-                            let d =
-                                Vector2::new(point[0], point[1]) - value[*observer].translation();
-                            value[*observer].theta = wrap_angle(d.y.atan2(d.x) - b);
-                            known[*observer] = Known::Pose;
-                            changed = true;
-                        }
-                    }
-                }
-                Factor::Prior { pose, mean, .. } => {
-                    if known[*pose] != Known::Pose {
-                        value[*pose] = *mean;
-                        known[*pose] = Known::Pose;
-                        changed = true;
-                    }
-                }
-            }
-        }
-        if !changed {
-            break;
-        }
-    }
+    while apply_rules(
+        graph.entries.iter().map(|e| &e.factor),
+        &mut value,
+        &mut known,
+    ) {}
     // Whatever is left starts at its robot's latest known pose before it.
     for i in 0..n {
         if known[i] == Known::Nothing {

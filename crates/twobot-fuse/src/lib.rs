@@ -4,8 +4,11 @@
 
 mod error;
 mod factor;
+mod filter;
 mod graph;
 mod init;
+mod log;
+mod montecarlo;
 mod robust;
 mod smoother;
 mod sparse;
@@ -13,7 +16,12 @@ mod steps;
 
 pub use error::FuseError;
 pub use factor::{Factor, Observation, ObservationNoise};
+pub use filter::{Filter, FilterEstimate, FilterOptions, FilterStats};
 pub use graph::{Graph, PoseKey};
+pub use log::{
+    LoggedObservation, LoggedOdometry, LoggedStep, Smoothed, StepLog, Team, TeamSensors,
+};
+pub use montecarlo::{McOptions, McStat, monte_carlo};
 pub use robust::Kernel;
 pub use smoother::{Marginals, Residual, Solution, SolveOptions, chi2_quantile, solve, solve_from};
 pub use steps::StepGraph;

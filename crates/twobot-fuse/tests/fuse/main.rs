@@ -1,3 +1,4 @@
 //! Integration tests of twobot-fuse, one module per feature (one test binary).
 
 mod equivalence;
+mod filter;
