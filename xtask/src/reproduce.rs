@@ -429,7 +429,9 @@ fn compute(root: &FsPath) -> Result<Outcome> {
         }
         let fig = TrackFigure {
             title: "Fig. 5.4: straight 200 m path, parallel; first-order MC (N = 10,000, 30 samples drawn), steps 1, 2, 8, 14, 20, 25, 1σ/2σ ellipses; σ_d = 2 %, σ_α = 0.5°".into(),
-            tracks: sp.robot_tracks().map(|t| t.iter().map(|p| (p.x, p.y)).collect()),
+            tracks: sp.robot_tracks().iter()
+                .map(|t| t.iter().map(|p| (p.x, p.y)).collect())
+                .collect(),
             ellipses,
             clouds,
             sigmas: None,
@@ -535,7 +537,9 @@ fn compute(root: &FsPath) -> Result<Outcome> {
                 ),
                 tracks: p
                     .robot_tracks()
-                    .map(|t| t.iter().map(|q| (q.x, q.y)).collect()),
+                    .iter()
+                    .map(|t| t.iter().map(|q| (q.x, q.y)).collect())
+                    .collect(),
                 ellipses: Vec::new(),
                 clouds,
                 sigmas: None,

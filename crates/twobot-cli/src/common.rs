@@ -5,8 +5,8 @@ use twobot_geom::{MeasurementNoise, Robot, Se2};
 
 use crate::io::input_err;
 
-/// Parses `ROBOT:X,Y,THETA_DEG`, e.g. `2:6,-8,90`.
-pub fn parse_initial(s: &str) -> Result<(Robot, Se2)> {
+/// Parses `ROBOT:X,Y,THETA_DEG` for any robot id ≥ 1, e.g. `3:6,-8,90`.
+pub fn parse_initial_any(s: &str) -> Result<(u32, Se2)> {
     let bad = |why: &str| {
         input_err(format!(
             "--initial '{s}': {why} (expected ROBOT:X,Y,THETA_DEG, e.g. 2:6,-8,90)"
@@ -15,10 +15,10 @@ pub fn parse_initial(s: &str) -> Result<(Robot, Se2)> {
     let (robot, rest) = s.split_once(':').ok_or_else(|| bad("missing ':'"))?;
     let robot = robot
         .trim()
-        .parse::<i64>()
+        .parse::<u32>()
         .ok()
-        .and_then(|n| Robot::from_number(n).ok())
-        .ok_or_else(|| bad("robot must be 1 or 2"))?;
+        .filter(|r| *r >= 1)
+        .ok_or_else(|| bad("the robot must be a whole number ≥ 1"))?;
     let parts: Vec<&str> = rest.split(',').map(str::trim).collect();
     if parts.len() != 3 {
         return Err(bad("need three numbers"));
@@ -32,6 +32,17 @@ pub fn parse_initial(s: &str) -> Result<(Robot, Se2)> {
             .ok_or_else(|| bad(&format!("'{p}' is not a finite number")))?;
     }
     Ok((robot, Se2::new(v[0], v[1], v[2].to_radians())))
+}
+
+/// Parses `ROBOT:X,Y,THETA_DEG` for robot 1 or 2, e.g. `2:6,-8,90`.
+pub fn parse_initial(s: &str) -> Result<(Robot, Se2)> {
+    let (n, pose) = parse_initial_any(s)?;
+    let robot = Robot::from_number(i64::from(n)).map_err(|_| {
+        input_err(format!(
+            "--initial '{s}': robot must be 1 or 2 (expected ROBOT:X,Y,THETA_DEG, e.g. 2:6,-8,90)"
+        ))
+    })?;
+    Ok((robot, pose))
 }
 
 /// Initial poses of both robots: `0,0,0` unless given; a robot given twice is an error.

@@ -3,14 +3,14 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use serde::Serialize;
 use twobot_geom::{PoseEstimate, Robot, Step, StepMeasurement, localize_with_covariance};
 use twobot_mc::Ellipse;
 
 use crate::common;
-use crate::io::{Table, csv_bytes};
+use crate::io::Table;
 use crate::output::Outputs;
 use crate::plot;
+use crate::pose_csv::PoseCsv;
 
 /// Defaults: the thesis experiment's repeatability (sec. 6.3).
 const DEFAULT_SIGMA_D: f64 = 0.01;
@@ -37,47 +37,6 @@ pub struct Args {
     /// Also draw the localized paths with 1σ/2σ ellipses to an SVG file.
     #[arg(long, value_name = "FIG.svg")]
     pub plot: Option<PathBuf>,
-}
-
-/// One output row: a pose and its covariance (SI units: m², m·rad, rad²).
-#[derive(Serialize)]
-pub struct PoseRow {
-    step: usize,
-    robot: u8,
-    x_m: f64,
-    y_m: f64,
-    theta_deg: f64,
-    sigma_x_m: f64,
-    sigma_y_m: f64,
-    sigma_theta_deg: f64,
-    cov_xx: f64,
-    cov_xy: f64,
-    cov_xtheta: f64,
-    cov_yy: f64,
-    cov_ytheta: f64,
-    cov_thetatheta: f64,
-}
-
-impl PoseRow {
-    fn new(step: usize, robot: Robot, e: &PoseEstimate) -> Self {
-        let c = &e.covariance;
-        Self {
-            step,
-            robot: robot.number(),
-            x_m: e.pose.x,
-            y_m: e.pose.y,
-            theta_deg: e.pose.theta.to_degrees(),
-            sigma_x_m: c[(0, 0)].max(0.0).sqrt(),
-            sigma_y_m: c[(1, 1)].max(0.0).sqrt(),
-            sigma_theta_deg: c[(2, 2)].max(0.0).sqrt().to_degrees(),
-            cov_xx: c[(0, 0)],
-            cov_xy: c[(0, 1)],
-            cov_xtheta: c[(0, 2)],
-            cov_yy: c[(1, 1)],
-            cov_ytheta: c[(1, 2)],
-            cov_thetatheta: c[(2, 2)],
-        }
-    }
 }
 
 /// Reads a steps CSV.
@@ -137,19 +96,21 @@ pub fn run(args: &Args) -> Result<()> {
     let start = initial.map(PoseEstimate::exact);
     let est = localize_with_covariance(start, &steps, &noise);
 
-    let mut rows = vec![
-        PoseRow::new(0, Robot::One, &start[0]),
-        PoseRow::new(0, Robot::Two, &start[1]),
-    ];
-    rows.extend(
-        est.iter()
-            .zip(&steps)
-            .enumerate()
-            .map(|(k, (e, s))| PoseRow::new(k + 1, s.mover, e)),
-    );
-    out.set(csv_slot, csv_bytes(&rows)?);
+    let mut rows = PoseCsv::new("step");
+    for (r, e) in Robot::BOTH.iter().zip(&start) {
+        rows.push("0".into(), u32::from(r.number()), &e.pose, &e.covariance);
+    }
+    for (k, (e, s)) in est.iter().zip(&steps).enumerate() {
+        rows.push(
+            (k + 1).to_string(),
+            u32::from(s.mover.number()),
+            &e.pose,
+            &e.covariance,
+        );
+    }
+    out.set(csv_slot, rows.bytes());
     if let Some(slot) = plot_slot {
-        let mut tracks = [
+        let mut tracks = vec![
             vec![(initial[0].x, initial[0].y)],
             vec![(initial[1].x, initial[1].y)],
         ];

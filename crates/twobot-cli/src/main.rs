@@ -1,6 +1,7 @@
 //! `twobot`: two-robot cooperative self-localization from the command line.
 //!
 //! * `twobot localize STEPS.csv` — both robots' poses and covariances from step measurements.
+//! * `twobot fuse MEAS.csv` — N robots, every measurement, maximum likelihood (twobot-fuse).
 //! * `twobot path --shape … --advance …` — the thesis' path families as pose and step files.
 //! * `twobot simulate POSES.csv --sigma-d … --sigma-alpha-deg …` — Monte Carlo accuracy.
 //! * `twobot follow …` — closed-loop polar path following (twobot-follow).
@@ -21,12 +22,14 @@ use clap::{Parser, Subcommand};
 mod common;
 mod explore_cmd;
 mod follow_cmd;
+mod fuse_cmd;
 mod io;
 mod limits;
 mod localize;
 mod output;
 mod path_cmd;
 mod plan_cmd;
+mod pose_csv;
 mod simulate;
 mod vision_cmd;
 
@@ -45,6 +48,9 @@ enum Command {
     /// Localize both robots from a steps CSV (mover, r_m, alpha_s_deg, alpha_t_deg), with
     /// first-order covariances.
     Localize(localize::Args),
+    /// Fuse every measurement of N robots (ranges, bearings, odometry) by maximum likelihood,
+    /// with marginal covariances: smoother or fixed-lag filter.
+    Fuse(fuse_cmd::Args),
     /// Generate a thesis path family (straight, s, square × parallel, alternating, following).
     Path(path_cmd::Args),
     /// Monte Carlo simulation of the localization error along a poses CSV.
@@ -67,6 +73,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Localize(a) => localize::run(&a),
+        Command::Fuse(a) => fuse_cmd::run(&a),
         Command::Path(a) => path_cmd::run(&a),
         Command::Simulate(a) => simulate::run(&a),
         Command::Follow(a) => follow_cmd::run(&a),

@@ -4,7 +4,7 @@ use std::path::{Path as FsPath, PathBuf};
 
 use anyhow::Result;
 use serde::Serialize;
-use twobot_mc::{Advance, Path, PathSpec, Shape};
+use twobot_mc::{Advance, Path, PathSpec, Shape, TeamPath};
 
 use crate::io::{Table, csv_bytes, input_err};
 use crate::output::Outputs;
@@ -20,9 +20,12 @@ pub struct Args {
     /// following-lead-first.
     #[arg(long)]
     pub advance: Advance,
-    /// Number of steps (robots alternate, robot 2 first).
+    /// Number of steps (two robots alternate, robot 2 first; more take turns from the rear).
     #[arg(long, default_value_t = 25)]
     pub steps: usize,
+    /// Robots in the formation (2 to 8; more than 2 leapfrog on parallel lanes).
+    #[arg(long, default_value_t = 2)]
+    pub robots: usize,
     /// Arc length of the reference curve covered, m (the system advances length/steps per step).
     #[arg(long, default_value_t = 200.0)]
     pub length: f64,
@@ -36,7 +39,17 @@ pub struct Args {
     /// Also write the noise-free measurements as a steps CSV for `twobot localize`.
     #[arg(long, value_name = "STEPS.csv")]
     pub steps_out: Option<PathBuf>,
-    /// Also draw both robots' paths to an SVG file.
+    /// Also write the noise-free measurements in `twobot fuse`'s step form: at each step every
+    /// stationary robot's range and bearing to the mover, and the mover's bearing back.
+    #[arg(long, value_name = "MEAS.csv")]
+    pub measurements_out: Option<PathBuf>,
+    /// With --measurements-out: the mover measures the range back too.
+    #[arg(long)]
+    pub mover_range: bool,
+    /// Also write the movers' noise-free odometry (`twobot fuse --odometry`, step form).
+    #[arg(long, value_name = "ODO.csv")]
+    pub odometry_out: Option<PathBuf>,
+    /// Also draw the robots' paths to an SVG file.
     #[arg(long, value_name = "FIG.svg")]
     pub plot: Option<PathBuf>,
 }
@@ -65,30 +78,37 @@ struct StepRow {
     alpha_t_deg: f64,
 }
 
-/// Poses CSV rows of a path.
-pub fn pose_rows(path: &Path) -> Vec<PoseRow> {
-    let init = path.initial();
-    let mut rows: Vec<PoseRow> = twobot_geom::Robot::BOTH
+/// Poses CSV rows of a team: every robot at step 0, the mover at each step.
+pub fn team_rows(team: &TeamPath) -> Vec<PoseRow> {
+    let row = |step: usize, robot: usize, p: &twobot_geom::Se2| PoseRow {
+        step,
+        robot: robot as u8,
+        x_m: p.x,
+        y_m: p.y,
+        theta_deg: p.theta.to_degrees(),
+    };
+    let mut rows: Vec<PoseRow> = team
+        .initial
         .iter()
-        .map(|r| {
-            let p = init[r.index()];
-            PoseRow {
-                step: 0,
-                robot: r.number(),
-                x_m: p.x,
-                y_m: p.y,
-                theta_deg: p.theta.to_degrees(),
-            }
-        })
+        .enumerate()
+        .map(|(k, p)| row(0, k + 1, p))
         .collect();
-    rows.extend(path.steps().iter().enumerate().map(|(k, s)| PoseRow {
-        step: k + 1,
-        robot: s.mover.number(),
-        x_m: s.pose.x,
-        y_m: s.pose.y,
-        theta_deg: s.pose.theta.to_degrees(),
-    }));
+    rows.extend(
+        team.steps
+            .iter()
+            .enumerate()
+            .map(|(k, (m, p))| row(k + 1, *m, p)),
+    );
     rows
+}
+
+/// Each robot's positions, initial pose first.
+fn team_tracks(team: &TeamPath) -> Vec<Vec<(f64, f64)>> {
+    let mut tracks: Vec<Vec<(f64, f64)>> = team.initial.iter().map(|p| vec![(p.x, p.y)]).collect();
+    for (m, p) in &team.steps {
+        tracks[m - 1].push((p.x, p.y));
+    }
+    tracks
 }
 
 /// Reads a poses CSV (`step,robot,x_m,y_m,theta_deg`): step 0 holds both robots' initial poses,
@@ -188,9 +208,19 @@ pub fn run(args: &Args) -> Result<()> {
     let poses_slot = out.declare("--out", args.out.as_deref())?;
     let steps_slot = out.declare_opt("--steps-out", args.steps_out.as_deref())?;
     let plot_slot = out.declare_opt("--plot", args.plot.as_deref())?;
-    let path = spec.generate().map_err(|e| input_err(e.to_string()))?;
-    out.set(poses_slot, csv_bytes(&pose_rows(&path))?);
+    let meas_slot = out.declare_opt("--measurements-out", args.measurements_out.as_deref())?;
+    let odo_slot = out.declare_opt("--odometry-out", args.odometry_out.as_deref())?;
+    if args.robots != 2 && args.steps_out.is_some() {
+        return Err(input_err(
+            "--steps-out is the two-robot steps CSV of `twobot localize`; with --robots > 2 use --measurements-out",
+        ));
+    }
+    let team = spec
+        .team(args.robots)
+        .map_err(|e| input_err(e.to_string()))?;
+    out.set(poses_slot, csv_bytes(&team_rows(&team))?);
     if let Some(slot) = steps_slot {
+        let path = spec.generate().map_err(|e| input_err(e.to_string()))?;
         let rows: Vec<StepRow> = path
             .measurements()
             .iter()
@@ -205,15 +235,18 @@ pub fn run(args: &Args) -> Result<()> {
             .collect();
         out.set(slot, csv_bytes(&rows)?);
     }
+    if meas_slot.is_some() || odo_slot.is_some() {
+        let log = crate::fuse_cmd::team_log(&team, args.mover_range, odo_slot.is_some())?;
+        out.set_opt(meas_slot, || Ok(crate::fuse_cmd::measurement_csv(&log)))?;
+        out.set_opt(odo_slot, || Ok(crate::fuse_cmd::odometry_csv(&log)))?;
+    }
     if let Some(slot) = plot_slot {
         let fig = plot::TrackFigure {
             title: format!(
-                "{} path, {} advancing: {} steps, {} m, spacing {} m",
-                spec.shape, spec.advance, spec.steps, spec.length, spec.spacing
+                "{} path, {} advancing: {} robots, {} steps, {} m, spacing {} m",
+                spec.shape, spec.advance, args.robots, spec.steps, spec.length, spec.spacing
             ),
-            tracks: path
-                .robot_tracks()
-                .map(|t| t.iter().map(|p| (p.x, p.y)).collect()),
+            tracks: team_tracks(&team),
             ellipses: Vec::new(),
             clouds: Vec::new(),
             sigmas: None,

@@ -11,8 +11,8 @@ use twobot_mc::Ellipse;
 pub struct TrackFigure {
     /// Title above the figure.
     pub title: String,
-    /// Polylines of robot 1 and robot 2 (true or estimated positions).
-    pub tracks: [Vec<(f64, f64)>; 2],
+    /// Polylines of robot 1, 2, … (true or estimated positions).
+    pub tracks: Vec<Vec<(f64, f64)>>,
     /// Per pose: centre and ellipse; drawn at 1σ and 2σ.
     pub ellipses: Vec<((f64, f64), Ellipse)>,
     /// Sample clouds (absolute positions).
@@ -34,7 +34,14 @@ pub struct SigmaPoint {
     pub minor: f64,
 }
 
-const ROBOT_COLOURS: [RGBColor; 2] = [RGBColor(31, 119, 180), RGBColor(44, 160, 44)];
+/// Robot k's colour is `ROBOT_COLOURS[(k - 1) % 5]`.
+const ROBOT_COLOURS: [RGBColor; 5] = [
+    RGBColor(31, 119, 180),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
 
 fn plot_err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow!("plot: {e:?}")
@@ -124,7 +131,7 @@ where
             .map_err(plot_err)?;
     }
     for (i, track) in fig.tracks.iter().enumerate() {
-        let colour = ROBOT_COLOURS[i];
+        let colour = ROBOT_COLOURS[i % ROBOT_COLOURS.len()];
         chart
             .draw_series(LineSeries::new(
                 track.iter().copied(),

@@ -348,7 +348,9 @@ fn figure(args: &Args, path: &twobot_mc::Path, result: &McResult) -> plot::Track
         ),
         tracks: path
             .robot_tracks()
-            .map(|t| t.iter().map(|p| (p.x, p.y)).collect()),
+            .iter()
+            .map(|t| t.iter().map(|p| (p.x, p.y)).collect())
+            .collect(),
         ellipses,
         clouds,
         sigmas: Some(sigmas),

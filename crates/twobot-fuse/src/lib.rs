@@ -9,22 +9,26 @@ mod graph;
 mod init;
 mod log;
 mod montecarlo;
+pub mod odometry;
 mod robust;
 mod smoother;
 mod sparse;
 mod steps;
+mod timeline;
 
 pub use error::FuseError;
 pub use factor::{Factor, Observation, ObservationNoise};
 pub use filter::{Filter, FilterEstimate, FilterOptions, FilterStats};
 pub use graph::{Graph, PoseKey};
 pub use log::{
-    LoggedObservation, LoggedOdometry, LoggedStep, Smoothed, StepLog, Team, TeamSensors,
+    LoggedLandmark, LoggedObservation, LoggedOdometry, LoggedStep, Smoothed, StepLog, Team,
+    TeamSensors,
 };
 pub use montecarlo::{McOptions, McStat, monte_carlo};
 pub use robust::Kernel;
 pub use smoother::{Marginals, Residual, Solution, SolveOptions, chi2_quantile, solve, solve_from};
 pub use steps::StepGraph;
+pub use timeline::{TimeLog, TimedLandmark, TimedObservation};
 
 /// Re-exported: the matrix types in this crate's signatures.
 pub use nalgebra;

@@ -40,6 +40,21 @@ pub struct LoggedOdometry {
     pub tag: u64,
 }
 
+/// A measurement of a known landmark (world metres) in a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoggedLandmark {
+    /// Observing robot.
+    pub observer: u32,
+    /// The landmark's position.
+    pub point: [f64; 2],
+    /// What was measured.
+    pub observation: Observation,
+    /// Its noise.
+    pub noise: ObservationNoise,
+    /// The caller's tag.
+    pub tag: u64,
+}
+
 /// One step: who moved, then what was measured.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoggedStep {
@@ -51,6 +66,8 @@ pub struct LoggedStep {
     pub observations: Vec<LoggedObservation>,
     /// Odometry of movers.
     pub odometry: Vec<LoggedOdometry>,
+    /// Landmark measurements.
+    pub landmarks: Vec<LoggedLandmark>,
 }
 
 /// A whole log: the robots (step-0 poses known exactly, or not) and the steps.
@@ -88,6 +105,18 @@ impl Smoothed {
     }
 }
 
+/// An observation with a draw of its noise added.
+fn perturb(o: Observation, n: &ObservationNoise, z: &mut impl FnMut() -> f64) -> Observation {
+    match o {
+        Observation::RangeBearing { range, bearing } => Observation::RangeBearing {
+            range: (range + n.sigma_range * z()).max(1e-9),
+            bearing: wrap_angle(bearing + n.sigma_bearing * z()),
+        },
+        Observation::Range(r) => Observation::Range((r + n.sigma_range * z()).max(1e-9)),
+        Observation::Bearing(b) => Observation::Bearing(wrap_angle(b + n.sigma_bearing * z())),
+    }
+}
+
 impl StepLog {
     /// The log's graph.
     pub fn graph(&self) -> Result<Graph, FuseError> {
@@ -102,6 +131,9 @@ impl StepLog {
             }
             for o in &s.odometry {
                 g.odometry(o.robot, o.delta, o.covariance, o.tag)?;
+            }
+            for o in &s.landmarks {
+                g.observe_landmark(o.observer, o.point, o.observation, o.noise, o.tag)?;
             }
         }
         Ok(g.finish().0)
@@ -135,6 +167,9 @@ impl StepLog {
             for o in &s.odometry {
                 f.odometry(o.robot, o.delta, o.covariance, o.tag)?;
             }
+            for o in &s.landmarks {
+                f.observe_landmark(o.observer, o.point, o.observation, o.noise, o.tag)?;
+            }
             out.extend(f.end_step()?);
         }
         Ok((out, f.stats().clone()))
@@ -147,18 +182,10 @@ impl StepLog {
         let mut log = self.clone();
         for s in &mut log.steps {
             for o in &mut s.observations {
-                o.observation = match o.observation {
-                    Observation::RangeBearing { range, bearing } => Observation::RangeBearing {
-                        range: (range + o.noise.sigma_range * z()).max(1e-9),
-                        bearing: wrap_angle(bearing + o.noise.sigma_bearing * z()),
-                    },
-                    Observation::Range(r) => {
-                        Observation::Range((r + o.noise.sigma_range * z()).max(1e-9))
-                    }
-                    Observation::Bearing(b) => {
-                        Observation::Bearing(wrap_angle(b + o.noise.sigma_bearing * z()))
-                    }
-                };
+                o.observation = perturb(o.observation, &o.noise, &mut z);
+            }
+            for o in &mut s.landmarks {
+                o.observation = perturb(o.observation, &o.noise, &mut z);
             }
             for o in &mut s.odometry {
                 let l = o
@@ -304,6 +331,7 @@ impl StepLog {
                 movers: vec![m],
                 observations,
                 odometry,
+                landmarks: Vec::new(),
             });
         }
         Ok(StepLog { robots, steps })

@@ -43,6 +43,6 @@ pub use engine::{
     StepResult, run, run_with_progress,
 };
 pub use error::McError;
-pub use path::{Advance, Path, PathSpec, PathStep, Shape};
+pub use path::{Advance, Path, PathSpec, PathStep, Shape, TeamPath};
 pub use stats::{Ellipse, ErrorStats};
 pub use twobot_geom::{MeasurementNoise, Robot, Se2};

@@ -127,6 +127,16 @@ impl Path {
     }
 }
 
+/// A team's true motion: every robot's initial pose (robot `k` at index `k − 1`) and, per
+/// step, the mover (numbered from 1) and its new pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeamPath {
+    /// Initial poses.
+    pub initial: Vec<Se2>,
+    /// `(mover, pose)` per step.
+    pub steps: Vec<(usize, Se2)>,
+}
+
 /// Shape of the formation's reference curve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Shape {
@@ -330,6 +340,59 @@ impl PathSpec {
         Path::new([place(init1), place(init2)], steps)
     }
 
+    /// Most robots of a team formation ([`PathSpec::team`]).
+    pub const MAX_ROBOTS: usize = 8;
+
+    /// A formation of `robots` robots (2 to [`PathSpec::MAX_ROBOTS`]) along the curve. Two
+    /// robots give [`PathSpec::generate`]'s path. More robots leapfrog on `robots` parallel
+    /// lanes `spacing` apart (centred on the curve; `parallel` advancing only): robot `k`
+    /// starts `(k − 1)·Δ` behind robot 1, and at step `j` the rearmost robot (robot `n`, then
+    /// `n − 1`, …, round robin) moves to arc position `j·Δ`, ahead of all the others.
+    pub fn team(&self, robots: usize) -> Result<TeamPath, McError> {
+        let two = self.generate()?;
+        if robots == 2 {
+            return Ok(TeamPath {
+                initial: two.initial().to_vec(),
+                steps: two
+                    .steps()
+                    .iter()
+                    .map(|s| (usize::from(s.mover.number()), s.pose))
+                    .collect(),
+            });
+        }
+        if !(2..=Self::MAX_ROBOTS).contains(&robots) {
+            return Err(McError::InvalidSpec {
+                field: "robots",
+                reason: format!("from 2 to {}, got {robots}", Self::MAX_ROBOTS),
+            });
+        }
+        if self.advance != Advance::Parallel {
+            return Err(McError::InvalidSpec {
+                field: "advance",
+                reason: format!(
+                    "{robots} robots leapfrog on parallel lanes only (advance 'parallel'), got '{}'",
+                    self.advance
+                ),
+            });
+        }
+        let delta = self.length / self.steps as f64;
+        let n = robots as f64;
+        let offset = |lane: usize| (lane as f64 - 0.5 * (n - 1.0)) * self.spacing;
+        let o = self.curve_pose(0.0, offset(0));
+        let place = |s: f64, lane: usize| {
+            let p = self.curve_pose(s, offset(lane));
+            Se2::new(p.x - o.x, p.y - o.y, p.theta)
+        };
+        let initial = (0..robots).map(|k| place(-(k as f64) * delta, k)).collect();
+        let steps = (1..=self.steps)
+            .map(|j| {
+                let k = robots - 1 - (j - 1) % robots;
+                (k + 1, place(j as f64 * delta, k))
+            })
+            .collect();
+        Ok(TeamPath { initial, steps })
+    }
+
     /// Pose on the reference curve at arc position `s`, shifted `right` metres to the right of the
     /// direction of travel; heading along the curve. Outside `[0, length]` the straight and 'S'
     /// curves continue along their end tangents; the square is periodic.
@@ -387,6 +450,30 @@ mod tests {
                 6.0
             },
         }
+    }
+
+    #[test]
+    fn a_three_robot_leapfrog_keeps_its_lanes_and_leaps_to_the_front() {
+        let spec = spec(Shape::Straight, Advance::Parallel);
+        let t = spec.team(3).unwrap();
+        // Lanes 6 m apart centred on x = 6 (robot 1 at the origin); Δ = 8 m.
+        assert_eq!(t.initial[1], Se2::new(6.0, -8.0, FRAC_PI_2));
+        assert_eq!(t.initial[2], Se2::new(12.0, -16.0, FRAC_PI_2));
+        assert_eq!(t.steps[0], (3, Se2::new(12.0, 8.0, FRAC_PI_2)));
+        assert_eq!(t.steps[1], (2, Se2::new(6.0, 16.0, FRAC_PI_2)));
+        assert_eq!(t.steps[2], (1, Se2::new(0.0, 24.0, FRAC_PI_2)));
+        let two = spec.team(2).unwrap();
+        let p = spec.generate().unwrap();
+        assert_eq!(two.initial, p.initial().to_vec());
+        assert!(spec.team(9).is_err());
+        assert!(
+            PathSpec {
+                advance: Advance::Following,
+                ..spec
+            }
+            .team(3)
+            .is_err()
+        );
     }
 
     #[test]
