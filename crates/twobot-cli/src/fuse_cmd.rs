@@ -163,9 +163,11 @@ struct Cols {
 }
 
 /// Per-row sensor defaults.
-struct Defaults {
-    sigma_d: Option<f64>,
-    sigma_alpha: Option<f64>,
+pub struct Defaults {
+    /// Range σ as a fraction of the range.
+    pub sigma_d: Option<f64>,
+    /// Bearing σ, rad.
+    pub sigma_alpha: Option<f64>,
 }
 
 fn robot_id(t: &Table, row: &Row, col: usize, name: &str) -> Result<u32> {
@@ -293,17 +295,33 @@ fn movers_of(t: &Table, row: &Row, col: usize) -> Result<Vec<u32>> {
     Ok(v)
 }
 
-/// The parsed input: a step log, the times of its steps (time form), and every robot seen.
-struct Input {
-    log: StepLog,
-    times: Option<Vec<f64>>,
-    /// (file, line) of each tag.
-    lines: BTreeMap<u64, (String, u64)>,
-    measurements: usize,
+/// Where the measurements come from and the σ's of the odometry.
+pub struct Sources<'a> {
+    /// Measurements CSV.
+    pub measurements: &'a Path,
+    /// Odometry CSV.
+    pub odometry: Option<&'a Path>,
+    /// `--odometry-sigma`.
+    pub odometry_sigma: Option<&'a str>,
+    /// `--velocity-sigma`.
+    pub velocity_sigma: Option<&'a str>,
 }
 
-fn read(args: &Args, initial: &BTreeMap<u32, Se2>, d: &Defaults) -> Result<Input> {
-    let t = Table::read(&args.measurements)?;
+/// The parsed input: a step log, the times of its steps (time form), and every robot seen.
+pub struct Input {
+    /// The log.
+    pub log: StepLog,
+    /// Time of each step (time form).
+    pub times: Option<Vec<f64>>,
+    /// (file, line) of each tag.
+    pub lines: BTreeMap<u64, (String, u64)>,
+    /// Measurement rows.
+    pub measurements: usize,
+}
+
+/// Reads the measurements (and odometry) files.
+pub fn read(args: &Sources<'_>, initial: &BTreeMap<u32, Se2>, d: &Defaults) -> Result<Input> {
+    let t = Table::read(args.measurements)?;
     if t.rows().len() > MAX_ROWS {
         return Err(input_err(format!(
             "{}: {} rows, at most {MAX_ROWS}",
@@ -344,7 +362,7 @@ fn read(args: &Args, initial: &BTreeMap<u32, Se2>, d: &Defaults) -> Result<Input
         }
         let mut commands: BTreeMap<u32, Vec<Command>> = BTreeMap::new();
         let mut velocity_noise = None;
-        if let Some(odo) = &args.odometry {
+        if let Some(odo) = args.odometry {
             let o = Table::read(odo)?;
             let (ct, cr, cv, cw) = (
                 o.column("t_s")?,
@@ -376,7 +394,7 @@ fn read(args: &Args, initial: &BTreeMap<u32, Se2>, d: &Defaults) -> Result<Input
                     w_rad_s: o.number(row, cw, "w_deg_s")?.to_radians(),
                 });
             }
-            let v = args.velocity_sigma.as_deref().ok_or_else(|| {
+            let v = args.velocity_sigma.ok_or_else(|| {
                 input_err("--odometry with velocity commands needs --velocity-sigma V_M_PER_SQRT_S,W_DEG_PER_SQRT_S")
             })?;
             let v = positive_list("--velocity-sigma", v, 2)?;
@@ -476,7 +494,7 @@ fn read(args: &Args, initial: &BTreeMap<u32, Se2>, d: &Defaults) -> Result<Input
         }
     }
     let measurements = tag as usize;
-    if let Some(odo) = &args.odometry {
+    if let Some(odo) = args.odometry {
         let o = Table::read(odo)?;
         let oshown = odo.display().to_string();
         let cols = ["step", "robot", "dx_m", "dy_m", "dtheta_deg"]
@@ -490,7 +508,6 @@ fn read(args: &Args, initial: &BTreeMap<u32, Se2>, d: &Defaults) -> Result<Input
         ];
         let default_sigma = args
             .odometry_sigma
-            .as_deref()
             .map(|s| positive_list("--odometry-sigma", s, 3))
             .transpose()?;
         for row in o.rows() {
@@ -575,8 +592,8 @@ fn read(args: &Args, initial: &BTreeMap<u32, Se2>, d: &Defaults) -> Result<Input
     })
 }
 
-/// The message for a library error, with the file it concerns.
-fn fuse_error(file: &Path, times: Option<&[f64]>, e: FuseError) -> anyhow::Error {
+/// The message for a library error, naming the file.
+pub fn fuse_error(file: &Path, times: Option<&[f64]>, e: FuseError) -> anyhow::Error {
     let shown = file.display();
     match e {
         FuseError::NotConverged { .. } => {
@@ -641,7 +658,13 @@ pub fn run(args: &Args) -> Result<()> {
         sigma_d: args.sigma_d,
         sigma_alpha: args.sigma_alpha_deg.map(f64::to_radians),
     };
-    let input = read(args, &initial, &defaults)?;
+    let sources = Sources {
+        measurements: &args.measurements,
+        odometry: args.odometry.as_deref(),
+        odometry_sigma: args.odometry_sigma.as_deref(),
+        velocity_sigma: args.velocity_sigma.as_deref(),
+    };
+    let input = read(&sources, &initial, &defaults)?;
     let data_robots: BTreeSet<u32> = input
         .log
         .steps

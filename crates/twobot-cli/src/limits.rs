@@ -24,6 +24,32 @@ pub const MAX_CLOUD: usize = 10_000;
 /// `sample_steps_per_s` over the threads) for the time estimate printed before a long run.
 pub const SAMPLE_STEPS_PER_S_PER_THREAD: f64 = 2.5e7;
 
+/// Most fused Monte Carlo work per run, samples × measurements.
+pub const MAX_FUSED_SAMPLE_MEASUREMENTS: u128 = 10_000_000_000;
+
+/// Sample-measurements per second and thread of the fused Monte Carlo (each sample a full
+/// smoothing), measured for the time estimate.
+pub const FUSED_SAMPLE_MEASUREMENTS_PER_S_PER_THREAD: f64 = 2e5;
+
+/// Checks a fused Monte Carlo request and estimates its time, s.
+pub fn monte_carlo_fused(samples: usize, measurements: usize, threads: usize) -> Result<f64> {
+    if samples > MAX_SAMPLES {
+        return Err(input_err(format!(
+            "--samples {samples}: at most {MAX_SAMPLES}"
+        )));
+    }
+    let work = samples as u128 * measurements as u128;
+    let estimate =
+        work as f64 / (FUSED_SAMPLE_MEASUREMENTS_PER_S_PER_THREAD * threads.min(cores()) as f64);
+    if work > MAX_FUSED_SAMPLE_MEASUREMENTS {
+        return Err(input_err(format!(
+            "--samples {samples} of {measurements} measurements: at most {MAX_FUSED_SAMPLE_MEASUREMENTS:.0e} sample-measurements (this request would take about {})",
+            duration(estimate)
+        )));
+    }
+    Ok(estimate)
+}
+
 /// The cores this process may use.
 pub fn cores() -> usize {
     std::thread::available_parallelism().map_or(1, std::num::NonZero::get)

@@ -31,6 +31,7 @@ mod path_cmd;
 mod plan_cmd;
 mod pose_csv;
 mod simulate;
+mod simulate_fused;
 mod vision_cmd;
 
 use twobot_cli::plot;

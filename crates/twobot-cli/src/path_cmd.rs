@@ -111,21 +111,30 @@ fn team_tracks(team: &TeamPath) -> Vec<Vec<(f64, f64)>> {
     tracks
 }
 
-/// Reads a poses CSV (`step,robot,x_m,y_m,theta_deg`): step 0 holds both robots' initial poses,
-/// step k (1, 2, …, each exactly once) the mover's pose after step k.
-pub fn read_poses(file: &FsPath) -> Result<Path> {
+/// Reads a poses CSV (`step,robot,x_m,y_m,theta_deg`) of any number of robots: step 0 holds
+/// every robot's initial pose (robots numbered 1, 2, …, n), step k (1, 2, …, each exactly once)
+/// the mover's pose after step k. Returns the team and the line of each step's row.
+pub fn read_team_lines(file: &FsPath) -> Result<(TeamPath, Vec<u64>)> {
     let t = Table::read(file)?;
     let cols = ["step", "robot", "x_m", "y_m", "theta_deg"]
         .map(|c| t.column(c))
         .into_iter()
         .collect::<Result<Vec<_>>>()?;
-    let mut initial: [Option<twobot_geom::Se2>; 2] = [None, None];
-    let mut steps: Vec<Option<(u64, twobot_mc::PathStep)>> = Vec::new();
+    let mut initial: Vec<Option<twobot_geom::Se2>> = Vec::new();
+    let mut steps: Vec<Option<(u64, usize, twobot_geom::Se2)>> = Vec::new();
     for row in t.rows() {
         let step = t.integer(row, cols[0], "step")?;
         let n = t.integer(row, cols[1], "robot")?;
-        let robot = twobot_geom::Robot::from_number(n)
-            .map_err(|_| t.at(row, "robot", format!("must be 1 or 2, got {n}")))?;
+        let robot = usize::try_from(n)
+            .ok()
+            .filter(|r| (1..=PathSpec::MAX_ROBOTS).contains(r))
+            .ok_or_else(|| {
+                t.at(
+                    row,
+                    "robot",
+                    format!("must be 1 to {}, got {n}", PathSpec::MAX_ROBOTS),
+                )
+            })?;
         let x = t.number(row, cols[2], "x_m")?;
         let y = t.number(row, cols[3], "y_m")?;
         let th = t.number(row, cols[4], "theta_deg")?.to_radians();
@@ -133,7 +142,10 @@ pub fn read_poses(file: &FsPath) -> Result<Path> {
         match usize::try_from(step) {
             Err(_) => return Err(t.at(row, "step", format!("must be 0 or positive, got {step}"))),
             Ok(0) => {
-                if initial[robot.index()].replace(pose).is_some() {
+                if initial.len() < robot {
+                    initial.resize(robot, None);
+                }
+                if initial[robot - 1].replace(pose).is_some() {
                     return Err(t.at(row, "robot", format!("step 0 lists robot {robot} twice")));
                 }
             }
@@ -151,39 +163,96 @@ pub fn read_poses(file: &FsPath) -> Result<Path> {
                 if steps.len() < k {
                     steps.resize(k, None);
                 }
-                if let Some((line, _)) = steps[k - 1] {
+                if let Some((line, _, _)) = steps[k - 1] {
                     return Err(t.at(
                         row,
                         "step",
                         format!("step {k} already given on line {line}"),
                     ));
                 }
-                steps[k - 1] = Some((row.line, twobot_mc::PathStep { mover: robot, pose }));
+                steps[k - 1] = Some((row.line, robot, pose));
             }
         }
     }
     let shown = file.display();
-    let [Some(r1), Some(r2)] = initial else {
+    let initial: Vec<twobot_geom::Se2> = initial
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            p.ok_or_else(|| {
+                input_err(format!(
+                    "{shown}: step 0 has no initial pose of robot {} (it must list robots 1 to {})",
+                    k + 1,
+                    initial.len()
+                ))
+            })
+        })
+        .collect::<Result<_>>()?;
+    if initial.len() < 2 {
         return Err(input_err(format!(
-            "{shown}: step 0 must give the initial poses of both robot 1 and robot 2"
+            "{shown}: step 0 must give the initial poses of at least robot 1 and robot 2"
         )));
-    };
+    }
     let mut lines = Vec::with_capacity(steps.len());
-    let mut path_steps = Vec::with_capacity(steps.len());
+    let mut team_steps = Vec::with_capacity(steps.len());
     for (k, s) in steps.into_iter().enumerate() {
-        let (line, s) = s.ok_or_else(|| {
+        let (line, robot, pose) = s.ok_or_else(|| {
             input_err(format!(
                 "{shown}: step {} is missing (steps must run 1, 2, …, n)",
                 k + 1
             ))
         })?;
+        if robot > initial.len() {
+            return Err(input_err(format!(
+                "{shown}:{line}: field 'robot': robot {robot} has no initial pose at step 0"
+            )));
+        }
         lines.push(line);
-        path_steps.push(s);
+        team_steps.push((robot, pose));
     }
-    if path_steps.is_empty() {
+    if team_steps.is_empty() {
         return Err(input_err(format!("{shown}: no steps after step 0")));
     }
-    Path::new([r1, r2], path_steps).map_err(|e| match e {
+    Ok((
+        TeamPath {
+            initial,
+            steps: team_steps,
+        },
+        lines,
+    ))
+}
+
+/// [`read_team_lines`] without the lines.
+pub fn read_team(file: &FsPath) -> Result<TeamPath> {
+    read_team_lines(file).map(|t| t.0)
+}
+
+/// Reads a two-robot poses CSV (see [`read_team_lines`]) as a path.
+pub fn read_poses(file: &FsPath) -> Result<Path> {
+    let (team, lines) = read_team_lines(file)?;
+    let shown = file.display();
+    if team.initial.len() != 2 {
+        return Err(input_err(format!(
+            "{shown}: {} robots; this needs a two-robot path (for more, use `simulate --fuse`)",
+            team.initial.len()
+        )));
+    }
+    let robot = |m: usize| {
+        if m == 1 {
+            twobot_geom::Robot::One
+        } else {
+            twobot_geom::Robot::Two
+        }
+    };
+    let steps = team
+        .steps
+        .iter()
+        .map(|(m, pose)| twobot_mc::PathStep {
+            mover: robot(*m),
+            pose: *pose,
+        })
+        .collect();
+    Path::new([team.initial[0], team.initial[1]], steps).map_err(|e| match e {
         twobot_mc::McError::Step { step, source } => input_err(format!(
             "{shown}:{}: field 'x_m': step {step}: {source}",
             lines[step - 1]

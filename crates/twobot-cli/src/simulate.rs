@@ -45,6 +45,20 @@ pub struct Args {
     /// Also draw the paths, sample clouds and 1σ/2σ ellipses, and σ, σ₁, σ₂ per step (SVG).
     #[arg(long, value_name = "FIG.svg")]
     pub plot: Option<PathBuf>,
+    /// Monte Carlo of the fused estimate (twobot-fuse) on these step-form measurements
+    /// (`twobot path --robots N --measurements-out`) instead of the two-robot chain; POSES.csv
+    /// is the truth, with any number of robots.
+    #[arg(long, value_name = "MEAS.csv")]
+    pub fuse: Option<PathBuf>,
+    /// With --fuse: the movers' odometry (step form) and its σ's.
+    #[arg(long, value_name = "ODO.csv", requires = "fuse")]
+    pub odometry: Option<PathBuf>,
+    /// With --fuse --odometry: `DX_M,DY_M,DTHETA_DEG` for rows without their own σ's.
+    #[arg(long, value_name = "DX_M,DY_M,DTHETA_DEG", requires = "fuse")]
+    pub odometry_sigma: Option<String>,
+    /// With --fuse: only robot 1's initial pose is known; the others' are estimated too.
+    #[arg(long, requires = "fuse")]
+    pub unknown_initial: bool,
     /// Samples per step drawn as a cloud in the plot.
     #[arg(long, default_value_t = 200)]
     pub cloud: usize,
@@ -176,9 +190,36 @@ pub fn run(args: &Args) -> Result<()> {
             limits::MAX_CLOUD
         )));
     }
-    let mut out = Outputs::new(&[&args.poses]);
+    let mut inputs = vec![args.poses.clone()];
+    inputs.extend(args.fuse.iter().cloned());
+    inputs.extend(args.odometry.iter().cloned());
+    let mut out = Outputs::new(&inputs);
     let stats_slot = out.declare("--out", args.out.as_deref())?;
     let json_slot = out.declare_opt("--json", args.json.as_deref())?;
+    if let Some(meas) = &args.fuse {
+        if args.plot.is_some() {
+            return Err(input_err(
+                "--plot is not drawn with --fuse (use `twobot fuse --plot`)",
+            ));
+        }
+        let req = crate::simulate_fused::Request {
+            poses: &args.poses,
+            sources: crate::fuse_cmd::Sources {
+                measurements: meas,
+                odometry: args.odometry.as_deref(),
+                odometry_sigma: args.odometry_sigma.as_deref(),
+                velocity_sigma: None,
+            },
+            sigma_d: args.sigma_d,
+            sigma_alpha: args.sigma_alpha_deg.to_radians(),
+            unknown_initial: args.unknown_initial,
+            samples: args.samples,
+            seed: args.seed,
+            threads,
+        };
+        crate::simulate_fused::run(&req, &mut out, stats_slot, json_slot)?;
+        return out.commit();
+    }
     let plot_slot = out.declare_opt("--plot", args.plot.as_deref())?;
     let path = path_cmd::read_poses(&args.poses)?;
     let estimate = limits::monte_carlo(args.samples, path.len(), threads)?;

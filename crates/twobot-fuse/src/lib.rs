@@ -24,7 +24,7 @@ pub use log::{
     LoggedLandmark, LoggedObservation, LoggedOdometry, LoggedStep, Smoothed, StepLog, Team,
     TeamSensors,
 };
-pub use montecarlo::{McOptions, McStat, monte_carlo};
+pub use montecarlo::{McOptions, McStat, monte_carlo, monte_carlo_with_progress};
 pub use robust::Kernel;
 pub use smoother::{Marginals, Residual, Solution, SolveOptions, chi2_quantile, solve, solve_from};
 pub use steps::StepGraph;

@@ -66,6 +66,16 @@ const CHUNK: usize = 256;
 /// Monte Carlo of the smoother on `log` (noise-free, from `team`): per robot and step, the error
 /// statistics against `team`'s true poses. Robots whose pose is fixed are skipped.
 pub fn monte_carlo(team: &Team, log: &StepLog, o: &McOptions) -> Result<Vec<McStat>, FuseError> {
+    monte_carlo_with_progress(team, log, o, &|_| {})
+}
+
+/// [`monte_carlo`], calling `progress(samples done)` after each chunk of samples.
+pub fn monte_carlo_with_progress(
+    team: &Team,
+    log: &StepLog,
+    o: &McOptions,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Vec<McStat>, FuseError> {
     if o.samples < 2 {
         return Err(FuseError::Invalid {
             what: "samples",
@@ -128,6 +138,7 @@ pub fn monte_carlo(team: &Team, log: &StepLog, o: &McOptions) -> Result<Vec<McSt
             }
         }
         start = end;
+        progress(end);
     }
     let n = o.samples as f64;
     Ok(cells
