@@ -190,7 +190,7 @@ pub fn read_team_lines(file: &FsPath) -> Result<(TeamPath, Vec<u64>)> {
         .collect::<Result<_>>()?;
     if initial.len() < 2 {
         return Err(input_err(format!(
-            "{shown}: step 0 must give the initial poses of at least robot 1 and robot 2"
+            "{shown}: step 0 must give the initial poses of both robot 1 and robot 2 (and of any further robot)"
         )));
     }
     let mut lines = Vec::with_capacity(steps.len());
