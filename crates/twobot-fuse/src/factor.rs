@@ -102,7 +102,9 @@ pub enum Factor {
         noise: ObservationNoise,
     },
     /// The motion from one pose to another, in the frame of the first:
-    /// `delta ≈ from⁻¹ ∘ to`, with the covariance of `delta`'s coordinates.
+    /// `delta ≈ from⁻¹ ∘ to`. The residual is `log(delta⁻¹ ∘ from⁻¹ ∘ to)` (the SE(2)
+    /// difference of the predicted and the measured increment, in the frame of the measured
+    /// increment's end), and `covariance` is that residual's (m², m·rad, rad²).
     Odometry {
         /// The earlier pose.
         from: usize,
@@ -263,17 +265,17 @@ impl Factor {
             Factor::Odometry {
                 from, to, delta, ..
             } => {
+                // e = log(delta⁻¹ ∘ (from⁻¹ ∘ to)): the increment's error in the frame of the
+                // measured increment's end (GTSAM's BetweenFactor).
                 let (pred, ja, jb) = poses[*from].between_with_jacobians(&poses[*to]);
-                let raw = Vector3::new(
-                    pred.x - delta.x,
-                    pred.y - delta.y,
-                    wrap_angle(pred.theta - delta.theta),
-                );
+                let (t, _, jt) = delta.inverse().compose_with_jacobians(&pred);
+                let (raw, jl) = t.log_with_jacobian();
                 let w = w.copied().unwrap_or_else(Matrix3::identity);
+                let j = w * jl * jt;
                 Linearized {
                     dim: 3,
                     e: w * raw,
-                    jac: [Some((*from, w * ja)), Some((*to, w * jb))],
+                    jac: [Some((*from, j * ja)), Some((*to, j * jb))],
                 }
             }
             Factor::Prior { pose, mean, .. } => {
@@ -298,5 +300,66 @@ impl Factor {
             _ => None,
         };
         self.linearize_with(poses, w.as_ref())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn pose() -> impl Strategy<Value = Se2> {
+        (-30.0..30.0f64, -30.0..30.0f64, -3.1..3.1f64).prop_map(|(x, y, t)| Se2::new(x, y, t))
+    }
+
+    /// Central differences of the whitened residual against the analytic Jacobians.
+    fn check(f: &Factor, poses: &[Se2], w: Option<&Matrix3<f64>>) -> Result<(), TestCaseError> {
+        let lin = f.linearize_with(poses, w);
+        for (p, j) in lin.jac.iter().flatten() {
+            for c in 0..3 {
+                let h = 1e-6;
+                let mut plus = poses.to_vec();
+                let mut minus = poses.to_vec();
+                let bump = |q: &mut Se2, d: f64| match c {
+                    0 => q.x += d,
+                    1 => q.y += d,
+                    _ => q.theta += d,
+                };
+                bump(&mut plus[*p], h);
+                bump(&mut minus[*p], -h);
+                let (ep, em) = (f.linearize_with(&plus, w).e, f.linearize_with(&minus, w).e);
+                for r in 0..lin.dim {
+                    let fd = (ep[r] - em[r]) / (2.0 * h);
+                    prop_assert!(
+                        (fd - j[(r, c)]).abs() < 1e-5 * (1.0 + fd.abs()),
+                        "{f:?} d{r}/d{c} of pose {p}: {fd} vs {}",
+                        j[(r, c)]
+                    );
+                }
+            }
+        }
+        Ok(())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 200, failure_persistence: None, rng_seed: proptest::test_runner::RngSeed::Fixed(5), ..ProptestConfig::default() })]
+
+        #[test]
+        fn every_factor_jacobian_matches_finite_differences(a in pose(), b in pose(), d in pose(), r in 1.0..20.0f64, t in -3.0..3.0f64) {
+            prop_assume!((a.x - b.x).hypot(a.y - b.y) > 0.5);
+            let noise = ObservationNoise { sigma_range: 0.1, sigma_bearing: 0.01 };
+            let poses = [a, b];
+            for observation in [Observation::RangeBearing { range: r, bearing: t }, Observation::Range(r), Observation::Bearing(t)] {
+                check(&Factor::Robot { observer: 0, target: 1, observation, noise }, &poses, None)?;
+                check(&Factor::Landmark { observer: 0, point: [b.x, b.y], observation, noise }, &poses, None)?;
+            }
+            let cov = Matrix3::new(0.04, 0.01, 0.0, 0.01, 0.09, 0.002, 0.0, 0.002, 0.01);
+            let w = whitening(&cov, "test").unwrap();
+            // The measured increment near the true one (the residual's log stays regular).
+            let truth = a.between(&b);
+            let delta = truth.compose(&Se2::new(0.1 * d.x / 30.0, 0.1 * d.y / 30.0, 0.1 * d.theta / 3.1));
+            check(&Factor::Odometry { from: 0, to: 1, delta, covariance: cov }, &poses, Some(&w))?;
+            check(&Factor::Prior { pose: 1, mean: d, covariance: cov }, &poses, Some(&w))?;
+        }
     }
 }

@@ -34,7 +34,7 @@ pub struct LoggedOdometry {
     pub robot: u32,
     /// The measured increment.
     pub delta: Se2,
-    /// Its covariance (m², m·rad, rad²).
+    /// The covariance of its error `log(delta⁻¹ ∘ true increment)` (m², m·rad, rad²).
     pub covariance: Matrix3<f64>,
     /// The caller's tag.
     pub tag: u64,
@@ -193,7 +193,7 @@ impl StepLog {
                     .cholesky()
                     .map_or_else(Matrix3::zeros, |c| c.l());
                 let e = l * nalgebra::Vector3::new(z(), z(), z());
-                o.delta = Se2::new(o.delta.x + e.x, o.delta.y + e.y, o.delta.theta + e.z);
+                o.delta = o.delta.compose(&Se2::exp(&e));
             }
         }
         log

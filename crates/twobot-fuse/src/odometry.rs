@@ -65,7 +65,7 @@ fn arc(d: f64, phi: f64) -> (Se2, Matrix3x2<f64>) {
 
 /// The motion from `t0` to `t1` (seconds, `t0 ≤ t1`) under `commands` (sorted by time; before
 /// the first command the robot stands still), in the frame of the pose at `t0`, with the
-/// covariance of the increment's coordinates.
+/// covariance of its error in the frame of the increment's end (the odometry factor's form).
 pub fn integrate(
     commands: &[Command],
     t0: f64,
@@ -112,6 +112,11 @@ pub fn integrate(
             k += 1;
         }
     }
+    // The covariance of the coordinates, expressed as that of the tangent error at the end
+    // (`log(delta⁻¹ ∘ true)`, the odometry factor's residual): rotate into the end frame.
+    let (s, c) = pose.theta.sin_cos();
+    let m = Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0);
+    let cov = m * cov * m.transpose();
     Ok((pose, (cov + cov.transpose()) * 0.5))
 }
 

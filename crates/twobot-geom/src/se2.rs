@@ -202,6 +202,54 @@ impl Se2 {
         (self.act(p), j_pose, Mat2::new(c, -s, s, c))
     }
 
+    /// The exponential map of se(2): the pose reached by moving with constant body velocity
+    /// `ξ = (v_x, v_y, ω)` for unit time, `(V(ω) v, ω)` with
+    /// `V(ω) = [sin ω / ω, −(1 − cos ω)/ω; (1 − cos ω)/ω, sin ω / ω]`.
+    pub fn exp(xi: &Vec3) -> Se2 {
+        let w = xi.z;
+        let (s, c) = w.sin_cos();
+        let (a, b) = if w.abs() < 1e-6 {
+            (1.0 - w * w / 6.0, 0.5 * w - w * w * w / 24.0)
+        } else {
+            (s / w, (1.0 - c) / w)
+        };
+        Se2::new(a * xi.x - b * xi.y, b * xi.x + a * xi.y, w)
+    }
+
+    /// The logarithm, the inverse of [`Se2::exp`]: `(V(θ)⁻¹ t, θ)` with
+    /// `V⁻¹ = [A, B; −B, A]`, `A = (θ/2) cot(θ/2)`, `B = θ/2` (regular up to |θ| = π).
+    pub fn log(&self) -> Vec3 {
+        self.log_with_jacobian().0
+    }
+
+    /// [`Se2::log`] with its Jacobian with respect to `(x, y, θ)`.
+    pub fn log_with_jacobian(&self) -> (Vec3, Mat3) {
+        let t = self.theta;
+        let h = 0.5 * t;
+        // A(θ) = h cot h and its derivative in θ; series below 1e-4 rad.
+        let (a, da) = if t.abs() < 1e-4 {
+            (1.0 - t * t / 12.0, -t / 6.0)
+        } else {
+            let (sh, ch) = h.sin_cos();
+            (h * ch / sh, 0.5 * ch / sh - 0.5 * h / (sh * sh))
+        };
+        let b = h;
+        let (x, y) = (self.x, self.y);
+        let v = Vec3::new(a * x + b * y, -b * x + a * y, t);
+        let j = Mat3::new(
+            a,
+            b,
+            da * x + 0.5 * y,
+            -b,
+            a,
+            -0.5 * x + da * y,
+            0.0,
+            0.0,
+            1.0,
+        );
+        (v, j)
+    }
+
     /// The difference `self − other` with the heading difference wrapped: the error of an
     /// estimate `self` against a truth `other`.
     pub fn error_from(&self, truth: &Se2) -> Vec3 {

@@ -72,6 +72,34 @@ fn arb_meas() -> impl Strategy<Value = StepMeasurement> {
 
 const TOL: f64 = 2e-6;
 
+/// The log's Jacobian at the states where its formula changes or is delicate (manif's
+/// pinned identity, near-identity and θ ≈ ±π).
+#[test]
+fn jacobian_log_at_pinned_states() {
+    for a in [
+        Se2::identity(),
+        Se2::new(1e-8, -1e-8, 1e-8),
+        Se2::new(2.0, -1.0, 5e-5),
+        Se2::new(2.0, -1.0, 2e-4),
+        // θ within 1e-5 of ±π: the finite-difference step (1e-6) stays on one side of the wrap.
+        Se2::new(-3.0, 4.0, std::f64::consts::PI - 1e-5),
+        Se2::new(-3.0, 4.0, -std::f64::consts::PI + 1e-5),
+    ] {
+        let (_, j) = a.log_with_jacobian();
+        let x = DVector::from_vec(pose_vec(&a));
+        let f = |q: &DVector<f64>| {
+            let l = pose(q, 0).log();
+            DVector::from_vec(vec![l.x, l.y, l.z])
+        };
+        assert!(fd_check(&f, &x, &dm(&j), POSE) < TOL, "{a:?}");
+        let back = Se2::exp(&a.log());
+        assert!(
+            (back.x - a.x).abs() < 1e-12 && (back.y - a.y).abs() < 1e-12,
+            "{a:?}"
+        );
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
 
@@ -97,6 +125,20 @@ proptest! {
         let x = DVector::from_vec([pose_vec(&a), pose_vec(&b)].concat());
         let f = |v: &DVector<f64>| DVector::from_vec(pose_vec(&pose(v, 0).between(&pose(v, 3))));
         prop_assert!(fd_check(&f, &x, &hstack(&dm(&ja), &dm(&jb)), POSE) < TOL);
+    }
+
+    #[test]
+    fn jacobian_log_and_exp_inverts_it(a in arb_pose()) {
+        let (v, j) = a.log_with_jacobian();
+        let x = DVector::from_vec(pose_vec(&a));
+        let f = |q: &DVector<f64>| {
+            let l = pose(q, 0).log();
+            DVector::from_vec(vec![l.x, l.y, l.z])
+        };
+        prop_assert!(fd_check(&f, &x, &dm(&j), POSE) < TOL);
+        let back = Se2::exp(&v);
+        prop_assert!((back.x - a.x).abs() < 1e-9 && (back.y - a.y).abs() < 1e-9);
+        prop_assert!(wrap_angle(back.theta - a.theta).abs() < 1e-12);
     }
 
     #[test]
