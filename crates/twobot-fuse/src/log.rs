@@ -225,6 +225,33 @@ pub struct Team {
 }
 
 impl Team {
+    /// A straight leapfrog along +y: robot `k` on lane `k` (`spacing` m apart along +x),
+    /// starting `(k − 1)·advance/n` behind robot 1 at the origin; at each step the rearmost
+    /// robot moves `advance` m ahead (so it passes all the others), round robin from robot `n`.
+    /// (`twobot path --robots N` builds the same formation along the thesis' curves, from
+    /// twobot-mc.)
+    pub fn straight_leapfrog(n: usize, steps: usize, advance: f64, spacing: f64) -> Team {
+        let heading = std::f64::consts::FRAC_PI_2;
+        let initial: Vec<Se2> = (0..n)
+            .map(|k| {
+                Se2::new(
+                    spacing * k as f64,
+                    -(k as f64) * advance / n as f64,
+                    heading,
+                )
+            })
+            .collect();
+        let mut cur = initial.clone();
+        let steps = (0..steps)
+            .map(|s| {
+                let m = n - 1 - s % n;
+                cur[m] = Se2::new(cur[m].x, cur[m].y + advance, heading);
+                ((m + 1) as u32, cur[m])
+            })
+            .collect();
+        Team { initial, steps }
+    }
+
     /// Every robot's true pose after each step (index 0: the initial poses).
     pub fn poses(&self) -> Vec<Vec<Se2>> {
         let mut cur = self.initial.clone();

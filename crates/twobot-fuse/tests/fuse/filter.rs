@@ -4,29 +4,8 @@
 use twobot_fuse::{FilterOptions, SolveOptions, StepLog, Team, TeamSensors};
 use twobot_geom::Se2;
 
-/// A leapfrog of `n` robots on parallel lanes 6 m apart along +y, `steps` moves of `advance` m.
-pub fn leapfrog(n: usize, steps: usize, advance: f64) -> Team {
-    let initial: Vec<Se2> = (0..n)
-        .map(|k| {
-            Se2::new(
-                6.0 * k as f64,
-                -(k as f64) * advance / n as f64,
-                std::f64::consts::FRAC_PI_2,
-            )
-        })
-        .collect();
-    let mut cur = initial.clone();
-    let mut out = Vec::new();
-    for s in 0..steps {
-        let m = n - 1 - s % n;
-        let p = cur[m];
-        cur[m] = Se2::new(p.x, p.y + advance, p.theta);
-        out.push(((m + 1) as u32, cur[m]));
-    }
-    Team {
-        initial,
-        steps: out,
-    }
+fn leapfrog(n: usize, steps: usize, advance: f64) -> Team {
+    Team::straight_leapfrog(n, steps, advance, 6.0)
 }
 
 fn thesis_sensors() -> TeamSensors {

@@ -2,3 +2,4 @@
 
 mod equivalence;
 mod filter;
+mod gtsam;
