@@ -1,13 +1,22 @@
 //! Three robots leapfrog 200 m along the thesis' straight path with the thesis' sensors
 //! (σ_d = 1 %, σ_α = 0.3°): the fused marginal σ of each robot's final pose, with and without
 //! the mover's range, next to the two-robot method; then the fixed-lag filter's cost per step
-//! from 10² to 10⁵ steps.
+//! from 10² to 10⁵ steps (measurements drawn with their noise, seed 7), with a known landmark
+//! seen every tenth step (without any absolute
+//! reference the heading error of a 600 km leapfrog grows past any linearization: the filter
+//! then reports the pose as undetermined).
 //!
 //! `cargo run --release -p twobot-fuse --example leapfrog`
 
 use std::time::Instant;
 
-use twobot_fuse::{FilterOptions, SolveOptions, StepLog, Team, TeamSensors};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rand_xoshiro::rand_core::SeedableRng;
+use twobot_fuse::nalgebra::Vector2;
+use twobot_fuse::{
+    FilterOptions, LoggedLandmark, Observation, ObservationNoise, SolveOptions, StepLog, Team,
+    TeamSensors,
+};
 
 fn main() -> Result<(), twobot_fuse::FuseError> {
     let sensors = |mover_range| TeamSensors {
@@ -37,19 +46,43 @@ fn main() -> Result<(), twobot_fuse::FuseError> {
             );
         }
     }
-    println!("filter (lag 5), 3 robots, mover range and odometry:");
+    println!("filter (lag 5), 3 robots, mover range, odometry, a landmark every 10th step:");
     for steps in [100, 1_000, 10_000, 100_000] {
         let team = Team::straight_leapfrog(3, steps, 6.0, 6.0);
         let s = TeamSensors {
             odometry_per_sqrt_m: Some([0.02, 0.02, 0.004]),
             ..sensors(true)
         };
-        let log = StepLog::from_team(&team, &s, false)?;
+        let mut log = StepLog::from_team(&team, &s, false)?;
+        let truth = team.poses();
+        for st in log.steps.iter_mut().step_by(10) {
+            let m = st.movers[0];
+            let p = truth[st.step][m as usize - 1];
+            let point = [p.x - 3.0, p.y + 2.0];
+            let observation = Observation::RangeBearing {
+                range: 0.0,
+                bearing: 0.0,
+            }
+            .predicted(&p, &Vector2::new(point[0], point[1]));
+            let noise = ObservationNoise {
+                sigma_range: 0.05,
+                sigma_bearing: 0.3f64.to_radians(),
+            };
+            st.landmarks.push(LoggedLandmark {
+                observer: m,
+                point,
+                observation,
+                noise,
+                tag: 0,
+            });
+        }
+        let log = log.perturbed(&mut Xoshiro256PlusPlus::seed_from_u64(7));
         let t0 = Instant::now();
         let (est, stats) = log.filter(&FilterOptions::default())?;
         let us = t0.elapsed().as_secs_f64() * 1e6 / steps as f64;
         println!(
-            "  {steps:>7} steps: {us:.1} µs per step, window ≤ {} poses, {} estimates",
+            "  {steps:>7} steps: {us:.1} µs per step, {:.2} Gauss-Newton iterations per step, window ≤ {} poses, {} estimates",
+            stats.iterations as f64 / steps as f64,
             stats.max_window,
             est.len()
         );

@@ -476,6 +476,14 @@ impl Filter {
                 return Err(self.undetermined(vars, &h));
             };
             let delta = -chol.solve(&g);
+            let scale: f64 = vars
+                .iter()
+                .map(|&s| x[s].x * x[s].x + x[s].y * x[s].y + x[s].theta * x[s].theta)
+                .sum::<f64>()
+                .sqrt();
+            // A step under the tolerance is taken as it is: the cost cannot tell it from
+            // rounding, so a line search on it would only shrink it.
+            let tiny = delta.norm() <= self.o.tolerance * (1.0 + scale);
             let mut t = 1.0;
             let mut accepted = false;
             for _ in 0..30 {
@@ -487,7 +495,7 @@ impl Filter {
                     q.theta = wrap_angle(q.theta + t * delta[3 * i + 2]);
                 }
                 let (_, _, c) = self.system(vars, &trial);
-                if c <= cost * (1.0 + 1e-12) + 1e-300 {
+                if tiny || c <= cost * (1.0 + 1e-12) + 1e-300 {
                     x = trial;
                     accepted = true;
                     break;
@@ -495,12 +503,7 @@ impl Filter {
                 t *= 0.5;
             }
             step_norm = t * delta.norm();
-            let scale: f64 = vars
-                .iter()
-                .map(|&s| x[s].x * x[s].x + x[s].y * x[s].y + x[s].theta * x[s].theta)
-                .sum::<f64>()
-                .sqrt();
-            if !accepted || step_norm <= self.o.tolerance * (1.0 + scale) {
+            if tiny || !accepted || step_norm <= self.o.tolerance * (1.0 + scale) {
                 for (s, v) in self.slots.iter_mut().zip(&x) {
                     s.value = *v;
                 }

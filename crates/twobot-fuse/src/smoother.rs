@@ -218,6 +218,16 @@ fn undetermined(graph: &Graph, structure: &Structure, unknown: usize) -> FuseErr
     }
 }
 
+/// `‖x‖` over the estimated coordinates.
+fn scale_of(x: &[Se2], structure: &Structure) -> f64 {
+    structure
+        .pose_of
+        .iter()
+        .map(|&p| x[p].x * x[p].x + x[p].y * x[p].y + x[p].theta * x[p].theta)
+        .sum::<f64>()
+        .sqrt()
+}
+
 /// Gauss–Newton / Levenberg–Marquardt from `x` on the active factors.
 fn optimize(
     graph: &Graph,
@@ -255,9 +265,12 @@ fn optimize(
             structure.solve(&num, &mut delta);
             let mut trial = x.to_vec();
             retract(&mut trial, structure, &delta);
-            let new_cost = cost_at(graph, active, &trial, o.kernel);
             let norm = delta.iter().map(|d| d * d).sum::<f64>().sqrt();
-            if new_cost <= cost * (1.0 + 1e-12) + 1e-300 || norm == 0.0 {
+            // A step under the tolerance is taken as it is (the cost cannot tell it from
+            // rounding); others must not raise the cost.
+            if norm <= o.tolerance * (1.0 + scale_of(x, structure))
+                || cost_at(graph, active, &trial, o.kernel) <= cost * (1.0 + 1e-12) + 1e-300
+            {
                 x.copy_from_slice(&trial);
                 step_norm = norm;
                 lambda = if lambda > 1e-9 { lambda / 10.0 } else { 0.0 };
@@ -270,13 +283,7 @@ fn optimize(
                 break;
             }
         }
-        let scale: f64 = structure
-            .pose_of
-            .iter()
-            .map(|&p| x[p].x * x[p].x + x[p].y * x[p].y + x[p].theta * x[p].theta)
-            .sum::<f64>()
-            .sqrt();
-        if step_norm <= o.tolerance * (1.0 + scale) {
+        if step_norm <= o.tolerance * (1.0 + scale_of(x, structure)) {
             return Ok((it, step_norm));
         }
     }
