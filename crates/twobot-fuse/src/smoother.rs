@@ -180,18 +180,19 @@ fn linearize(
     active: &[bool],
     x: &[Se2],
     kernel: Kernel,
-) -> (Vec<(Linearized, f64)>, f64) {
+) -> (Vec<(usize, Linearized, f64)>, f64) {
     let mut cost = 0.0;
     let lins = graph
         .entries
         .iter()
         .zip(active)
-        .filter(|(_, a)| **a)
-        .map(|(e, _)| {
+        .enumerate()
+        .filter(|(_, (_, a))| **a)
+        .map(|(i, (e, _))| {
             let lin = e.factor.linearize_with(x, e.w.as_ref());
             let s = lin.e.rows(0, lin.dim).norm_squared();
             cost += 0.5 * kernel.cost(s);
-            (lin, kernel.weight(s))
+            (i, lin, kernel.weight(s))
         })
         .collect();
     (lins, cost)
@@ -263,6 +264,7 @@ fn optimize(
             };
             let mut delta: Vec<f64> = g.iter().map(|v| -v).collect();
             structure.solve(&num, &mut delta);
+            structure.recycle(num);
             let mut trial = x.to_vec();
             retract(&mut trial, structure, &delta);
             let norm = delta.iter().map(|d| d * d).sum::<f64>().sqrt();

@@ -3,16 +3,18 @@
 //! per graph), and the selected inverse of `H` on the factor's pattern (Takahashi's recursion),
 //! which gives every pose's marginal covariance without inverting `H` densely.
 
-use std::collections::HashMap;
+use std::sync::Mutex;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::perm::PermRef;
 use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::linalg::amd;
 use faer::sparse::linalg::cholesky::{
     CholeskySymbolicParams, LdltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
     factorize_symbolic_cholesky,
 };
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, Triplet};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 use nalgebra::Matrix3;
 
@@ -29,12 +31,58 @@ pub(crate) struct Structure {
     pub pose_of: Vec<usize>,
     /// Pattern of the lower triangle of `H`.
     pattern: SymbolicSparseColMat<usize>,
-    /// Value positions of each lower block `(a, b)`, `a ≥ b`, entry `(i, j)` at `3 i + j`
-    /// (`usize::MAX` above the diagonal of a diagonal block).
-    blocks: HashMap<(usize, usize), [usize; 9]>,
+    /// Where each factor's contributions go, in the factors' order.
+    factor_blocks: Vec<FactorBlocks>,
     symbolic: SymbolicCholesky<usize>,
     /// Positions of the diagonal entries in the pattern's values.
     diag: Vec<usize>,
+    /// Buffers kept between factorizations (fresh pages for each iteration cost more than
+    /// the factorization's arithmetic).
+    scratch: Mutex<Scratch>,
+}
+
+#[derive(Default)]
+struct Scratch {
+    vals: Vec<f64>,
+    l_values: Vec<Vec<f64>>,
+    factor_mem: Option<MemBuffer>,
+    solve_mem: Option<MemBuffer>,
+}
+
+/// Value positions of one factor's blocks of `H`: entry `(i, j)` of a block at `3 i + j`
+/// (`usize::MAX` above the diagonal of a diagonal block).
+#[derive(Debug, Clone, Copy)]
+struct FactorBlocks {
+    /// The variables of the factor's two pose slots (None: no pose or a fixed one).
+    vars: [Option<usize>; 2],
+    /// Diagonal blocks of the two slots.
+    diag: [[usize; 9]; 2],
+    /// The off-diagonal block `(max, min)` of the two variables, when both are estimated.
+    off: Option<[usize; 9]>,
+}
+
+/// Adds `w · Jaᵀ Jb` (first `d` rows) at the block positions `pos`.
+fn add_block(
+    h: &mut [f64],
+    pos: &[usize; 9],
+    ja: &Matrix3<f64>,
+    jb: &Matrix3<f64>,
+    d: usize,
+    w: f64,
+) {
+    for i in 0..3 {
+        for j in 0..3 {
+            let p = pos[3 * i + j];
+            if p == usize::MAX {
+                continue;
+            }
+            let mut s = 0.0;
+            for r in 0..d {
+                s += ja[(r, i)] * jb[(r, j)];
+            }
+            h[p] += w * s;
+        }
+    }
 }
 
 /// A numeric factorization of `H` (+ damping).
@@ -42,10 +90,33 @@ pub(crate) struct Numeric {
     l_values: Vec<f64>,
 }
 
-fn find(pattern: &SymbolicSparseColMat<usize>, row: usize, col: usize) -> Option<usize> {
-    let (ptr, idx) = (pattern.col_ptr(), pattern.row_idx());
-    let rows = &idx[ptr[col]..ptr[col + 1]];
-    rows.binary_search(&row).ok().map(|k| ptr[col] + k)
+/// AMD on the block graph: `below[b]` are the blocks below the diagonal in block column `b`.
+/// Returns `perm`, the original block at each position.
+fn block_amd(nv: usize, below: &[Vec<usize>]) -> Result<Vec<usize>, FuseError> {
+    if nv == 0 {
+        return Ok(Vec::new());
+    }
+    let mut col_ptr = Vec::with_capacity(nv + 1);
+    let mut row_idx = Vec::new();
+    col_ptr.push(0);
+    for (b, rows) in below.iter().enumerate() {
+        row_idx.push(b);
+        row_idx.extend_from_slice(rows);
+        col_ptr.push(row_idx.len());
+    }
+    let nnz = row_idx.len();
+    let graph = SymbolicSparseColMatRef::new_checked(nv, nv, &col_ptr, None, &row_idx);
+    let (mut perm, mut perm_inv) = (vec![0usize; nv], vec![0usize; nv]);
+    let mut mem = MemBuffer::new(amd::order_scratch::<usize>(nv, nnz));
+    amd::order(
+        &mut perm,
+        &mut perm_inv,
+        graph,
+        amd::Control::default(),
+        MemStack::new(&mut mem),
+    )
+    .map_err(|e| FuseError::Linear(format!("{e:?}")))?;
+    Ok(perm)
 }
 
 impl Structure {
@@ -63,51 +134,85 @@ impl Structure {
             }
         }
         let nv = pose_of.len();
-        let mut keys: Vec<(usize, usize)> = (0..nv).map(|v| (v, v)).collect();
-        for [a, b] in pairs {
-            if let (Some(a), Some(b)) = (a.and_then(|p| var_of[p]), b.and_then(|p| var_of[p])) {
-                keys.push((a.max(b), a.min(b)));
-            }
-        }
-        keys.sort_unstable();
-        keys.dedup();
-        let mut triplets = Vec::with_capacity(keys.len() * 9);
-        for &(a, b) in &keys {
-            for i in 0..3 {
-                for j in 0..3 {
-                    if a != b || i >= j {
-                        triplets.push(Triplet::new(3 * a + i, 3 * b + j, 0.0));
-                    }
+        let factor_vars: Vec<[Option<usize>; 2]> = pairs
+            .map(|[a, b]| [a.and_then(|p| var_of[p]), b.and_then(|p| var_of[p])])
+            .collect();
+        // Block rows below the diagonal of each block column, sorted.
+        let mut below: Vec<Vec<usize>> = vec![Vec::new(); nv];
+        for [a, b] in &factor_vars {
+            if let (Some(a), Some(b)) = (a, b) {
+                if a != b {
+                    below[*a.min(b)].push(*a.max(b));
                 }
             }
         }
+        for rows in &mut below {
+            rows.sort_unstable();
+            rows.dedup();
+        }
+        // The fill-reducing order of the pose graph (AMD on nv nodes, not 3 nv), each pose's
+        // three unknowns kept together.
+        let block_perm = block_amd(nv, &below)?;
         let n = 3 * nv;
-        let mat = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets)
-            .map_err(|e| FuseError::Linear(format!("{e:?}")))?;
-        let pattern = mat
-            .symbolic()
-            .to_owned()
-            .map_err(|e| FuseError::Linear(format!("{e:?}")))?;
-        let mut blocks = HashMap::with_capacity(keys.len());
-        for &(a, b) in &keys {
+        let fwd: Vec<usize> = block_perm
+            .iter()
+            .flat_map(|&b| [3 * b, 3 * b + 1, 3 * b + 2])
+            .collect();
+        let mut inv = vec![0; n];
+        for (k, &o) in fwd.iter().enumerate() {
+            inv[o] = k;
+        }
+        // The lower triangle's pattern, written directly: scalar column 3b + j holds the
+        // diagonal block's rows 3b + j..3b + 2, then three rows per block below.
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for (b, rows) in below.iter().enumerate() {
+            for j in 0..3 {
+                row_idx.extend((j..3).map(|i| 3 * b + i));
+                for &a in rows {
+                    row_idx.extend([3 * a, 3 * a + 1, 3 * a + 2]);
+                }
+                col_ptr.push(row_idx.len());
+            }
+        }
+        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        let ptr = pattern.col_ptr();
+        let block = |a: usize, b: usize| -> [usize; 9] {
+            let (a, b) = (a.max(b), a.min(b));
             let mut pos = [usize::MAX; 9];
+            let k = below[b].binary_search(&a).ok();
             for i in 0..3 {
                 for j in 0..3 {
-                    if a != b || i >= j {
-                        pos[3 * i + j] = find(&pattern, 3 * a + i, 3 * b + j)
-                            .ok_or_else(|| FuseError::Linear("pattern lookup".into()))?;
-                    }
+                    pos[3 * i + j] = if a == b {
+                        if i >= j {
+                            ptr[3 * b + j] + (i - j)
+                        } else {
+                            usize::MAX
+                        }
+                    } else {
+                        k.map_or(usize::MAX, |k| ptr[3 * b + j] + (3 - j) + 3 * k + i)
+                    };
                 }
             }
-            blocks.insert((a, b), pos);
-        }
-        let diag = (0..n)
-            .map(|k| find(&pattern, k, k).ok_or_else(|| FuseError::Linear("diagonal".into())))
-            .collect::<Result<Vec<_>, _>>()?;
+            pos
+        };
+        let diag: Vec<usize> = (0..n).map(|k| ptr[k]).collect();
+        let factor_blocks = factor_vars
+            .iter()
+            .map(|vars| FactorBlocks {
+                vars: *vars,
+                diag: vars.map(|v| v.map_or([usize::MAX; 9], |v| block(v, v))),
+                off: match vars {
+                    [Some(a), Some(b)] if a != b => Some(block(*a, *b)),
+                    _ => None,
+                },
+            })
+            .collect();
         let symbolic = factorize_symbolic_cholesky(
             pattern.as_ref(),
             Side::Lower,
-            SymmetricOrdering::Amd,
+            SymmetricOrdering::Custom(PermRef::new_checked(&fwd, &inv, n)),
             CholeskySymbolicParams {
                 supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
                 ..Default::default()
@@ -119,9 +224,10 @@ impl Structure {
             var_of,
             pose_of,
             pattern,
-            blocks,
+            factor_blocks,
             symbolic,
             diag,
+            scratch: Mutex::new(Scratch::default()),
         })
     }
 
@@ -131,46 +237,31 @@ impl Structure {
     }
 
     /// `H = Σ wᵢ Jᵢᵀ Jᵢ` (lower triangle, as pattern values) and `g = Σ wᵢ Jᵢᵀ eᵢ` of the
-    /// whitened linearizations, each with its robust weight.
-    pub fn assemble(&self, lins: &[(Linearized, f64)]) -> (Vec<f64>, Vec<f64>) {
+    /// whitened linearizations `(factor index, linearization, robust weight)`.
+    pub fn assemble(&self, lins: &[(usize, Linearized, f64)]) -> (Vec<f64>, Vec<f64>) {
         let mut h = vec![0.0; self.pattern.compute_nnz()];
         let mut g = vec![0.0; self.dim()];
-        for (lin, w) in lins {
+        for (f, lin, w) in lins {
+            let fb = &self.factor_blocks[*f];
             let d = lin.dim;
-            let vars: Vec<(usize, &Matrix3<f64>)> = lin
-                .jac
-                .iter()
-                .flatten()
-                .filter_map(|(p, j)| self.var_of[*p].map(|v| (v, j)))
-                .collect();
-            for &(va, ja) in &vars {
+            let jac = |slot: usize| lin.jac[slot].as_ref().map(|(_, j)| j);
+            for slot in 0..2 {
+                let (Some(v), Some(j)) = (fb.vars[slot], jac(slot)) else {
+                    continue;
+                };
                 for c in 0..3 {
                     let mut s = 0.0;
                     for r in 0..d {
-                        s += ja[(r, c)] * lin.e[r];
+                        s += j[(r, c)] * lin.e[r];
                     }
-                    g[3 * va + c] += w * s;
+                    g[3 * v + c] += w * s;
                 }
-                for &(vb, jb) in &vars {
-                    if va < vb {
-                        continue;
-                    }
-                    let Some(pos) = self.blocks.get(&(va, vb)) else {
-                        continue;
-                    };
-                    for i in 0..3 {
-                        for j in 0..3 {
-                            let p = pos[3 * i + j];
-                            if p == usize::MAX {
-                                continue;
-                            }
-                            let mut s = 0.0;
-                            for r in 0..d {
-                                s += ja[(r, i)] * jb[(r, j)];
-                            }
-                            h[p] += w * s;
-                        }
-                    }
+                add_block(&mut h, &fb.diag[slot], j, j, d, *w);
+            }
+            if let (Some(pos), [Some(a), Some(b)]) = (&fb.off, fb.vars) {
+                let (hi, lo) = if a > b { (0, 1) } else { (1, 0) };
+                if let (Some(jh), Some(jl)) = (jac(hi), jac(lo)) {
+                    add_block(&mut h, pos, jh, jl, d, *w);
                 }
             }
         }
@@ -185,46 +276,66 @@ impl Structure {
     /// Factors `H + diag(damping)`. A pivot below `1e-10` of its diagonal entry (or a zero
     /// pivot) is a free direction: its scalar unknown (3 × variable + coordinate) is returned.
     pub fn factor(&self, h: &[f64], damping: Option<&[f64]>) -> Result<Numeric, usize> {
-        let mut vals = h.to_vec();
+        let mut guard = self
+            .scratch
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let sc = &mut *guard;
+        sc.vals.clear();
+        sc.vals.extend_from_slice(h);
         if let Some(d) = damping {
             for (k, &p) in self.diag.iter().enumerate() {
-                vals[p] += d[k];
+                sc.vals[p] += d[k];
             }
         }
-        let a = SparseColMatRef::new(self.pattern.as_ref(), &vals);
-        let mut l_values = vec![0.0; self.symbolic.len_val()];
-        let mut mem = MemBuffer::new(
-            self.symbolic
-                .factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
-        );
+        let a = SparseColMatRef::new(self.pattern.as_ref(), &sc.vals);
+        let mut l_values = sc.l_values.pop().unwrap_or_default();
+        l_values.clear();
+        l_values.resize(self.symbolic.len_val(), 0.0);
+        let mem = sc.factor_mem.get_or_insert_with(|| {
+            MemBuffer::new(
+                self.symbolic
+                    .factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
+            )
+        });
         let res = self.symbolic.factorize_numeric_ldlt(
             &mut l_values,
             a,
             Side::Lower,
             LdltRegularization::default(),
             Par::Seq,
-            MemStack::new(&mut mem),
+            MemStack::new(mem),
             Default::default(),
         );
         let perm = self.perm_fwd();
         // faer reports the failed pivot 1-based.
         if let Err(faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }) = res {
+            sc.l_values.push(l_values);
             return Err(perm[index.saturating_sub(1).min(perm.len() - 1)]);
         }
-        let num = Numeric { l_values };
         // Near-zero pivots: compare each with its (permuted) diagonal entry.
         let SymbolicCholeskyRaw::Simplicial(s) = self.symbolic.raw() else {
             return Err(0);
         };
         let ptr = s.col_ptr();
         for j in 0..self.dim() {
-            let dj = num.l_values[ptr[j]];
-            let hjj = vals[self.diag[perm[j]]];
+            let dj = l_values[ptr[j]];
+            let hjj = sc.vals[self.diag[perm[j]]];
             if dj.is_nan() || dj <= 1e-10 * hjj.abs().max(f64::MIN_POSITIVE) {
+                sc.l_values.push(l_values);
                 return Err(perm[j]);
             }
         }
-        Ok(num)
+        Ok(Numeric { l_values })
+    }
+
+    /// Hands a factorization's storage back for the next one.
+    pub fn recycle(&self, num: Numeric) {
+        let mut guard = self
+            .scratch
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        guard.l_values.push(num.l_values);
     }
 
     /// `perm[j]`: the original unknown at position `j` of the factor.
@@ -239,9 +350,15 @@ impl Structure {
     pub fn solve(&self, num: &Numeric, rhs: &mut [f64]) {
         let n = rhs.len();
         let ldlt = LdltRef::<'_, usize, f64>::new(&self.symbolic, &num.l_values);
-        let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
+        let mut guard = self
+            .scratch
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mem = guard.solve_mem.get_or_insert_with(|| {
+            MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq))
+        });
         let x = MatMut::from_column_major_slice_mut(rhs, n, 1);
-        ldlt.solve_in_place_with_conj(Conj::No, x, Par::Seq, MemStack::new(&mut mem));
+        ldlt.solve_in_place_with_conj(Conj::No, x, Par::Seq, MemStack::new(mem));
     }
 
     /// The entries of `H⁻¹` on the factor's pattern (Takahashi): `Z_jj = 1/d_j − Σ_k L_kj Z_kj`,
@@ -259,27 +376,40 @@ impl Structure {
         let l = &num.l_values;
         let n = self.dim();
         let mut z = vec![0.0; l.len()];
-        let lookup = |z: &[f64], i: usize, k: usize| -> f64 {
-            let (r, c) = if i >= k { (i, k) } else { (k, i) };
-            let rows = &idx[ptr[c]..ptr[c + 1]];
-            rows.binary_search(&r).map_or(0.0, |q| z[ptr[c] + q])
-        };
+        // For column j with below-diagonal rows P: Z_{P,j} = −Z_{P,P} L_{P,j}. P is a clique of
+        // the filled graph, so Z_{P,P} lies on the pattern: gather it densely by scanning the
+        // columns of P (no searches), then one small matrix-vector product.
+        let mut slot = vec![usize::MAX; n];
+        let mut sub: Vec<f64> = Vec::new();
         for j in (0..n).rev() {
             let (start, end) = (ptr[j], ptr[j + 1]);
-            // Off-diagonal entries of column j (rows > j, the first entry is the diagonal).
-            for q in (start + 1)..end {
-                let i = idx[q];
-                let mut s = 0.0;
-                for q2 in (start + 1)..end {
-                    s += l[q2] * lookup(&z, i, idx[q2]);
+            let rows = &idx[start + 1..end];
+            let m = rows.len();
+            for (a, &r) in rows.iter().enumerate() {
+                slot[r] = a;
+            }
+            sub.clear();
+            sub.resize(m * m, 0.0);
+            for (a, &k) in rows.iter().enumerate() {
+                for q in ptr[k]..ptr[k + 1] {
+                    let b = slot[idx[q]];
+                    if b != usize::MAX {
+                        sub[a * m + b] = z[q];
+                        sub[b * m + a] = z[q];
+                    }
                 }
-                z[q] = -s;
             }
-            let mut s = 0.0;
-            for q in (start + 1)..end {
-                s += l[q] * z[q];
+            let lj = &l[start + 1..end];
+            let mut diag = 1.0 / l[start];
+            for a in 0..m {
+                let v: f64 = -(0..m).map(|b| sub[a * m + b] * lj[b]).sum::<f64>();
+                z[start + 1 + a] = v;
+                diag -= lj[a] * v;
             }
-            z[start] = 1.0 / l[start] - s;
+            z[start] = diag;
+            for &r in rows {
+                slot[r] = usize::MAX;
+            }
         }
         let fwd = self.perm_fwd();
         let mut perm_inv = vec![0; n];
@@ -336,13 +466,14 @@ mod tests {
     use rand_xoshiro::rand_core::SeedableRng;
 
     /// A chain of random factors between consecutive variables plus a few long links.
-    fn random_system(nv: usize) -> (Structure, Vec<(Linearized, f64)>) {
+    fn random_system(nv: usize) -> (Structure, Vec<(usize, Linearized, f64)>) {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(12345);
         let mut next = || -> f64 { StandardNormal.sample(&mut rng) };
-        let mut pairs = Vec::new();
+        let mut pairs = vec![[Some(0), None]];
         let mut lins = Vec::new();
         let rand3 = |next: &mut dyn FnMut() -> f64| Matrix3::from_fn(|_, _| next());
         lins.push((
+            0,
             Linearized {
                 dim: 3,
                 e: Vector3::zeros(),
@@ -359,6 +490,7 @@ mod tests {
                 let ja = rand3(&mut next) + Matrix3::identity();
                 let jb = rand3(&mut next) - Matrix3::identity();
                 lins.push((
+                    lins.len(),
                     Linearized {
                         dim: 3,
                         e: Vector3::new(next(), next(), next()),
@@ -424,10 +556,11 @@ mod tests {
     #[test]
     fn a_free_direction_is_reported() {
         // One variable, constrained in x and y only.
-        let s = Structure::new(&[false], std::iter::empty()).unwrap();
+        let s = Structure::new(&[false], std::iter::once([Some(0), None])).unwrap();
         let mut j = Matrix3::identity();
         j[(2, 2)] = 0.0;
         let lins = [(
+            0,
             Linearized {
                 dim: 3,
                 e: Vector3::zeros(),
