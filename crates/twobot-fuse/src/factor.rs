@@ -174,16 +174,19 @@ fn observation_rows(
     noise: &ObservationNoise,
     observer: &Se2,
     target: &Vector2<f64>,
-) -> Vec<(f64, [f64; 3], [f64; 3], f64)> {
+) -> ([(f64, [f64; 3], [f64; 3], f64); 2], usize) {
     let (r, b, jo, jt) = range_bearing_jacobians(observer, target);
-    let mut rows = Vec::with_capacity(2);
+    let mut rows = [(0.0, [0.0; 3], [0.0; 3], 1.0); 2];
+    let mut n = 0;
     if let Some(range) = observation.range() {
-        rows.push((r - range, jo[0], jt[0], noise.sigma_range));
+        rows[n] = (r - range, jo[0], jt[0], noise.sigma_range);
+        n += 1;
     }
     if let Some(bearing) = observation.bearing() {
-        rows.push((wrap_angle(b - bearing), jo[1], jt[1], noise.sigma_bearing));
+        rows[n] = (wrap_angle(b - bearing), jo[1], jt[1], noise.sigma_bearing);
+        n += 1;
     }
-    rows
+    (rows, n)
 }
 
 impl Factor {
@@ -226,9 +229,9 @@ impl Factor {
                 noise,
             } => {
                 let t = poses[*target].translation();
-                let rows = observation_rows(observation, noise, &poses[*observer], &t);
+                let (rows, n) = observation_rows(observation, noise, &poses[*observer], &t);
                 let (mut jo, mut jt) = (Matrix3::zeros(), Matrix3::zeros());
-                for (i, (v, ro, rt, s)) in rows.iter().enumerate() {
+                for (i, (v, ro, rt, s)) in rows.iter().take(n).enumerate() {
                     e[i] = v / s;
                     for c in 0..3 {
                         jo[(i, c)] = ro[c] / s;
@@ -236,7 +239,7 @@ impl Factor {
                     }
                 }
                 Linearized {
-                    dim: rows.len(),
+                    dim: n,
                     e,
                     jac: [Some((*observer, jo)), Some((*target, jt))],
                 }
@@ -248,16 +251,16 @@ impl Factor {
                 noise,
             } => {
                 let t = Vector2::new(point[0], point[1]);
-                let rows = observation_rows(observation, noise, &poses[*observer], &t);
+                let (rows, n) = observation_rows(observation, noise, &poses[*observer], &t);
                 let mut jo = Matrix3::zeros();
-                for (i, (v, ro, _, s)) in rows.iter().enumerate() {
+                for (i, (v, ro, _, s)) in rows.iter().take(n).enumerate() {
                     e[i] = v / s;
                     for c in 0..3 {
                         jo[(i, c)] = ro[c] / s;
                     }
                 }
                 Linearized {
-                    dim: rows.len(),
+                    dim: n,
                     e,
                     jac: [Some((*observer, jo)), None],
                 }
@@ -292,6 +295,53 @@ impl Factor {
         }
     }
 
+    /// `‖e_w‖²` at `poses` without the Jacobians (for trial points).
+    pub(crate) fn squared_error(&self, poses: &[Se2], w: Option<&Matrix3<f64>>) -> f64 {
+        let obs = |o: &Observation, n: &ObservationNoise, from: &Se2, t: (f64, f64)| {
+            let (dx, dy) = (t.0 - from.x, t.1 - from.y);
+            let mut s = 0.0;
+            if let Some(r) = o.range() {
+                let e = (dx.hypot(dy) - r) / n.sigma_range;
+                s += e * e;
+            }
+            if let Some(b) = o.bearing() {
+                let e = wrap_angle(dy.atan2(dx) - from.theta - b) / n.sigma_bearing;
+                s += e * e;
+            }
+            s
+        };
+        match self {
+            Factor::Robot {
+                observer,
+                target,
+                observation,
+                noise,
+            } => {
+                let t = &poses[*target];
+                obs(observation, noise, &poses[*observer], (t.x, t.y))
+            }
+            Factor::Landmark {
+                observer,
+                point,
+                observation,
+                noise,
+            } => obs(observation, noise, &poses[*observer], (point[0], point[1])),
+            Factor::Odometry {
+                from, to, delta, ..
+            } => {
+                let pred = poses[*from].between(&poses[*to]);
+                let raw = delta.inverse().compose(&pred).log();
+                w.map_or(raw, |w| w * raw).norm_squared()
+            }
+            Factor::Prior { pose, mean, .. } => {
+                let p = &poses[*pose];
+                let raw =
+                    Vector3::new(p.x - mean.x, p.y - mean.y, wrap_angle(p.theta - mean.theta));
+                w.map_or(raw, |w| w * raw).norm_squared()
+            }
+        }
+    }
+
     fn linearize(&self, poses: &[Se2]) -> Linearized {
         let w = match self {
             Factor::Odometry { covariance, .. } | Factor::Prior { covariance, .. } => {
@@ -315,6 +365,11 @@ mod tests {
     /// Central differences of the whitened residual against the analytic Jacobians.
     fn check(f: &Factor, poses: &[Se2], w: Option<&Matrix3<f64>>) -> Result<(), TestCaseError> {
         let lin = f.linearize_with(poses, w);
+        let s = lin.e.rows(0, lin.dim).norm_squared();
+        prop_assert!(
+            (f.squared_error(poses, w) - s).abs() <= 1e-12 * (1.0 + s),
+            "{f:?}"
+        );
         for (p, j) in lin.jac.iter().flatten() {
             for c in 0..3 {
                 let h = 1e-6;

@@ -24,7 +24,8 @@ pub struct FilterOptions {
     pub lag_steps: usize,
     /// Gauss–Newton iterations per step at most.
     pub max_iterations: usize,
-    /// Converged when the step norm is at most this times `1 + ‖x‖` (window coordinates).
+    /// Converged when the step norm is at most this times `1 + ‖x‖` (window coordinates), or
+    /// when the step's Mahalanobis length `√(δᵀHδ)` is below 1e-2 (of a standard deviation).
     pub tolerance: f64,
     /// Robust kernel.
     pub kernel: Kernel,
@@ -483,7 +484,13 @@ impl Filter {
                 .sqrt();
             // A step under the tolerance is taken as it is: the cost cannot tell it from
             // rounding, so a line search on it would only shrink it.
-            let tiny = delta.norm() <= self.o.tolerance * (1.0 + scale);
+            // Converged also when the step is statistically nothing: its Mahalanobis length
+            // √(δᵀHδ) below 1e-2 of a standard deviation. (After long runs the window's global
+            // position and heading are known only through the prior, to tens of metres, and
+            // Gauss–Newton creeps along that flat direction at a linear rate: the step-norm
+            // test alone would take hundreds of iterations to pass.)
+            let mahalanobis2 = -g.dot(&delta);
+            let tiny = delta.norm() <= self.o.tolerance * (1.0 + scale) || mahalanobis2 <= 1e-4;
             let mut t = 1.0;
             let mut accepted = false;
             for _ in 0..30 {

@@ -204,10 +204,7 @@ fn cost_at(graph: &Graph, active: &[bool], x: &[Se2], kernel: Kernel) -> f64 {
         .iter()
         .zip(active)
         .filter(|(_, a)| **a)
-        .map(|(e, _)| {
-            let lin = e.factor.linearize_with(x, e.w.as_ref());
-            0.5 * kernel.cost(lin.e.rows(0, lin.dim).norm_squared())
-        })
+        .map(|(e, _)| 0.5 * kernel.cost(e.factor.squared_error(x, e.w.as_ref())))
         .sum()
 }
 
@@ -270,7 +267,11 @@ fn optimize(
             let norm = delta.iter().map(|d| d * d).sum::<f64>().sqrt();
             // A step under the tolerance is taken as it is (the cost cannot tell it from
             // rounding); others must not raise the cost.
+            // Near the optimum (the model's predicted decrease below 1e-10 of the cost) the
+            // cost cannot tell a good step from rounding either.
+            let predicted: f64 = -0.5 * g.iter().zip(&delta).map(|(a, b)| a * b).sum::<f64>();
             if norm <= o.tolerance * (1.0 + scale_of(x, structure))
+                || (lambda == 0.0 && predicted <= 1e-10 * (1.0 + cost))
                 || cost_at(graph, active, &trial, o.kernel) <= cost * (1.0 + 1e-12) + 1e-300
             {
                 x.copy_from_slice(&trial);
