@@ -168,13 +168,16 @@ fn range_bearing_jacobians(
     (r, bearing, j_obs, j_tgt)
 }
 
-/// Residual rows of an observation: (value, observer Jacobian row, target Jacobian row, σ).
+/// One residual row: value, observer Jacobian row, target Jacobian row, σ.
+type ObservationRow = (f64, [f64; 3], [f64; 3], f64);
+
+/// Residual rows of an observation (the first `n` of the two are used).
 fn observation_rows(
     observation: &Observation,
     noise: &ObservationNoise,
     observer: &Se2,
     target: &Vector2<f64>,
-) -> ([(f64, [f64; 3], [f64; 3], f64); 2], usize) {
+) -> ([ObservationRow; 2], usize) {
     let (r, b, jo, jt) = range_bearing_jacobians(observer, target);
     let mut rows = [(0.0, [0.0; 3], [0.0; 3], 1.0); 2];
     let mut n = 0;
