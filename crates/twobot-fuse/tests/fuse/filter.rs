@@ -2,7 +2,6 @@
 //! final step agrees with the smoother; the window stays bounded.
 
 use twobot_fuse::{FilterOptions, SolveOptions, StepLog, Team, TeamSensors};
-use twobot_geom::Se2;
 
 fn leapfrog(n: usize, steps: usize, advance: f64) -> Team {
     Team::straight_leapfrog(n, steps, advance, 6.0)
