@@ -6,6 +6,7 @@
 //! * `cargo xtask fit-geometry` — reconstructs the paths the thesis does not specify.
 //! * `cargo xtask mrclam [DIR]` — the method on real robots' measurements (MRCLAM).
 //! * `cargo xtask vision` — regenerates the vision fixtures and the eq. 49 model-error table.
+//! * `cargo xtask fusion-study [--check]` — what more robots buy (docs/fusion-study.md).
 #![forbid(unsafe_code)]
 
 use std::env;
@@ -15,6 +16,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
+mod fusion_study;
 mod geometry;
 mod mrclam;
 mod reproduce;
@@ -27,6 +29,10 @@ fn main() -> Result<()> {
         Some("ci") => ci(),
         Some("fit-geometry") => fit_geometry(),
         Some("vision") => vision::run(&workspace_root()),
+        Some("fusion-study") => {
+            let check = args.iter().skip(1).any(|a| a == "--check");
+            fusion_study::run(&workspace_root(), check)
+        }
         Some("mrclam") => mrclam::run(&workspace_root(), args.get(1).map(String::as_str)),
         Some("reproduce-tables") => {
             let check = args.iter().skip(1).any(|a| a == "--check");
@@ -55,7 +61,8 @@ fn print_help() {
          reproduce-tables [--check] the thesis' tables as golden tests; writes docs/reproduction.*\n  \
          fit-geometry              reconstruct the 'S'/square geometries (fixtures/thesis/geometry.csv)\n  \
          mrclam [DIR]              the method on real robots (MRCLAM tables); writes docs/mrclam.md\n  \
-         vision                    regenerate fixtures/vision/ and the eq. 49 model-error table"
+         vision                    regenerate fixtures/vision/ and the eq. 49 model-error table\n  \
+         fusion-study [--check]    2-4 robots, mover range, odometry: writes docs/fusion-study.md"
     );
 }
 
@@ -136,6 +143,10 @@ fn ci() -> Result<()> {
         &["doc", "--workspace", "--no-deps"],
         &[("RUSTDOCFLAGS", "-D warnings")],
     )?;
+    let t = Instant::now();
+    eprintln!("==> fusion-study --check");
+    fusion_study::run(&workspace_root(), true)?;
+    eprintln!("<== fusion-study ({:.1} s, ok)", t.elapsed().as_secs_f64());
     let t = Instant::now();
     eprintln!("==> reproduce-tables --check");
     reproduce::reproduce(&workspace_root(), true)?;
