@@ -10,6 +10,7 @@ use std::process::{Command, Output};
 mod arguments;
 mod explore;
 mod follow;
+mod fuse;
 mod limits;
 mod localize;
 mod parsers;
