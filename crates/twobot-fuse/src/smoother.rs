@@ -233,9 +233,12 @@ fn optimize(
     active: &[bool],
     x: &mut [Se2],
     o: &SolveOptions,
-) -> Result<(usize, f64), FuseError> {
+) -> Result<(usize, f64, Option<Numeric>), FuseError> {
     let mut lambda = 0.0;
     let mut step_norm = f64::INFINITY;
+    // The undamped factorization at the last accepted point: at convergence it gives the
+    // covariance without factoring again (the last step is below the tolerance).
+    let mut last: Option<Numeric> = None;
     for it in 1..=o.max_iterations {
         let (lins, cost) = linearize(graph, active, x, o.kernel);
         let (h, g) = structure.assemble(&lins);
@@ -261,7 +264,7 @@ fn optimize(
             };
             let mut delta: Vec<f64> = g.iter().map(|v| -v).collect();
             structure.solve(&num, &mut delta);
-            structure.recycle(num);
+            let undamped = lambda == 0.0;
             let mut trial = x.to_vec();
             retract(&mut trial, structure, &delta);
             let norm = delta.iter().map(|d| d * d).sum::<f64>().sqrt();
@@ -277,8 +280,17 @@ fn optimize(
                 x.copy_from_slice(&trial);
                 step_norm = norm;
                 lambda = if lambda > 1e-9 { lambda / 10.0 } else { 0.0 };
+                if let Some(old) = last.take() {
+                    structure.recycle(old);
+                }
+                if undamped {
+                    last = Some(num);
+                } else {
+                    structure.recycle(num);
+                }
                 break;
             }
+            structure.recycle(num);
             lambda = if lambda == 0.0 { 1e-6 } else { lambda * 10.0 };
             if lambda > 1e10 {
                 // No step lowers the cost: at the optimum to rounding if the GN step is tiny.
@@ -287,7 +299,7 @@ fn optimize(
             }
         }
         if step_norm <= o.tolerance * (1.0 + scale_of(x, structure)) {
-            return Ok((it, step_norm));
+            return Ok((it, step_norm, last));
         }
     }
     Err(FuseError::NotConverged {
@@ -322,10 +334,12 @@ pub fn solve_from(graph: &Graph, mut x: Vec<Se2>, o: &SolveOptions) -> Result<So
     let mut active = vec![true; graph.entries.len()];
     let mut iterations = 0;
     let mut step_norm;
+    let mut last;
     loop {
-        let (it, sn) = optimize(graph, &structure, &active, &mut x, o)?;
+        let (it, sn, num) = optimize(graph, &structure, &active, &mut x, o)?;
         iterations += it;
         step_norm = sn;
+        last = num;
         let Some(p) = o.gate else { break };
         let mut gated_any = false;
         for (e, a) in graph.entries.iter().zip(active.iter_mut()) {
@@ -342,12 +356,19 @@ pub fn solve_from(graph: &Graph, mut x: Vec<Se2>, o: &SolveOptions) -> Result<So
             break;
         }
     }
-    // The covariance at the optimum, with the robust weights of the final residuals.
-    let (lins, cost) = linearize(graph, &active, &x, o.kernel);
-    let (h, _) = structure.assemble(&lins);
-    let numeric = structure
-        .factor(&h, None)
-        .map_err(|k| undetermined(graph, &structure, k))?;
+    // The covariance at the optimum: the last undamped factorization (its point is within the
+    // step tolerance of the optimum), or a fresh one when the last step was damped.
+    let numeric = match last {
+        Some(n) => n,
+        None => {
+            let (lins, _) = linearize(graph, &active, &x, o.kernel);
+            let (h, _) = structure.assemble(&lins);
+            structure
+                .factor(&h, None)
+                .map_err(|k| undetermined(graph, &structure, k))?
+        }
+    };
+    let cost = cost_at(graph, &active, &x, o.kernel);
     let inverse = structure.selected_inverse(&numeric);
     let mut chi2 = 0.0;
     let mut kept_dims = 0;
@@ -356,15 +377,15 @@ pub fn solve_from(graph: &Graph, mut x: Vec<Se2>, o: &SolveOptions) -> Result<So
         .iter()
         .zip(&active)
         .map(|(e, &a)| {
-            let lin = e.factor.linearize_with(&x, e.w.as_ref());
-            let s = lin.e.rows(0, lin.dim).norm_squared();
+            let s = e.factor.squared_error(&x, e.w.as_ref());
+            let dim = e.factor.dim();
             if a {
                 chi2 += s;
-                kept_dims += lin.dim;
+                kept_dims += dim;
             }
             Residual {
                 tag: e.tag,
-                dim: lin.dim,
+                dim,
                 chi2: s,
                 gated: !a,
             }
