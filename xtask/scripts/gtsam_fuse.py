@@ -8,7 +8,9 @@ odometry, measurements drawn with noise (seeded) so that residuals are not zero.
 
     pip install gtsam==4.3.0 numpy
     python3 xtask/scripts/gtsam_fuse.py            # rewrites fixtures/fuse/
-    python3 xtask/scripts/gtsam_fuse.py --time 1000 3   # times a 1000-step, 3-robot smoother
+    python3 xtask/scripts/gtsam_fuse.py --time 1000 3 --write DIR   # times a 1000-step,
+        # 3-robot smoother and writes the same graph to DIR for `twobot fuse` (see
+        # docs/performance.md, "Fusion")
 
 GTSAM is an oracle for the committed fixtures, never a build dependency.
 """
@@ -139,10 +141,7 @@ def world_cov(p, c):
     return m @ c @ m.T
 
 
-def write_case(name, n, steps, seed):
-    init, moves, rows, odo_rows = build(n, steps, seed)
-    key, result, covs, step_list, _ = solve(n, init, rows, odo_rows)
-    d = os.path.join(ROOT, "fixtures", "fuse")
+def write_graph(d, name, n, steps, rows, odo_rows, seed):
     os.makedirs(d, exist_ok=True)
     with open(os.path.join(d, f"{name}_meas.csv"), "w") as f:
         f.write(f"# {n} robots, {steps} steps, seed {seed}: written by xtask/scripts/gtsam_fuse.py\n")
@@ -153,6 +152,13 @@ def write_case(name, n, steps, seed):
         f.write("step,robot,dx_m,dy_m,dtheta_deg,sigma_dx_m,sigma_dy_m,sigma_dtheta_deg\n")
         for (k, m, z, sig) in odo_rows:
             f.write(f"{k},{m},{z[0]!r},{z[1]!r},{math.degrees(z[2])!r},{sig[0]!r},{sig[1]!r},{math.degrees(sig[2])!r}\n")
+
+
+def write_case(name, n, steps, seed):
+    init, moves, rows, odo_rows = build(n, steps, seed)
+    key, result, covs, step_list, _ = solve(n, init, rows, odo_rows)
+    d = os.path.join(ROOT, "fixtures", "fuse")
+    write_graph(d, name, n, steps, rows, odo_rows, seed)
     with open(os.path.join(d, f"{name}_gtsam.csv"), "w") as f:
         f.write(f"# GTSAM {gtsam.__version__ if hasattr(gtsam, '__version__') else '4.3'} LevenbergMarquardt (tolerances 1e-15) and Marginals; covariance rotated to world axes\n")
         f.write("robot,index,x_m,y_m,theta_rad,cov_xx,cov_xy,cov_xtheta,cov_yy,cov_ytheta,cov_thetatheta\n")
@@ -170,10 +176,13 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--time", nargs=2, type=int, metavar=("STEPS", "ROBOTS"))
     ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--write", metavar="DIR", help="with --time: write the graph for twobot fuse")
     a = ap.parse_args()
     if a.time:
         steps, n = a.time
         init, moves, rows, odo_rows = build(n, steps, 1)
+        if a.write:
+            write_graph(a.write, "bench", n, steps, rows, odo_rows, 1)
         runs = []
         for _ in range(a.runs):
             # GTSAM starts from the true poses (the best start it can have); twobot from its

@@ -50,6 +50,8 @@ pub struct Graph {
     pub(crate) nodes: Vec<PoseNode>,
     pub(crate) index: HashMap<PoseKey, usize>,
     pub(crate) entries: Vec<Entry>,
+    /// Each robot's pose indices, sorted: `(index, pose)`.
+    by_robot: HashMap<u32, Vec<(usize, usize)>>,
 }
 
 fn finite(what: &'static str, v: f64) -> Result<f64, FuseError> {
@@ -123,6 +125,9 @@ impl Graph {
         }
         let i = self.nodes.len();
         self.index.insert(node.key, i);
+        let list = self.by_robot.entry(node.key.robot).or_default();
+        let at = list.partition_point(|(k, _)| *k < node.key.index);
+        list.insert(at, (node.key.index, i));
         self.nodes.push(node);
         Ok(i)
     }
@@ -133,6 +138,14 @@ impl Graph {
             .get(&key)
             .copied()
             .ok_or(FuseError::UnknownPose(key))
+    }
+
+    /// The latest pose of `robot` whose index is at most `index` (e.g. the pose a robot held
+    /// at a step), if any.
+    pub fn latest(&self, robot: u32, index: usize) -> Option<PoseKey> {
+        let list = self.by_robot.get(&robot)?;
+        let n = list.partition_point(|(k, _)| *k <= index);
+        n.checked_sub(1).map(|j| self.nodes[list[j].1].key)
     }
 
     /// Whether the graph has this pose.

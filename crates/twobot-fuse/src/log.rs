@@ -91,11 +91,7 @@ impl Smoothed {
     /// The estimate of `robot` at `step` (its latest pose at or before the step) with its
     /// marginal covariance, if the robot is in the graph.
     pub fn at(&self, robot: u32, step: usize) -> Option<(PoseKey, Se2, Matrix3<f64>)> {
-        let key = self
-            .graph
-            .keys()
-            .filter(|k| k.robot == robot && k.index <= step)
-            .max_by_key(|k| k.index)?;
+        let key = self.graph.latest(robot, step)?;
         let p = self.graph.pose(key).ok()?;
         Some((
             key,

@@ -94,10 +94,7 @@ impl StepGraph {
 
     /// The pose `robot` held at `step` (its latest pose at or before that step).
     pub fn pose_at(&self, robot: u32, step: usize) -> Option<PoseKey> {
-        self.graph
-            .keys()
-            .filter(|k| k.robot == robot && k.index <= step)
-            .max_by_key(|k| k.index)
+        self.graph.latest(robot, step)
     }
 
     /// A measurement between two robots' current poses.
@@ -146,9 +143,7 @@ impl StepGraph {
         }
         let from = self
             .graph
-            .keys()
-            .filter(|k| k.robot == robot && k.index < to.index)
-            .max_by_key(|k| k.index)
+            .latest(robot, to.index - 1)
             .ok_or(FuseError::UnknownPose(PoseKey::new(robot, 0)))?;
         self.graph.add_odometry(from, to, delta, covariance, tag)
     }
