@@ -203,10 +203,10 @@ fn measurement(
     }
     let range = optional(t, row, c.range, "range_m")?;
     let bearing = optional(t, row, c.bearing, "bearing_deg")?.map(f64::to_radians);
-    if let Some(r) = range {
-        if r <= 0.0 {
-            return Err(t.at(row, "range_m", format!("must be positive, got {r}")));
-        }
+    if let Some(r) = range
+        && r <= 0.0
+    {
+        return Err(t.at(row, "range_m", format!("must be positive, got {r}")));
     }
     let observation = match (range, bearing) {
         (Some(range), Some(bearing)) => Observation::RangeBearing { range, bearing },
@@ -225,10 +225,10 @@ fn measurement(
             None => Ok(None),
             Some(col) => {
                 let v = optional(t, row, col, name)?;
-                if let Some(v) = v {
-                    if v <= 0.0 {
-                        return Err(t.at(row, name, format!("must be positive, got {v}")));
-                    }
+                if let Some(v) = v
+                    && v <= 0.0
+                {
+                    return Err(t.at(row, name, format!("must be positive, got {v}")));
                 }
                 Ok(v)
             }
@@ -625,12 +625,12 @@ pub fn run(args: &Args) -> Result<()> {
     let json_slot = out.declare_opt("--json", args.json.as_deref())?;
     let plot_slot = out.declare_opt("--plot", args.plot.as_deref())?;
     let kernel = parse_kernel(&args.robust)?;
-    if let Some(p) = args.gate {
-        if !(p > 0.0 && p < 1.0) {
-            return Err(input_err(format!(
-                "--gate {p}: a probability between 0 and 1 (e.g. 0.999)"
-            )));
-        }
+    if let Some(p) = args.gate
+        && !(p > 0.0 && p < 1.0)
+    {
+        return Err(input_err(format!(
+            "--gate {p}: a probability between 0 and 1 (e.g. 0.999)"
+        )));
     }
     let mut initial = BTreeMap::new();
     for s in &args.initial {
@@ -648,10 +648,10 @@ pub fn run(args: &Args) -> Result<()> {
         ("--sigma-d", args.sigma_d),
         ("--sigma-alpha-deg", args.sigma_alpha_deg),
     ] {
-        if let Some(v) = v {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(input_err(format!("{flag} {v}: must be positive")));
-            }
+        if let Some(v) = v
+            && !(v.is_finite() && v > 0.0)
+        {
+            return Err(input_err(format!("{flag} {v}: must be positive")));
         }
     }
     let defaults = Defaults {

@@ -283,10 +283,10 @@ impl Outputs {
     /// Declares a file inside an output folder prepared by [`OutputDir`] and sets its contents.
     pub fn add_in_dir(&mut self, dir: &OutputDir, relative: &Path, bytes: Vec<u8>) -> Result<()> {
         let path = dir.real.join(relative);
-        if let Some(parent) = path.parent() {
-            if !self.dirs.iter().any(|d| d == parent) {
-                self.dirs.push(parent.to_path_buf());
-            }
+        if let Some(parent) = path.parent()
+            && !self.dirs.iter().any(|d| d == parent)
+        {
+            self.dirs.push(parent.to_path_buf());
         }
         let id = file_id(&path);
         if let Some(input) = self

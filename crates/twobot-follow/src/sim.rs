@@ -257,7 +257,7 @@ pub fn simulate(
         sum.saturated |= cmd.saturated;
         sum.min_v = sum.min_v.min(cmd.v);
         sum.near_singular_ticks += usize::from(cmd.near_singular);
-        if tick % cfg.record_every.max(1) == 0 {
+        if tick.is_multiple_of(cfg.record_every.max(1)) {
             series.push(Sample {
                 t,
                 s,

@@ -130,13 +130,13 @@ impl Filter {
     /// An empty filter.
     pub fn new(o: FilterOptions) -> Result<Self, FuseError> {
         o.kernel.validate()?;
-        if let Some(p) = o.gate {
-            if !(p > 0.0 && p < 1.0) {
-                return Err(FuseError::Invalid {
-                    what: "gate",
-                    why: format!("a probability in (0, 1), got {p}"),
-                });
-            }
+        if let Some(p) = o.gate
+            && !(p > 0.0 && p < 1.0)
+        {
+            return Err(FuseError::Invalid {
+                what: "gate",
+                why: format!("a probability in (0, 1), got {p}"),
+            });
         }
         Ok(Self {
             o,

@@ -52,25 +52,27 @@ pub(crate) fn apply_rules<'a>(
                 ..
             } => {
                 let (o, t) = (*observer, *target);
-                if let Observation::RangeBearing { range, bearing } = observation {
-                    if known[o] == Known::Pose && known[t] == Known::Nothing {
-                        let a = value[o].theta + bearing;
-                        value[t] = Se2::new(
-                            value[o].x + range * a.cos(),
-                            value[o].y + range * a.sin(),
-                            0.0,
-                        );
-                        known[t] = Known::Position;
-                        changed = true;
-                    }
+                if let Observation::RangeBearing { range, bearing } = observation
+                    && known[o] == Known::Pose
+                    && known[t] == Known::Nothing
+                {
+                    let a = value[o].theta + bearing;
+                    value[t] = Se2::new(
+                        value[o].x + range * a.cos(),
+                        value[o].y + range * a.sin(),
+                        0.0,
+                    );
+                    known[t] = Known::Position;
+                    changed = true;
                 }
-                if let Some(b) = observation.bearing() {
-                    if known[o] == Known::Position && known[t] != Known::Nothing {
-                        let d = value[t].translation() - value[o].translation();
-                        value[o].theta = wrap_angle(d.y.atan2(d.x) - b);
-                        known[o] = Known::Pose;
-                        changed = true;
-                    }
+                if let Some(b) = observation.bearing()
+                    && known[o] == Known::Position
+                    && known[t] != Known::Nothing
+                {
+                    let d = value[t].translation() - value[o].translation();
+                    value[o].theta = wrap_angle(d.y.atan2(d.x) - b);
+                    known[o] = Known::Pose;
+                    changed = true;
                 }
             }
             Factor::Landmark {
@@ -79,13 +81,13 @@ pub(crate) fn apply_rules<'a>(
                 observation,
                 ..
             } => {
-                if let Some(b) = observation.bearing() {
-                    if known[*observer] == Known::Position {
-                        let d = Vector2::new(point[0], point[1]) - value[*observer].translation();
-                        value[*observer].theta = wrap_angle(d.y.atan2(d.x) - b);
-                        known[*observer] = Known::Pose;
-                        changed = true;
-                    }
+                if let Some(b) = observation.bearing()
+                    && known[*observer] == Known::Position
+                {
+                    let d = Vector2::new(point[0], point[1]) - value[*observer].translation();
+                    value[*observer].theta = wrap_angle(d.y.atan2(d.x) - b);
+                    known[*observer] = Known::Pose;
+                    changed = true;
                 }
             }
             Factor::Prior { pose, mean, .. } => {

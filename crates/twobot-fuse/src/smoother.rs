@@ -41,13 +41,13 @@ impl SolveOptions {
     /// Checks the options.
     pub fn validate(&self) -> Result<(), FuseError> {
         self.kernel.validate()?;
-        if let Some(p) = self.gate {
-            if !(p > 0.0 && p < 1.0) {
-                return Err(FuseError::Invalid {
-                    what: "gate",
-                    why: format!("a probability in (0, 1), got {p}"),
-                });
-            }
+        if let Some(p) = self.gate
+            && !(p > 0.0 && p < 1.0)
+        {
+            return Err(FuseError::Invalid {
+                what: "gate",
+                why: format!("a probability in (0, 1), got {p}"),
+            });
         }
         if !(self.tolerance > 0.0 && self.tolerance.is_finite()) || self.max_iterations == 0 {
             return Err(FuseError::Invalid {
@@ -323,10 +323,10 @@ pub fn solve_from(graph: &Graph, mut x: Vec<Se2>, o: &SolveOptions) -> Result<So
         return Err(FuseError::NoReferenceFrame);
     }
     for (p, n) in x.iter_mut().zip(&graph.nodes) {
-        if n.fixed {
-            if let Some(g) = n.guess {
-                *p = g;
-            }
+        if n.fixed
+            && let Some(g) = n.guess
+        {
+            *p = g;
         }
     }
     let fixed: Vec<bool> = graph.nodes.iter().map(|n| n.fixed).collect();

@@ -140,10 +140,10 @@ impl Structure {
         // Block rows below the diagonal of each block column, sorted.
         let mut below: Vec<Vec<usize>> = vec![Vec::new(); nv];
         for [a, b] in &factor_vars {
-            if let (Some(a), Some(b)) = (a, b) {
-                if a != b {
-                    below[*a.min(b)].push(*a.max(b));
-                }
+            if let (Some(a), Some(b)) = (a, b)
+                && a != b
+            {
+                below[*a.min(b)].push(*a.max(b));
             }
         }
         for rows in &mut below {

@@ -549,13 +549,13 @@ pub fn explore(
                 // extension; the thesis strictly alternates).
                 let other = robots[2 - mover];
                 let instead = plan_to_ring(cfg, options, other, [m[0], m[1]], &obstacles);
-                if let Some(Ok((sc, p))) = instead {
-                    if verified(&p) {
-                        mover = 3 - mover;
-                        out.swaps += 1;
-                        swapped = true;
-                        result = Some(Ok((sc, p)));
-                    }
+                if let Some(Ok((sc, p))) = instead
+                    && verified(&p)
+                {
+                    mover = 3 - mover;
+                    out.swaps += 1;
+                    swapped = true;
+                    result = Some(Ok((sc, p)));
                 }
             }
             let redraw = attempt < 10 && cfg.obstacles.per_step > 0;

@@ -305,12 +305,12 @@ impl Scenario {
                 )));
             }
         }
-        if let Some([lo, hi]) = self.heading_bounds {
-            if !(lo <= self.start[2] && self.start[2] <= hi) {
-                return Err(PlanError::Infeasible(
-                    "the start heading is outside bounds.heading_deg".into(),
-                ));
-            }
+        if let Some([lo, hi]) = self.heading_bounds
+            && !(lo <= self.start[2] && self.start[2] <= hi)
+        {
+            return Err(PlanError::Infeasible(
+                "the start heading is outside bounds.heading_deg".into(),
+            ));
         }
         Ok(())
     }

@@ -306,7 +306,7 @@ impl Background {
                 );
                 let cell =
                     hash((cx as u64).wrapping_mul(0x2545_F491_4F6C_DD1D) ^ (cy as u64) ^ seed);
-                if cell % 5 == 0 {
+                if cell.is_multiple_of(5) {
                     palette(hash(cell))
                 } else {
                     [0, 1, 2].map(|i| 0.6 * coarse[i] + 0.4 * fine[i])
@@ -862,7 +862,7 @@ pub fn random_scene(difficulty: Difficulty, i: usize, seed: u64) -> Scene {
         },
         Difficulty::NoTarget => {
             s.present = false;
-            if i % 2 == 0 {
+            if i.is_multiple_of(2) {
                 let n = rng.random_range(2..6);
                 s.distractors = distractors(&mut rng, n, None);
             }
