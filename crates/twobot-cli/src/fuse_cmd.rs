@@ -84,7 +84,8 @@ pub struct Args {
     /// axes: m², m·rad, rad²), one row per robot per step (default: standard output).
     #[arg(long, short, value_name = "POSES.csv")]
     pub out: Option<PathBuf>,
-    /// Summary JSON: status, iterations, cost, chi2_per_dof, gated rows, solve_ms, mode.
+    /// Summary JSON: status, mode, iterations, step_norm, cost, chi2, dof, chi2_per_dof, gated
+    /// rows, solve_ms, and (smoother) every measurement's χ² with its file and line.
     #[arg(long, value_name = "SUMMARY.json")]
     pub json: Option<PathBuf>,
     /// Figure: every robot's path with 1σ/2σ ellipses (SVG).
@@ -102,6 +103,17 @@ struct GatedRow {
     chi2: f64,
 }
 
+/// One measurement's fit: its whitened squared residual (χ² with `dim` degrees of freedom when
+/// the noise model fits).
+#[derive(Serialize)]
+struct ResidualRow {
+    file: String,
+    line: u64,
+    dim: usize,
+    chi2: f64,
+    gated: bool,
+}
+
 #[derive(Serialize)]
 struct Summary {
     status: &'static str,
@@ -117,6 +129,8 @@ struct Summary {
     chi2_per_dof: Option<f64>,
     gated: Vec<GatedRow>,
     solve_ms: f64,
+    /// Smoother: every measurement's χ² at the optimum, in file order.
+    residuals: Vec<ResidualRow>,
 }
 
 fn parse_kernel(s: &str) -> Result<Kernel> {
@@ -718,6 +732,7 @@ pub fn run(args: &Args) -> Result<()> {
         chi2_per_dof: None,
         gated: Vec::new(),
         solve_ms: 0.0,
+        residuals: Vec::new(),
     };
     let gated_row = |tag: u64, chi2: f64| {
         let (file, line) = input.lines.get(&tag).cloned().unwrap_or_default();
@@ -750,6 +765,20 @@ pub fn run(args: &Args) -> Result<()> {
             summary.chi2 = Some(sol.chi2);
             summary.dof = Some(sol.dof);
             summary.chi2_per_dof = Some(sol.chi2_per_dof()).filter(|v| v.is_finite());
+            summary.residuals = sol
+                .residuals
+                .iter()
+                .map(|r| {
+                    let (file, line) = input.lines.get(&r.tag).cloned().unwrap_or_default();
+                    ResidualRow {
+                        file,
+                        line,
+                        dim: r.dim,
+                        chi2: r.chi2,
+                        gated: r.gated,
+                    }
+                })
+                .collect();
             summary.gated = sol
                 .residuals
                 .iter()

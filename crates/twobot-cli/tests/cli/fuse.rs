@@ -70,6 +70,10 @@ fn two_robots_with_the_thesis_measurements_are_localize() {
     assert_eq!(j["status"], "converged");
     assert_eq!(j["mode"], "smoother");
     assert_eq!(j["dof"], 0);
+    let res = j["residuals"].as_array().unwrap();
+    assert_eq!(res.len(), 4);
+    assert_eq!(res[0]["line"], 2);
+    assert_eq!(res[3]["line"], 5);
 }
 
 #[test]
@@ -159,6 +163,42 @@ fn a_three_robot_formation_fuses_and_simulates() {
             .unwrap()
             .contains("robot 3")
     );
+    // An outlier (one range 30 % long, file line 14) is set aside by the χ² gate and reported.
+    let text = fs::read_to_string(d.path().join("m.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    let mut f: Vec<String> = lines[13].split(',').map(str::to_owned).collect();
+    f[4] = (num(&f[4]) * 1.3).to_string();
+    lines[13] = f.join(",");
+    fs::write(d.path().join("out.csv"), lines.join("\n") + "\n").unwrap();
+    let o = twobot(
+        &[
+            "fuse",
+            "out.csv",
+            "--odometry",
+            "odo.csv",
+            "--odometry-sigma",
+            "0.05,0.05,0.5",
+            "--initial",
+            "1:0,0,90",
+            "--sigma-d",
+            "0.01",
+            "--sigma-alpha-deg",
+            "0.3",
+            "--gate",
+            "0.999",
+            "--out",
+            "g.csv",
+            "--json",
+            "g.json",
+        ],
+        d.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value =
+        serde_json::from_slice(&fs::read(d.path().join("g.json")).unwrap()).unwrap();
+    let gated = j["gated"].as_array().unwrap();
+    assert_eq!(gated.len(), 1, "{j}");
+    assert_eq!(gated[0]["line"], 14);
     // Filter mode: what was known at each step.
     let o = twobot(
         &[
