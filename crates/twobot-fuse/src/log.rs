@@ -117,22 +117,33 @@ impl StepLog {
     /// The log's graph.
     pub fn graph(&self) -> Result<Graph, FuseError> {
         let mut g = StepGraph::new();
+        self.feed(&mut g, |_| Ok(()))?;
+        Ok(g.finish().0)
+    }
+
+    /// Feeds the robots and every step into `sink`, calling `end` after each step.
+    fn feed<S: Sink>(
+        &self,
+        sink: &mut S,
+        mut end: impl FnMut(&mut S) -> Result<(), FuseError>,
+    ) -> Result<(), FuseError> {
         for &(r, p) in &self.robots {
-            g.add_robot(r, p)?;
+            sink.add_robot(r, p)?;
         }
         for s in &self.steps {
-            g.begin_step(s.step, &s.movers)?;
+            sink.begin_step(s.step, &s.movers)?;
             for o in &s.observations {
-                g.observe(o.observer, o.target, o.observation, o.noise, o.tag)?;
+                sink.observe(o.observer, o.target, o.observation, o.noise, o.tag)?;
             }
             for o in &s.odometry {
-                g.odometry(o.robot, o.delta, o.covariance, o.tag)?;
+                sink.odometry(o.robot, o.delta, o.covariance, o.tag)?;
             }
             for o in &s.landmarks {
-                g.observe_landmark(o.observer, o.point, o.observation, o.noise, o.tag)?;
+                sink.observe_landmark(o.observer, o.point, o.observation, o.noise, o.tag)?;
             }
+            end(sink)?;
         }
-        Ok(g.finish().0)
+        Ok(())
     }
 
     /// The smoother: every pose from every measurement.
@@ -147,27 +158,15 @@ impl StepLog {
         &self,
         o: &FilterOptions,
     ) -> Result<(Vec<FilterEstimate>, FilterStats), FuseError> {
-        let mut f = Filter::new(*o)?;
-        for &(r, p) in &self.robots {
-            f.add_robot(r, p)?;
-        }
         if !self.robots.iter().any(|(_, p)| p.is_some()) {
             return Err(FuseError::NoReferenceFrame);
         }
+        let mut f = Filter::new(*o)?;
         let mut out = Vec::new();
-        for s in &self.steps {
-            f.begin_step(s.step, &s.movers)?;
-            for o in &s.observations {
-                f.observe(o.observer, o.target, o.observation, o.noise, o.tag)?;
-            }
-            for o in &s.odometry {
-                f.odometry(o.robot, o.delta, o.covariance, o.tag)?;
-            }
-            for o in &s.landmarks {
-                f.observe_landmark(o.observer, o.point, o.observation, o.noise, o.tag)?;
-            }
+        self.feed(&mut f, |f| {
             out.extend(f.end_step()?);
-        }
+            Ok(())
+        })?;
         Ok((out, f.stats().clone()))
     }
 
@@ -360,3 +359,78 @@ impl StepLog {
         Ok(StepLog { robots, steps })
     }
 }
+
+/// What a step log is fed into: the graph being built or the filter (both take the same
+/// calls; see [`StepGraph`] and [`Filter`]).
+trait Sink {
+    fn add_robot(&mut self, robot: u32, initial: Option<Se2>) -> Result<(), FuseError>;
+    fn begin_step(&mut self, step: usize, movers: &[u32]) -> Result<(), FuseError>;
+    fn observe(
+        &mut self,
+        observer: u32,
+        target: u32,
+        observation: Observation,
+        noise: ObservationNoise,
+        tag: u64,
+    ) -> Result<(), FuseError>;
+    fn observe_landmark(
+        &mut self,
+        observer: u32,
+        point: [f64; 2],
+        observation: Observation,
+        noise: ObservationNoise,
+        tag: u64,
+    ) -> Result<(), FuseError>;
+    fn odometry(
+        &mut self,
+        robot: u32,
+        delta: Se2,
+        covariance: Matrix3<f64>,
+        tag: u64,
+    ) -> Result<(), FuseError>;
+}
+
+/// Implements [`Sink`] by the type's own methods of the same names.
+macro_rules! sink_by_methods {
+    ($t:ty) => {
+        impl Sink for $t {
+            fn add_robot(&mut self, robot: u32, initial: Option<Se2>) -> Result<(), FuseError> {
+                <$t>::add_robot(self, robot, initial)
+            }
+            fn begin_step(&mut self, step: usize, movers: &[u32]) -> Result<(), FuseError> {
+                <$t>::begin_step(self, step, movers)
+            }
+            fn observe(
+                &mut self,
+                observer: u32,
+                target: u32,
+                observation: Observation,
+                noise: ObservationNoise,
+                tag: u64,
+            ) -> Result<(), FuseError> {
+                <$t>::observe(self, observer, target, observation, noise, tag)
+            }
+            fn observe_landmark(
+                &mut self,
+                observer: u32,
+                point: [f64; 2],
+                observation: Observation,
+                noise: ObservationNoise,
+                tag: u64,
+            ) -> Result<(), FuseError> {
+                <$t>::observe_landmark(self, observer, point, observation, noise, tag)
+            }
+            fn odometry(
+                &mut self,
+                robot: u32,
+                delta: Se2,
+                covariance: Matrix3<f64>,
+                tag: u64,
+            ) -> Result<(), FuseError> {
+                <$t>::odometry(self, robot, delta, covariance, tag)
+            }
+        }
+    };
+}
+sink_by_methods!(StepGraph);
+sink_by_methods!(Filter);
