@@ -236,7 +236,7 @@ fn render(rows: &[Row]) -> Result<(String, String)> {
         });
     }
     let svg = render_lines(
-        "cargo xtask fusion-study: fused σ_total of the mover, thesis sensors (σ_d 1 %, σ_α 0.3°)",
+        "fused σ_total of the mover (σ_d 1 %, σ_α 0.3°)",
         &[(
             "straight 200 m, 25 steps".into(),
             "distance travelled [m]".into(),

@@ -253,6 +253,23 @@ fn bounds(pts: &[(f64, f64)]) -> (f64, f64, f64, f64) {
     (b.0 - pad, b.1 + pad, b.2 - pad, b.3 + pad)
 }
 
+/// The x and y ranges of a line chart: the data's, with zero included in y, each padded by 5 %
+/// of its own span (30 % above the data, where the legend sits).
+fn axis_ranges(pts: &[(f64, f64)]) -> (f64, f64, f64, f64) {
+    let finite = || pts.iter().filter(|p| p.0.is_finite() && p.1.is_finite());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64, 0.0f64);
+    for &(x, y) in finite() {
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    if !x0.is_finite() {
+        return (-1.0, 1.0, -1.0, 1.0);
+    }
+    let pad = |a: f64, b: f64| 0.05 * (b - a).max(1e-12 * a.abs().max(b.abs()).max(1.0));
+    let (px, py) = (pad(x0, x1), pad(y0, y1));
+    // Six times the pad on top: the legend's room above the data, so it covers no line.
+    (x0 - px, x1 + px, y0 - py, y1 + 6.0 * py)
+}
+
 /// A grid of path panels (each panel's `title` is its caption), e.g. Fig. 5.7's nine scenarios.
 pub fn render_grid(title: &str, panels: &[TrackFigure], cols: usize) -> Result<String> {
     let cols = cols.max(1);
@@ -309,9 +326,9 @@ pub fn render_lines(
                 .iter()
                 .flat_map(|s| s.points.iter().copied())
                 .collect();
-            let (x0, x1, y0, y1) = bounds(&pts);
-            // Zero stays in view (σ's start there; errors cross it).
-            let (y0, y1) = (y0.min(0.0), y1.max(1e-12));
+            // Each axis padded by its own span; zero stays in view (σ's start there; errors
+            // cross it), and no axis runs far beyond the data.
+            let (x0, x1, y0, y1) = axis_ranges(&pts);
             let mut chart = ChartBuilder::on(area)
                 .margin(15)
                 .caption(caption, ("sans-serif", 15))
