@@ -61,6 +61,37 @@ pub fn initial_poses(specs: &[String]) -> Result<[Se2; 2]> {
     Ok(poses)
 }
 
+/// `n` finite numbers separated by commas, the value of flag `flag` (e.g. `--start 1,2,90`).
+pub fn numbers(flag: &str, s: &str, n: usize) -> Result<Vec<f64>> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
+        .collect::<Option<Vec<f64>>>()
+        .ok_or_else(|| {
+            input_err(format!(
+                "{flag} '{s}': expected {n} finite numbers separated by commas"
+            ))
+        })?;
+    if v.len() != n {
+        return Err(input_err(format!(
+            "{flag} '{s}': expected {n} numbers, got {}",
+            v.len()
+        )));
+    }
+    Ok(v)
+}
+
+/// [`numbers`], each positive (standard deviations).
+pub fn positive_numbers(flag: &str, s: &str, n: usize) -> Result<Vec<f64>> {
+    let v = numbers(flag, s, n)?;
+    if v.iter().any(|x| *x <= 0.0) {
+        return Err(input_err(format!(
+            "{flag} '{s}': every value must be positive"
+        )));
+    }
+    Ok(v)
+}
+
 /// The sensor noise from `--sigma-d` (fraction of range) and `--sigma-alpha-deg`.
 pub fn noise(sigma_d: f64, sigma_alpha_deg: f64) -> Result<MeasurementNoise> {
     if !(sigma_d.is_finite() && sigma_d >= 0.0) {

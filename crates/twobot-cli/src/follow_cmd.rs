@@ -10,6 +10,7 @@ use twobot_follow::{
     Controller, DesiredPath, Gains, PolarFrame, PolyPath, Pose, SimConfig, StraightLine, simulate,
 };
 
+use crate::common::numbers;
 use crate::io::{Table, csv_bytes, input_err};
 use crate::output::Outputs;
 use crate::plot::{self, Series};
@@ -79,25 +80,6 @@ pub struct Args {
     /// Figure: path vs desired path, e_r and e_φ over distance, ω over time (SVG).
     #[arg(long, value_name = "FIG.svg")]
     pub plot: Option<PathBuf>,
-}
-
-fn numbers(flag: &str, s: &str, n: usize) -> Result<Vec<f64>> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|p| p.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
-        .collect::<Option<Vec<f64>>>()
-        .ok_or_else(|| {
-            input_err(format!(
-                "{flag} '{s}': expected {n} finite numbers separated by commas"
-            ))
-        })?;
-    if v.len() != n {
-        return Err(input_err(format!(
-            "{flag} '{s}': expected {n} numbers, got {}",
-            v.len()
-        )));
-    }
-    Ok(v)
 }
 
 #[derive(Serialize)]

@@ -148,24 +148,6 @@ fn parse_kernel(s: &str) -> Result<Kernel> {
     }
 }
 
-fn positive_list(flag: &str, s: &str, n: usize) -> Result<Vec<f64>> {
-    let v: Option<Vec<f64>> = s
-        .split(',')
-        .map(|p| {
-            p.trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite() && *x > 0.0)
-        })
-        .collect();
-    match v {
-        Some(v) if v.len() == n => Ok(v),
-        _ => Err(input_err(format!(
-            "{flag} '{s}': expected {n} positive numbers separated by commas"
-        ))),
-    }
-}
-
 /// The columns shared by both forms.
 struct Cols {
     observer: usize,
@@ -411,7 +393,7 @@ pub fn read(args: &Sources<'_>, initial: &BTreeMap<u32, Se2>, d: &Defaults) -> R
             let v = args.velocity_sigma.ok_or_else(|| {
                 input_err("--odometry with velocity commands needs --velocity-sigma V_M_PER_SQRT_S,W_DEG_PER_SQRT_S")
             })?;
-            let v = positive_list("--velocity-sigma", v, 2)?;
+            let v = common::positive_numbers("--velocity-sigma", v, 2)?;
             velocity_noise = Some(VelocityNoise {
                 sigma_v: v[0],
                 sigma_w: v[1].to_radians(),
@@ -522,7 +504,7 @@ pub fn read(args: &Sources<'_>, initial: &BTreeMap<u32, Se2>, d: &Defaults) -> R
         ];
         let default_sigma = args
             .odometry_sigma
-            .map(|s| positive_list("--odometry-sigma", s, 3))
+            .map(|s| common::positive_numbers("--odometry-sigma", s, 3))
             .transpose()?;
         for row in o.rows() {
             let step = o.integer(row, cols[0], "step")?;
