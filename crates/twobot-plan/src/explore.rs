@@ -205,31 +205,25 @@ impl TunnelConfig {
         if self.max_steps == 0 {
             return bad("max_steps must be at least 1".into());
         }
-        if self.max_steps > MAX_STEPS {
-            return Err(PlanError::Limit {
-                what: "max_steps",
-                requested: self.max_steps as u64,
-                limit: MAX_STEPS as u64,
-                why: "each step is a minimum-time solve of 0.05-1 s",
-            });
-        }
-        if o.per_step > MAX_OBSTACLES_PER_STEP {
-            return Err(PlanError::Limit {
-                what: "obstacles.per_step",
-                requested: o.per_step as u64,
-                limit: MAX_OBSTACLES_PER_STEP as u64,
-                why: "every obstacle adds constraint rows to every step's solve",
-            });
-        }
+        crate::at_most(
+            "max_steps",
+            self.max_steps as u64,
+            MAX_STEPS as u64,
+            "each step is a minimum-time solve of 0.05-1 s",
+        )?;
+        crate::at_most(
+            "obstacles.per_step",
+            o.per_step as u64,
+            MAX_OBSTACLES_PER_STEP as u64,
+            "every obstacle adds constraint rows to every step's solve",
+        )?;
         let cells = crate::grid_cells(t.x, t.y);
-        if cells > crate::MAX_GRID_CELLS {
-            return Err(PlanError::Limit {
-                what: "tunnel grid cells (0.2 m over the tunnel)",
-                requested: cells,
-                limit: crate::MAX_GRID_CELLS,
-                why: "the passability check grids the whole tunnel",
-            });
-        }
+        crate::at_most(
+            "tunnel grid cells (0.2 m over the tunnel)",
+            cells,
+            crate::MAX_GRID_CELLS,
+            "the passability check grids the whole tunnel",
+        )?;
         let (r1, r2) = (self.robots.robot1, self.robots.robot2);
         let d = (r1[0] - r2[0]).hypot(r1[1] - r2[1]);
         if d > v.r_max || d < v.eps {

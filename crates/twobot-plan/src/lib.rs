@@ -121,24 +121,38 @@ impl PlanOptions {
         if self.intervals < 4 {
             return Err(PlanError::Invalid("at least 4 intervals".into()));
         }
-        if self.intervals > MAX_INTERVALS {
-            return Err(PlanError::Limit {
-                what: "intervals",
-                requested: self.intervals as u64,
-                limit: MAX_INTERVALS as u64,
-                why: "the solve's memory and time grow with the intervals",
-            });
-        }
-        if self.candidates > MAX_CANDIDATES {
-            return Err(PlanError::Limit {
-                what: "candidates",
-                requested: self.candidates as u64,
-                limit: MAX_CANDIDATES as u64,
-                why: "each candidate runs on a thread of its own",
-            });
-        }
+        crate::at_most(
+            "intervals",
+            self.intervals as u64,
+            MAX_INTERVALS as u64,
+            "the solve's memory and time grow with the intervals",
+        )?;
+        crate::at_most(
+            "candidates",
+            self.candidates as u64,
+            MAX_CANDIDATES as u64,
+            "each candidate runs on a thread of its own",
+        )?;
         Ok(())
     }
+}
+
+/// `Err(PlanError::Limit)` when `requested > limit`.
+pub(crate) fn at_most(
+    what: &'static str,
+    requested: u64,
+    limit: u64,
+    why: &'static str,
+) -> Result<(), PlanError> {
+    if requested > limit {
+        return Err(PlanError::Limit {
+            what,
+            requested,
+            limit,
+            why,
+        });
+    }
+    Ok(())
 }
 
 /// Cells of a 0.2 m grid over `[x0, x1] × [y0, y1]`, saturating (for checks before allocating).

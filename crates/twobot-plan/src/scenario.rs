@@ -283,14 +283,12 @@ impl Scenario {
                 (c[1] + r).min(self.y_bounds[1]),
             ],
         );
-        if cells > crate::MAX_GRID_CELLS {
-            return Err(PlanError::Limit {
-                what: "initialisation grid cells (0.2 m over the visibility ring)",
-                requested: cells,
-                limit: crate::MAX_GRID_CELLS,
-                why: "visibility.r_max sizes the grid",
-            });
-        }
+        crate::at_most(
+            "initialisation grid cells (0.2 m over the visibility ring)",
+            cells,
+            crate::MAX_GRID_CELLS,
+            "visibility.r_max sizes the grid",
+        )?;
         if (self.start[0] - self.target[0]).hypot(self.start[1] - self.target[1]) < 1e-6 {
             return Err(PlanError::Invalid("the target equals the start".into()));
         }
