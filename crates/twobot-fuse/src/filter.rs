@@ -15,6 +15,7 @@ use twobot_geom::{Se2, wrap_angle};
 
 use crate::factor::{Linearized, whitening};
 use crate::init::{Known, apply_rules};
+use crate::steps::StepSink;
 use crate::{Factor, FuseError, Kernel, Observation, ObservationNoise, PoseKey, chi2_quantile};
 
 /// Options of the filter.
@@ -175,36 +176,6 @@ impl Filter {
         Ok(())
     }
 
-    /// Adds a robot's step-0 pose, known exactly or not.
-    pub fn add_robot(&mut self, robot: u32, initial: Option<Se2>) -> Result<(), FuseError> {
-        if let Some(p) = &initial {
-            for (what, v) in [("pose x", p.x), ("pose y", p.y), ("pose heading", p.theta)] {
-                if !v.is_finite() {
-                    return Err(FuseError::NonFinite { what, value: v });
-                }
-            }
-        }
-        self.push_slot(PoseKey::new(robot, 0), initial)
-    }
-
-    /// Starts step `step`: each mover gets a new pose.
-    pub fn begin_step(&mut self, step: usize, movers: &[u32]) -> Result<(), FuseError> {
-        if step <= self.step {
-            return Err(FuseError::Invalid {
-                what: "step",
-                why: format!("steps must increase: {step} after {}", self.step),
-            });
-        }
-        self.step = step;
-        for &m in movers {
-            if !self.current.contains_key(&m) {
-                return Err(FuseError::UnknownPose(PoseKey::new(m, 0)));
-            }
-            self.push_slot(PoseKey::new(m, step), None)?;
-        }
-        Ok(())
-    }
-
     fn slot_of(&self, robot: u32) -> Result<usize, FuseError> {
         self.current
             .get(&robot)
@@ -215,104 +186,6 @@ impl Filter {
 
     fn push_item(&mut self, factor: Factor, tag: u64, w: Option<Matrix3<f64>>) {
         self.pending.push(Item { factor, tag, w });
-    }
-
-    /// A measurement between two robots' current poses.
-    pub fn observe(
-        &mut self,
-        observer: u32,
-        target: u32,
-        observation: Observation,
-        noise: ObservationNoise,
-        tag: u64,
-    ) -> Result<(), FuseError> {
-        let (o, t) = (self.slot_of(observer)?, self.slot_of(target)?);
-        if o == t {
-            return Err(FuseError::SelfMeasurement(self.slots[o].key));
-        }
-        crate::graph::check_observation(&observation, &noise)?;
-        self.push_item(
-            Factor::Robot {
-                observer: o,
-                target: t,
-                observation,
-                noise,
-            },
-            tag,
-            None,
-        );
-        Ok(())
-    }
-
-    /// A measurement of a landmark from a robot's current pose.
-    pub fn observe_landmark(
-        &mut self,
-        observer: u32,
-        point: [f64; 2],
-        observation: Observation,
-        noise: ObservationNoise,
-        tag: u64,
-    ) -> Result<(), FuseError> {
-        let o = self.slot_of(observer)?;
-        crate::graph::check_observation(&observation, &noise)?;
-        if !(point[0].is_finite() && point[1].is_finite()) {
-            return Err(FuseError::NonFinite {
-                what: "landmark",
-                value: f64::NAN,
-            });
-        }
-        self.push_item(
-            Factor::Landmark {
-                observer: o,
-                point,
-                observation,
-                noise,
-            },
-            tag,
-            None,
-        );
-        Ok(())
-    }
-
-    /// Odometry of a robot that moved in this step, from its previous pose.
-    pub fn odometry(
-        &mut self,
-        robot: u32,
-        delta: Se2,
-        covariance: Matrix3<f64>,
-        tag: u64,
-    ) -> Result<(), FuseError> {
-        let to = self.slot_of(robot)?;
-        let key = self.slots[to].key;
-        if key.index != self.step || self.step == 0 {
-            return Err(FuseError::Invalid {
-                what: "odometry",
-                why: format!("robot {robot} did not move in step {}", self.step),
-            });
-        }
-        let from = self
-            .slots
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| s.key.robot == robot && s.key.index < key.index)
-            .max_by_key(|(_, s)| s.key.index)
-            .map(|(i, _)| i)
-            .ok_or(FuseError::Invalid {
-                what: "odometry",
-                why: format!("robot {robot}'s previous pose has left the window"),
-            })?;
-        let w = whitening(&covariance, "odometry covariance")?;
-        self.push_item(
-            Factor::Odometry {
-                from,
-                to,
-                delta,
-                covariance,
-            },
-            tag,
-            Some(w),
-        );
-        Ok(())
     }
 
     fn is_var(&self, s: usize) -> bool {
@@ -634,6 +507,131 @@ impl Filter {
                 *s = map[*s];
             }
         }
+        Ok(())
+    }
+}
+
+impl StepSink for Filter {
+    fn add_robot(&mut self, robot: u32, initial: Option<Se2>) -> Result<(), FuseError> {
+        if let Some(p) = &initial {
+            for (what, v) in [("pose x", p.x), ("pose y", p.y), ("pose heading", p.theta)] {
+                if !v.is_finite() {
+                    return Err(FuseError::NonFinite { what, value: v });
+                }
+            }
+        }
+        self.push_slot(PoseKey::new(robot, 0), initial)
+    }
+
+    fn begin_step(&mut self, step: usize, movers: &[u32]) -> Result<(), FuseError> {
+        if step <= self.step {
+            return Err(FuseError::Invalid {
+                what: "step",
+                why: format!("steps must increase: {step} after {}", self.step),
+            });
+        }
+        self.step = step;
+        for &m in movers {
+            if !self.current.contains_key(&m) {
+                return Err(FuseError::UnknownPose(PoseKey::new(m, 0)));
+            }
+            self.push_slot(PoseKey::new(m, step), None)?;
+        }
+        Ok(())
+    }
+
+    fn observe(
+        &mut self,
+        observer: u32,
+        target: u32,
+        observation: Observation,
+        noise: ObservationNoise,
+        tag: u64,
+    ) -> Result<(), FuseError> {
+        let (o, t) = (self.slot_of(observer)?, self.slot_of(target)?);
+        if o == t {
+            return Err(FuseError::SelfMeasurement(self.slots[o].key));
+        }
+        crate::graph::check_observation(&observation, &noise)?;
+        self.push_item(
+            Factor::Robot {
+                observer: o,
+                target: t,
+                observation,
+                noise,
+            },
+            tag,
+            None,
+        );
+        Ok(())
+    }
+
+    fn observe_landmark(
+        &mut self,
+        observer: u32,
+        point: [f64; 2],
+        observation: Observation,
+        noise: ObservationNoise,
+        tag: u64,
+    ) -> Result<(), FuseError> {
+        let o = self.slot_of(observer)?;
+        crate::graph::check_observation(&observation, &noise)?;
+        if !(point[0].is_finite() && point[1].is_finite()) {
+            return Err(FuseError::NonFinite {
+                what: "landmark",
+                value: f64::NAN,
+            });
+        }
+        self.push_item(
+            Factor::Landmark {
+                observer: o,
+                point,
+                observation,
+                noise,
+            },
+            tag,
+            None,
+        );
+        Ok(())
+    }
+
+    fn odometry(
+        &mut self,
+        robot: u32,
+        delta: Se2,
+        covariance: Matrix3<f64>,
+        tag: u64,
+    ) -> Result<(), FuseError> {
+        let to = self.slot_of(robot)?;
+        let key = self.slots[to].key;
+        if key.index != self.step || self.step == 0 {
+            return Err(FuseError::Invalid {
+                what: "odometry",
+                why: format!("robot {robot} did not move in step {}", self.step),
+            });
+        }
+        let from = self
+            .slots
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.key.robot == robot && s.key.index < key.index)
+            .max_by_key(|(_, s)| s.key.index)
+            .map(|(i, _)| i)
+            .ok_or(FuseError::Invalid {
+                what: "odometry",
+                why: format!("robot {robot}'s previous pose has left the window"),
+            })?;
+        let w = whitening(&covariance, "odometry covariance")?;
+        self.push_item(
+            Factor::Odometry {
+                from,
+                to,
+                delta,
+                covariance,
+            },
+            tag,
+            Some(w),
+        );
         Ok(())
     }
 }

@@ -27,7 +27,7 @@ pub use log::{
 pub use montecarlo::{McOptions, McStat, monte_carlo, monte_carlo_with_progress};
 pub use robust::Kernel;
 pub use smoother::{Marginals, Residual, Solution, SolveOptions, chi2_quantile, solve, solve_from};
-pub use steps::StepGraph;
+pub use steps::{StepGraph, StepSink};
 pub use timeline::{TimeLog, TimedLandmark, TimedObservation};
 
 /// Re-exported: the matrix types in this crate's signatures.

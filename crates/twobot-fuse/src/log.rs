@@ -9,7 +9,7 @@ use twobot_geom::{Se2, wrap_angle};
 
 use crate::{
     Filter, FilterEstimate, FilterOptions, FilterStats, FuseError, Graph, Observation,
-    ObservationNoise, PoseKey, Solution, SolveOptions, StepGraph,
+    ObservationNoise, PoseKey, Solution, SolveOptions, StepGraph, StepSink,
 };
 
 /// A measurement between two robots in a step.
@@ -122,7 +122,7 @@ impl StepLog {
     }
 
     /// Feeds the robots and every step into `sink`, calling `end` after each step.
-    fn feed<S: Sink>(
+    fn feed<S: StepSink>(
         &self,
         sink: &mut S,
         mut end: impl FnMut(&mut S) -> Result<(), FuseError>,
@@ -359,78 +359,3 @@ impl StepLog {
         Ok(StepLog { robots, steps })
     }
 }
-
-/// What a step log is fed into: the graph being built or the filter (both take the same
-/// calls; see [`StepGraph`] and [`Filter`]).
-trait Sink {
-    fn add_robot(&mut self, robot: u32, initial: Option<Se2>) -> Result<(), FuseError>;
-    fn begin_step(&mut self, step: usize, movers: &[u32]) -> Result<(), FuseError>;
-    fn observe(
-        &mut self,
-        observer: u32,
-        target: u32,
-        observation: Observation,
-        noise: ObservationNoise,
-        tag: u64,
-    ) -> Result<(), FuseError>;
-    fn observe_landmark(
-        &mut self,
-        observer: u32,
-        point: [f64; 2],
-        observation: Observation,
-        noise: ObservationNoise,
-        tag: u64,
-    ) -> Result<(), FuseError>;
-    fn odometry(
-        &mut self,
-        robot: u32,
-        delta: Se2,
-        covariance: Matrix3<f64>,
-        tag: u64,
-    ) -> Result<(), FuseError>;
-}
-
-/// Implements [`Sink`] by the type's own methods of the same names.
-macro_rules! sink_by_methods {
-    ($t:ty) => {
-        impl Sink for $t {
-            fn add_robot(&mut self, robot: u32, initial: Option<Se2>) -> Result<(), FuseError> {
-                <$t>::add_robot(self, robot, initial)
-            }
-            fn begin_step(&mut self, step: usize, movers: &[u32]) -> Result<(), FuseError> {
-                <$t>::begin_step(self, step, movers)
-            }
-            fn observe(
-                &mut self,
-                observer: u32,
-                target: u32,
-                observation: Observation,
-                noise: ObservationNoise,
-                tag: u64,
-            ) -> Result<(), FuseError> {
-                <$t>::observe(self, observer, target, observation, noise, tag)
-            }
-            fn observe_landmark(
-                &mut self,
-                observer: u32,
-                point: [f64; 2],
-                observation: Observation,
-                noise: ObservationNoise,
-                tag: u64,
-            ) -> Result<(), FuseError> {
-                <$t>::observe_landmark(self, observer, point, observation, noise, tag)
-            }
-            fn odometry(
-                &mut self,
-                robot: u32,
-                delta: Se2,
-                covariance: Matrix3<f64>,
-                tag: u64,
-            ) -> Result<(), FuseError> {
-                <$t>::odometry(self, robot, delta, covariance, tag)
-            }
-        }
-    };
-}
-sink_by_methods!(StepGraph);
-sink_by_methods!(Filter);

@@ -9,6 +9,42 @@ use twobot_geom::Se2;
 
 use crate::{FuseError, Graph, Observation, ObservationNoise, PoseKey};
 
+/// What a team's measurements are fed into, step by step: a graph being built
+/// ([`StepGraph`], for the smoother) or the online [`Filter`](crate::Filter).
+pub trait StepSink {
+    /// Adds a robot's step-0 pose: known exactly (`Some`) or to be found from the measurements.
+    fn add_robot(&mut self, robot: u32, initial: Option<Se2>) -> Result<(), FuseError>;
+    /// Starts step `step` (greater than the last): each of `movers` gets a new pose.
+    fn begin_step(&mut self, step: usize, movers: &[u32]) -> Result<(), FuseError>;
+    /// A measurement between two robots' current poses.
+    fn observe(
+        &mut self,
+        observer: u32,
+        target: u32,
+        observation: Observation,
+        noise: ObservationNoise,
+        tag: u64,
+    ) -> Result<(), FuseError>;
+    /// A measurement of a landmark (world metres) from a robot's current pose.
+    fn observe_landmark(
+        &mut self,
+        observer: u32,
+        point: [f64; 2],
+        observation: Observation,
+        noise: ObservationNoise,
+        tag: u64,
+    ) -> Result<(), FuseError>;
+    /// Odometry of a robot that moved in this step: from its previous pose to its current
+    /// one, in the previous pose's frame.
+    fn odometry(
+        &mut self,
+        robot: u32,
+        delta: Se2,
+        covariance: Matrix3<f64>,
+        tag: u64,
+    ) -> Result<(), FuseError>;
+}
+
 /// A graph built in steps (the generalisation of the thesis' steps to N robots).
 #[derive(Debug, Clone, Default)]
 pub struct StepGraph {
@@ -25,23 +61,6 @@ impl StepGraph {
         Self::default()
     }
 
-    /// Adds a robot's step-0 pose: known exactly (`Some`) or to be found from the measurements.
-    pub fn add_robot(&mut self, robot: u32, initial: Option<Se2>) -> Result<(), FuseError> {
-        let key = PoseKey::new(robot, 0);
-        if self.step > 0 {
-            return Err(FuseError::Invalid {
-                what: "robot",
-                why: format!("robot {robot} added after step 0"),
-            });
-        }
-        match initial {
-            Some(p) => self.graph.add_fixed_pose(key, p)?,
-            None => self.graph.add_pose(key, None)?,
-        };
-        self.current.insert(robot, key);
-        Ok(())
-    }
-
     /// The robots, in id order.
     pub fn robots(&self) -> impl Iterator<Item = u32> + '_ {
         self.current.keys().copied()
@@ -50,30 +69,6 @@ impl StepGraph {
     /// The current step (0 before the first [`StepGraph::begin_step`]).
     pub fn step(&self) -> usize {
         self.step
-    }
-
-    /// Starts step `step` (greater than the last): each of `movers` gets a new pose.
-    pub fn begin_step(&mut self, step: usize, movers: &[u32]) -> Result<(), FuseError> {
-        if step <= self.step {
-            return Err(FuseError::Invalid {
-                what: "step",
-                why: format!("steps must increase: {step} after {}", self.step),
-            });
-        }
-        self.close_step();
-        self.step = step;
-        for &m in movers {
-            if !self.current.contains_key(&m) {
-                return Err(FuseError::UnknownPose(PoseKey::new(m, 0)));
-            }
-            let key = PoseKey::new(m, step);
-            if self.graph.contains(key) {
-                return Err(FuseError::DuplicatePose(key));
-            }
-            self.graph.add_pose(key, None)?;
-            self.current.insert(m, key);
-        }
-        Ok(())
     }
 
     fn close_step(&mut self) {
@@ -97,8 +92,60 @@ impl StepGraph {
         self.graph.latest(robot, step)
     }
 
-    /// A measurement between two robots' current poses.
-    pub fn observe(
+    /// The graph so far.
+    pub fn graph(&self) -> &Graph {
+        &self.graph
+    }
+
+    /// The graph and the step boundaries `(step, factors, poses)` (every factor and pose
+    /// before the marks belongs to that step or an earlier one).
+    pub fn finish(mut self) -> (Graph, Vec<(usize, usize, usize)>) {
+        self.close_step();
+        (self.graph, self.ends)
+    }
+}
+
+impl StepSink for StepGraph {
+    fn add_robot(&mut self, robot: u32, initial: Option<Se2>) -> Result<(), FuseError> {
+        let key = PoseKey::new(robot, 0);
+        if self.step > 0 {
+            return Err(FuseError::Invalid {
+                what: "robot",
+                why: format!("robot {robot} added after step 0"),
+            });
+        }
+        match initial {
+            Some(p) => self.graph.add_fixed_pose(key, p)?,
+            None => self.graph.add_pose(key, None)?,
+        };
+        self.current.insert(robot, key);
+        Ok(())
+    }
+
+    fn begin_step(&mut self, step: usize, movers: &[u32]) -> Result<(), FuseError> {
+        if step <= self.step {
+            return Err(FuseError::Invalid {
+                what: "step",
+                why: format!("steps must increase: {step} after {}", self.step),
+            });
+        }
+        self.close_step();
+        self.step = step;
+        for &m in movers {
+            if !self.current.contains_key(&m) {
+                return Err(FuseError::UnknownPose(PoseKey::new(m, 0)));
+            }
+            let key = PoseKey::new(m, step);
+            if self.graph.contains(key) {
+                return Err(FuseError::DuplicatePose(key));
+            }
+            self.graph.add_pose(key, None)?;
+            self.current.insert(m, key);
+        }
+        Ok(())
+    }
+
+    fn observe(
         &mut self,
         observer: u32,
         target: u32,
@@ -111,8 +158,7 @@ impl StepGraph {
             .add_robot_observation(o, t, observation, noise, tag)
     }
 
-    /// A measurement of a landmark from a robot's current pose.
-    pub fn observe_landmark(
+    fn observe_landmark(
         &mut self,
         observer: u32,
         point: [f64; 2],
@@ -125,9 +171,7 @@ impl StepGraph {
             .add_landmark_observation(o, point, observation, noise, tag)
     }
 
-    /// Odometry of a robot that moved in this step: from its previous pose to its current one,
-    /// in the previous pose's frame.
-    pub fn odometry(
+    fn odometry(
         &mut self,
         robot: u32,
         delta: Se2,
@@ -146,17 +190,5 @@ impl StepGraph {
             .latest(robot, to.index - 1)
             .ok_or(FuseError::UnknownPose(PoseKey::new(robot, 0)))?;
         self.graph.add_odometry(from, to, delta, covariance, tag)
-    }
-
-    /// The graph so far.
-    pub fn graph(&self) -> &Graph {
-        &self.graph
-    }
-
-    /// The graph and the step boundaries `(step, factors, poses)` (every factor and pose
-    /// before the marks belongs to that step or an earlier one).
-    pub fn finish(mut self) -> (Graph, Vec<(usize, usize, usize)>) {
-        self.close_step();
-        (self.graph, self.ends)
     }
 }

@@ -3,7 +3,7 @@
 
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
-use twobot_fuse::{Observation, ObservationNoise, SolveOptions, StepGraph, solve};
+use twobot_fuse::{Observation, ObservationNoise, SolveOptions, StepGraph, StepSink, solve};
 use twobot_geom::{MeasurementNoise, PoseEstimate, Robot, Se2, Step, StepMeasurement};
 
 fn close(a: f64, b: f64, scale: f64) -> bool {
