@@ -130,7 +130,7 @@ pub fn run(args: &Args) -> Result<()> {
             iterations: p.iterations,
             max_violation: p.max_violation,
             min_clearance_m: p.min_clearance_m,
-            tightest_constraint: p.tightest.clone(),
+            tightest_constraint: p.tightest.to_string(),
             final_position_error_m: p.final_position_error_m,
             solve_ms: p.solve_ms,
             intervals: args.intervals,

@@ -27,7 +27,8 @@
 
 use serde::Deserialize;
 
-use crate::{Ellipse, Plan, PlanError, PlanOptions, Scenario, ellipse_margin, plan};
+use crate::scenario::ellipse_margin;
+use crate::{Ellipse, Plan, PlanError, PlanOptions, Scenario, plan};
 
 /// Most steps of one exploration (`max_steps`): at 0.05-1 s of solving per step, up to about a
 /// quarter of an hour.

@@ -6,8 +6,8 @@ use std::collections::BinaryHeap;
 
 use rayon::prelude::*;
 
+use crate::layout::Layout;
 use crate::scenario::Scenario;
-use crate::sqp::Layout;
 
 /// Grid resolution, m.
 const RES: f64 = 0.2;

@@ -67,15 +67,26 @@
 
 use std::time::Instant;
 
+mod closest;
+mod constraint;
 pub mod explore;
+mod hermite;
+mod hessian;
 mod init;
+mod layout;
+mod qp;
 mod race;
 mod scenario;
 mod sqp;
+mod transcription;
+mod verify;
 
-pub use scenario::{Ellipse, Rectangle, Scenario, ellipse_level, ellipse_margin, rectangle_level};
+pub use constraint::Constraint;
+pub use scenario::{Ellipse, Rectangle, Scenario};
 
-use sqp::Layout;
+use layout::Layout;
+use transcription::resample;
+use verify::{Verification, verify};
 
 /// Errors of the planner.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -197,8 +208,8 @@ impl Default for PlanOptions {
     }
 }
 
-/// A planned step.
-#[derive(Debug, Clone, PartialEq)]
+/// A planned step. Two plans are equal when every field but the wall time `solve_ms` is.
+#[derive(Debug, Clone)]
 pub struct Plan {
     /// The SQP met its feasibility and optimality tolerances and the re-integration verified.
     pub converged: bool,
@@ -217,7 +228,7 @@ pub struct Plan {
     /// Smallest signed clearance (m) of the RK4 re-integration against every constraint.
     pub min_clearance_m: f64,
     /// The constraint with the smallest clearance.
-    pub tightest: String,
+    pub tightest: Constraint,
     /// Distance of the re-integrated end point from the target, m.
     pub final_position_error_m: f64,
     /// Path length, m.
@@ -226,6 +237,43 @@ pub struct Plan {
     pub solve_ms: f64,
     /// `t_f` of every candidate tried (`NaN` when it did not converge).
     pub candidate_t_f: Vec<f64>,
+}
+
+impl PartialEq for Plan {
+    fn eq(&self, o: &Self) -> bool {
+        // Destructured so that a new field must be added here.
+        let Plan {
+            converged,
+            t_f,
+            t,
+            states,
+            controls,
+            iterations,
+            max_violation,
+            min_clearance_m,
+            tightest,
+            final_position_error_m,
+            path_length_m,
+            solve_ms: _,
+            candidate_t_f,
+        } = self;
+        *converged == o.converged
+            && *t_f == o.t_f
+            && *t == o.t
+            && *states == o.states
+            && *controls == o.controls
+            && *iterations == o.iterations
+            && *max_violation == o.max_violation
+            && *min_clearance_m == o.min_clearance_m
+            && *tightest == o.tightest
+            && *final_position_error_m == o.final_position_error_m
+            && *path_length_m == o.path_length_m
+            && candidate_t_f.len() == o.candidate_t_f.len()
+            && candidate_t_f
+                .iter()
+                .zip(&o.candidate_t_f)
+                .all(|(a, b)| a == b || a.is_nan() && b.is_nan())
+    }
 }
 
 /// Plans the step.
@@ -409,7 +457,7 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
         iterations: r.iterations,
         max_violation: r.max_violation,
         min_clearance_m: v.min_clearance,
-        tightest: v.tightest.clone(),
+        tightest: v.tightest,
         final_position_error_m: v.final_error,
         path_length_m: length,
         solve_ms: t0.elapsed().as_secs_f64() * 1e3,
@@ -449,83 +497,3 @@ const COARSE_ITERATIONS: usize = 40;
 const FINE_DELTA0: f64 = 0.25;
 /// Candidates carried to the requested grid.
 const REFINED: usize = 2;
-
-/// A trajectory on `nc` intervals resampled onto `n`: positions on the Hermite cubic of each
-/// segment, heading integrated exactly from the linear turn rate, controls linear.
-fn resample(zc: &[f64], nc: usize, n: usize) -> Vec<f64> {
-    let (lc, l) = (Layout { n: nc }, Layout { n });
-    let t = zc[lc.t()];
-    let hc = t / nc as f64;
-    let mut z = vec![0.0; l.len()];
-    z[l.t()] = t;
-    for j in 0..=n {
-        let pos = j as f64 * nc as f64 / n as f64;
-        let k = (pos.floor() as usize).min(nc - 1);
-        let tau = pos - k as f64;
-        let (v0, v1) = (zc[lc.v(k)], zc[lc.v(k + 1)]);
-        let (w0, w1) = (zc[lc.w(k)], zc[lc.w(k + 1)]);
-        let p = sqp::hermite_position(&lc, zc, k, tau);
-        z[l.x(j)] = p[0];
-        z[l.y(j)] = p[1];
-        z[l.th(j)] = zc[lc.th(k)] + hc * (w0 * tau + 0.5 * (w1 - w0) * tau * tau);
-        z[l.v(j)] = v0 + (v1 - v0) * tau;
-        z[l.w(j)] = w0 + (w1 - w0) * tau;
-    }
-    z
-}
-
-struct Verification {
-    min_clearance: f64,
-    tightest: String,
-    final_error: f64,
-}
-
-/// Re-integrates the controls (linear between nodes) with RK4 from the start and measures the
-/// clearance against every constraint.
-fn verify(s: &Scenario, n: usize, z: &[f64], sub: usize) -> Verification {
-    let l = Layout { n };
-    let h = z[l.t()] / n as f64 / sub as f64;
-    let mut st = s.start;
-    let mut min_clearance = f64::INFINITY;
-    let mut tightest = 0;
-    let f = |st: [f64; 3], v: f64, w: f64| [v * st[2].sin(), v * st[2].cos(), w];
-    for k in 0..n {
-        let (v0, v1) = (z[l.v(k)], z[l.v(k + 1)]);
-        let (w0, w1) = (z[l.w(k)], z[l.w(k + 1)]);
-        for i in 0..sub {
-            let a = i as f64 / sub as f64;
-            let u = |t: f64| (v0 + (v1 - v0) * t, w0 + (w1 - w0) * t);
-            let (va, wa) = u(a);
-            let (vm, wm) = u(a + 0.5 / sub as f64);
-            let (vb, wb) = u(a + 1.0 / sub as f64);
-            let k1 = f(st, va, wa);
-            let s2 = [
-                st[0] + 0.5 * h * k1[0],
-                st[1] + 0.5 * h * k1[1],
-                st[2] + 0.5 * h * k1[2],
-            ];
-            let k2 = f(s2, vm, wm);
-            let s3 = [
-                st[0] + 0.5 * h * k2[0],
-                st[1] + 0.5 * h * k2[1],
-                st[2] + 0.5 * h * k2[2],
-            ];
-            let k3 = f(s3, vm, wm);
-            let s4 = [st[0] + h * k3[0], st[1] + h * k3[1], st[2] + h * k3[2]];
-            let k4 = f(s4, vb, wb);
-            for j in 0..3 {
-                st[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
-            }
-            let (m, i) = s.min_margin([st[0], st[1]]);
-            if m < min_clearance {
-                min_clearance = m;
-                tightest = i;
-            }
-        }
-    }
-    Verification {
-        min_clearance,
-        tightest: s.constraint_name(tightest),
-        final_error: (st[0] - s.target[0]).hypot(st[1] - s.target[1]),
-    }
-}

@@ -6,7 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::PlanError;
+use crate::{Constraint, PlanError};
 
 /// An ellipse obstacle (eq. 60): centre, semi-axes `a`, `b`, and `rho`, the direction of `a`
 /// counter-clockwise from +x (rad).
@@ -315,68 +315,44 @@ impl Scenario {
 
     /// The first constraint a point violates by more than `tol` (metres, approximately), named.
     pub fn violated(&self, p: [f64; 2], tol: f64) -> Option<String> {
-        let (m, i) = self.min_margin(p);
-        (m < -tol).then(|| format!("{} (by {:.3} m)", self.constraint_name(i), -m))
+        let (m, c) = self.min_margin(p);
+        (m < -tol).then(|| format!("{c} (by {:.3} m)", -m))
     }
 
-    /// Number of constraints a position is checked against (see [`Scenario::margin`]).
-    pub fn constraint_count(&self) -> usize {
-        6 + self.ellipses.len() + self.rectangles.len()
+    /// Every constraint a position is checked against, in the order of [`Constraint`].
+    pub fn constraints(&self) -> impl Iterator<Item = Constraint> {
+        Constraint::all(self.ellipses.len(), self.rectangles.len())
     }
 
-    /// Signed clearance (m, ≥ 0 is feasible) of a point against constraint `i`: 0 the visibility
-    /// range, 1 the clearance from the stationary robot, 2-5 the x/y bounds, then the ellipses,
-    /// then the rectangles. For the ellipse and rectangle the value is the level-set value scaled
-    /// by the smaller half axis, a close approximation of the distance near the boundary.
-    pub fn margin(&self, i: usize, p: [f64; 2]) -> f64 {
+    /// Signed clearance (m, ≥ 0 is feasible) of a point against constraint `c`. For the ellipse
+    /// and rectangle the value is the level-set value scaled by the smaller half axis, a close
+    /// approximation of the distance near the boundary.
+    pub fn margin(&self, c: Constraint, p: [f64; 2]) -> f64 {
         let d = || (p[0] - self.stationary[0]).hypot(p[1] - self.stationary[1]);
-        let ne = self.ellipses.len();
-        match i {
-            0 => self.r_max - d(),
-            1 => d() - self.eps,
-            2 => p[0] - (self.x_bounds[0] + self.eps),
-            3 => (self.x_bounds[1] - self.eps) - p[0],
-            4 => p[1] - self.y_bounds[0],
-            5 => self.y_bounds[1] - p[1],
-            k if k < 6 + ne => {
-                let e = &self.ellipses[k - 6];
-                ellipse_margin(e, self.eps, p)
-            }
-            k => {
-                let r = &self.rectangles[k - 6 - ne];
+        match c {
+            Constraint::VisibilityRange => self.r_max - d(),
+            Constraint::Clearance => d() - self.eps,
+            Constraint::XLower => p[0] - (self.x_bounds[0] + self.eps),
+            Constraint::XUpper => (self.x_bounds[1] - self.eps) - p[0],
+            Constraint::YLower => p[1] - self.y_bounds[0],
+            Constraint::YUpper => self.y_bounds[1] - p[1],
+            Constraint::Ellipse(i) => ellipse_margin(&self.ellipses[i], self.eps, p),
+            Constraint::Rectangle(i) => {
+                let r = &self.rectangles[i];
                 (rectangle_level(r, self.eps, p).0 - 1.0) * (r.p.min(r.q) + self.eps)
             }
         }
     }
 
-    /// The name of constraint `i`, for messages.
-    pub fn constraint_name(&self, i: usize) -> String {
-        let ne = self.ellipses.len();
-        match i {
-            0 => "the visibility range r ≤ r_max".to_owned(),
-            1 => "the clearance r ≥ eps from the stationary robot".to_owned(),
-            2 => "the x lower bound (+ eps)".to_owned(),
-            3 => "the x upper bound (− eps)".to_owned(),
-            4 => "the y lower bound".to_owned(),
-            5 => "the y upper bound".to_owned(),
-            k if k < 6 + ne => format!("ellipse {} (with margin eps)", k - 5),
-            k => format!("rectangle {} (with margin eps)", k - 5 - ne),
-        }
-    }
-
-    /// The smallest clearance of a point and the constraint it belongs to (no allocation: this
-    /// runs for every grid cell and every verification substep).
-    pub fn min_margin(&self, p: [f64; 2]) -> (f64, usize) {
-        (0..self.constraint_count())
-            .map(|i| (self.margin(i, p), i))
-            .fold((f64::INFINITY, 0), |a, b| if b.0 < a.0 { b } else { a })
-    }
-
-    /// Every constraint's clearance of a point, named (see [`Scenario::margin`]).
-    pub fn margins(&self, p: [f64; 2]) -> Vec<(f64, String)> {
-        (0..self.constraint_count())
-            .map(|i| (self.margin(i, p), self.constraint_name(i)))
-            .collect()
+    /// The smallest clearance of a point and the constraint it belongs to (the first of equal
+    /// ones; no allocation: this runs for every grid cell and every verification substep).
+    pub fn min_margin(&self, p: [f64; 2]) -> (f64, Constraint) {
+        self.constraints().map(|c| (self.margin(c, p), c)).fold(
+            (f64::INFINITY, Constraint::VisibilityRange),
+            |a, b| {
+                if b.0 < a.0 { b } else { a }
+            },
+        )
     }
 
     /// A one-line description.
@@ -399,12 +375,12 @@ impl Scenario {
 
 /// Signed clearance (m, approximately; ≥ 0 outside) of `p` from an ellipse with margin `eps`:
 /// the level-set value of eq. 60 as a radius factor, scaled by the smaller enlarged semi-axis.
-pub fn ellipse_margin(e: &Ellipse, eps: f64, p: [f64; 2]) -> f64 {
+pub(crate) fn ellipse_margin(e: &Ellipse, eps: f64, p: [f64; 2]) -> f64 {
     (ellipse_level(e, eps, p).0.sqrt() - 1.0) * (e.a.min(e.b) + eps)
 }
 
 /// The ellipse's quadratic form of eq. 60 (≥ 1 outside) and its gradient.
-pub fn ellipse_level(e: &Ellipse, eps: f64, p: [f64; 2]) -> (f64, [f64; 2]) {
+pub(crate) fn ellipse_level(e: &Ellipse, eps: f64, p: [f64; 2]) -> (f64, [f64; 2]) {
     let (s, c) = e.rho.sin_cos();
     let (dx, dy) = (p[0] - e.cx, p[1] - e.cy);
     let u = dx * c + dy * s;
@@ -421,7 +397,7 @@ pub fn ellipse_level(e: &Ellipse, eps: f64, p: [f64; 2]) -> (f64, [f64; 2]) {
 /// Eq. 61 in its equivalent form `max(|u|, |w|) ≥ 1` (`|u + w| + |u − w| = 2 max(|u|, |w|)`),
 /// with `u = (x − R_x)/(p + ε)`, `w = (y − R_y)/(q + ε)`; returns the value and the gradient of the
 /// active piece (the face the point is nearest to leaving through).
-pub fn rectangle_level(r: &Rectangle, eps: f64, p: [f64; 2]) -> (f64, [f64; 2]) {
+pub(crate) fn rectangle_level(r: &Rectangle, eps: f64, p: [f64; 2]) -> (f64, [f64; 2]) {
     let (sp, sq) = (r.p + eps, r.q + eps);
     let u = (p[0] - r.cx) / sp;
     let w = (p[1] - r.cy) / sq;
