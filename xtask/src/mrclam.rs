@@ -9,6 +9,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use serde::Deserialize;
+use statrs::statistics::{Data, OrderStatistics};
 use twobot_geom::{MeasurementNoise, PoseEstimate, Se2, StepMeasurement, propagate_covariance};
 
 #[derive(Debug, Deserialize)]
@@ -97,15 +98,9 @@ fn stats(rows: &[&Row], noise: &MeasurementNoise, use_avg: bool) -> Result<Stats
     }
     let n = pos.len();
     let nf = n as f64;
-    let mut sorted = pos.clone();
-    sorted.sort_by(f64::total_cmp);
-    let pct = |q: f64| {
-        // Linear interpolation between order statistics (as numpy's default).
-        let h = (nf - 1.0) * q;
-        let lo = h.floor() as usize;
-        let hi = (lo + 1).min(n - 1);
-        sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
-    };
+    // Quantiles as every table of the project states them (statrs, R's type 8).
+    let mut data = Data::new(pos.clone());
+    let mut pct = |q: f64| data.quantile(q);
     let hm = heads.iter().sum::<f64>() / nf;
     let hs = (heads.iter().map(|h| (h - hm).powi(2)).sum::<f64>() / (nf - 1.0)).sqrt();
     Ok(Stats {

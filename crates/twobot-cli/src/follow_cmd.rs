@@ -7,7 +7,7 @@ use anyhow::Result;
 use serde::Serialize;
 use twobot_follow::polar::{heading_from_planner, heading_to_planner};
 use twobot_follow::{
-    Controller, DesiredPath, Gains, PolarFrame, PolyPath, Pose, SimConfig, StraightLine, simulate,
+    Controller, DesiredPath, Gains, PolarFrame, PolyPath, Se2, SimConfig, StraightLine, simulate,
 };
 
 use crate::common::numbers;
@@ -205,7 +205,10 @@ pub fn run(args: &Args) -> Result<()> {
     };
     let (path, kind, poly): (Box<dyn DesiredPath>, &str, Option<PolyPath>) = match &traj {
         Some(t) => {
-            let pts: Vec<Pose> = t.iter().map(|&(x, y, _)| Pose { x, y, psi: 0.0 }).collect();
+            let pts: Vec<Se2> = t
+                .iter()
+                .map(|&(x, y, _)| Se2 { x, y, theta: 0.0 })
+                .collect();
             let p = PolyPath::fit(&frame, &pts, args.poly_order).map_err(bad)?;
             (Box::new(p.clone()), "polynomial", Some(p))
         }
@@ -221,10 +224,10 @@ pub fn run(args: &Args) -> Result<()> {
                 return Err(input_err("--target equals the start: nothing to follow"));
             }
             let target = frame.to_polar(
-                &Pose {
+                &Se2 {
                     x: xe,
                     y: ye,
-                    psi: 0.0,
+                    theta: 0.0,
                 },
                 0.0,
             );
@@ -256,7 +259,7 @@ pub fn run(args: &Args) -> Result<()> {
     };
     let noise = match (args.sigma_d, args.sigma_alpha_deg) {
         (None, None) => None,
-        (sd, sa) => Some(twobot_follow::MeasurementNoise {
+        (sd, sa) => Some(twobot_follow::SeededNoise {
             model: crate::common::noise(sd.unwrap_or(0.0), sa.unwrap_or(0.0))?,
             seed: args.seed,
         }),
@@ -267,10 +270,10 @@ pub fn run(args: &Args) -> Result<()> {
         record_every: ((args.rate * length) / 5000.0).ceil().max(1.0) as usize,
         ..SimConfig::default()
     };
-    let start = Pose {
+    let start = Se2 {
         x: x0,
         y: y0,
-        psi: psi0,
+        theta: psi0,
     };
     let res = simulate(&frame, &start, path.as_ref(), &ctl, &cfg).map_err(bad)?;
     let s = res.summary;
@@ -304,7 +307,7 @@ pub fn run(args: &Args) -> Result<()> {
             s_m: m.s,
             x_m: m.pose.x,
             y_m: m.pose.y,
-            heading_deg: heading_to_planner(m.pose.psi).to_degrees(),
+            heading_deg: heading_to_planner(m.pose.theta).to_degrees(),
             r_m: m.polar.r,
             alpha_deg: m.polar.alpha.to_degrees(),
             phi_deg: m.polar.phi.to_degrees(),

@@ -7,7 +7,7 @@
 
 use twobot_follow::polar::heading_from_planner;
 use twobot_follow::{
-    Controller, DesiredPath, Gains, PolarFrame, PolyPath, Pose, SimConfig, simulate,
+    Controller, DesiredPath, Gains, PolarFrame, PolyPath, Se2, SimConfig, simulate,
 };
 use twobot_plan::{PlanOptions, Scenario, plan};
 
@@ -19,22 +19,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (name, order) in [("a", 4), ("b", 4), ("c", 4), ("d", 6)] {
         let s = Scenario::from_toml(&std::fs::read_to_string(format!("{root}/{name}.toml"))?)?;
         let p = plan(&s, &PlanOptions::default())?;
-        let pts: Vec<Pose> = p
+        let pts: Vec<Se2> = p
             .states
             .iter()
-            .map(|x| Pose {
+            .map(|x| Se2 {
                 x: x[0],
                 y: x[1],
-                psi: 0.0,
+                theta: 0.0,
             })
             .collect();
         let xy: Vec<(f64, f64)> = p.states.iter().map(|x| (x[0], x[1])).collect();
         let frame = PolarFrame::along(s.stationary[0], s.stationary[1], &xy);
         let path = PolyPath::fit(&frame, &pts, order)?;
-        let start = Pose {
+        let start = Se2 {
             x: s.start[0],
             y: s.start[1],
-            psi: heading_from_planner(s.start[2]),
+            theta: heading_from_planner(s.start[2]),
         };
         let open_loop = p.controls.iter().map(|u| u[1].abs()).fold(0.0, f64::max);
         let run = |w_max: f64| {

@@ -3,7 +3,7 @@
 //!
 //! `cargo run --release -p twobot-follow --example table_7_8`
 
-use twobot_follow::{Controller, Gains, PolarFrame, Pose, SimConfig, StraightLine, simulate};
+use twobot_follow::{Controller, Gains, PolarFrame, Se2, SimConfig, StraightLine, simulate};
 
 fn main() -> Result<(), twobot_follow::FollowError> {
     let frame = PolarFrame::new(0.0, 0.0, -15.0, 0.0);
@@ -26,10 +26,10 @@ fn main() -> Result<(), twobot_follow::FollowError> {
         "initial heading      | max cross-track | settled after | overshoot | final error | peak ω"
     );
     for off in [0.0, -(90.0 - 0.6), 90.0 - 0.6] {
-        let start = Pose {
+        let start = Se2 {
             x: -15.0,
             y: 0.0,
-            psi: along + f64::to_radians(off),
+            theta: along + f64::to_radians(off),
         };
         let run = simulate(&frame, &start, &line, &ctl, &SimConfig::default())?;
         let s = run.summary;

@@ -14,7 +14,7 @@
 //!   thesis' metrics (cross-track error, settling distance, overshoot).
 //!
 //! ```
-//! use twobot_follow::{Controller, Gains, PolarFrame, Pose, SimConfig, StraightLine, simulate};
+//! use twobot_follow::{Controller, Gains, PolarFrame, Se2, SimConfig, StraightLine, simulate};
 //!
 //! // Table 7.8: stationary robot at the origin, start at (−15, 0), target at r_e = 21.2 m,
 //! // α_e = 45°, v = 1 m/s, gains of eq. 86.
@@ -23,7 +23,7 @@
 //! let ctl = Controller { gains: Gains::thesis(line.length()), v: 1.0, w_max: f64::INFINITY,
 //!                        min_denominator: 1e-3 };
 //! let (xe, ye) = frame.point(45f64.to_radians(), 21.2);
-//! let start = Pose { x: -15.0, y: 0.0, psi: (ye - 0.0).atan2(xe + 15.0) }; // along the path
+//! let start = Se2 { x: -15.0, y: 0.0, theta: (ye - 0.0).atan2(xe + 15.0) }; // along the path
 //! let cfg = SimConfig { rate_per_m: 1e3, ..SimConfig::default() };
 //! let run = simulate(&frame, &start, &line, &ctl, &cfg)?;
 //! assert!(run.summary.reached && run.summary.max_cross_track_m < 1e-4 * line.length());
@@ -39,11 +39,12 @@ mod sim;
 
 pub use control::{Command, Controller, Errors, Gains, errors};
 pub use path::{DesiredPath, PolyPath, StraightLine};
-pub use polar::{PolarFrame, PolarState, Pose};
+pub use polar::{PolarFrame, PolarState};
 pub use sim::{
-    MAX_SPEED_M_S, MAX_TICKS, MeasurementNoise, Sample, SimConfig, SimResult, Summary,
-    lyapunov_matrix, simulate,
+    MAX_SPEED_M_S, MAX_TICKS, Sample, SeededNoise, SimConfig, SimResult, Summary, lyapunov_matrix,
+    simulate,
 };
+pub use twobot_geom::Se2;
 
 /// Errors of the path-following layer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

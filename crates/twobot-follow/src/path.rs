@@ -5,7 +5,9 @@ use faer::Mat;
 use faer::linalg::solvers::SolveLstsq;
 
 use crate::FollowError;
-use crate::polar::{PolarFrame, Pose};
+use twobot_geom::Se2;
+
+use crate::polar::PolarFrame;
 
 /// A desired path in the polar frame: `r_d = f(α)` for `α ∈ [0, alpha_end]`.
 pub trait DesiredPath {
@@ -103,7 +105,7 @@ impl PolyPath {
     /// first = start, last = target) seen from `frame`, with the end points weighted 10³ so the
     /// path starts at the robot and ends at the target. α must not decrease along the trajectory
     /// (choose the frame with [`PolarFrame::along`]).
-    pub fn fit(frame: &PolarFrame, points: &[Pose], order: usize) -> Result<Self, FollowError> {
+    pub fn fit(frame: &PolarFrame, points: &[Se2], order: usize) -> Result<Self, FollowError> {
         if points.len() < 2 {
             return Err(FollowError::Invalid(
                 "the path needs at least two points".into(),
@@ -233,11 +235,11 @@ mod tests {
         // Points generated from r = 10 + 2α − α² (α in rad) are fitted exactly by order 2.
         let frame = PolarFrame::new(0.0, 0.0, 10.0, 0.0);
         let truth = |a: f64| 10.0 + 2.0 * a - a * a;
-        let pts: Vec<Pose> = (0..=30)
+        let pts: Vec<Se2> = (0..=30)
             .map(|i| {
                 let a = 0.8 * f64::from(i) / 30.0;
                 let (x, y) = frame.point(a, truth(a));
-                Pose { x, y, psi: 0.0 }
+                Se2 { x, y, theta: 0.0 }
             })
             .collect();
         let p = PolyPath::fit(&frame, &pts, 2).unwrap();

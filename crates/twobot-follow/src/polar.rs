@@ -14,11 +14,7 @@
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
-/// Wraps an angle to `[-π, π)`.
-pub fn wrap(a: f64) -> f64 {
-    let w = a - 2.0 * PI * ((a + PI) / (2.0 * PI)).floor();
-    if w >= PI { w - 2.0 * PI } else { w }
-}
+use twobot_geom::{Se2, wrap_angle as wrap};
 
 /// World heading (counter-clockwise from +x) from a planner heading (clockwise from +y).
 pub fn heading_from_planner(theta_cw_from_y: f64) -> f64 {
@@ -26,19 +22,8 @@ pub fn heading_from_planner(theta_cw_from_y: f64) -> f64 {
 }
 
 /// Planner heading (clockwise from +y) from a world heading (counter-clockwise from +x).
-pub fn heading_to_planner(psi: f64) -> f64 {
-    wrap(FRAC_PI_2 - psi)
-}
-
-/// A world pose `(x, y, ψ)`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Pose {
-    /// x, m.
-    pub x: f64,
-    /// y, m.
-    pub y: f64,
-    /// Heading ψ, rad counter-clockwise from +x.
-    pub psi: f64,
+pub fn heading_to_planner(theta: f64) -> f64 {
+    wrap(FRAC_PI_2 - theta)
 }
 
 /// Polar state `(α, r, φ)` of eq. 62.
@@ -127,7 +112,7 @@ impl PolarFrame {
 
     /// Polar state of a world pose. `alpha_hint` selects the branch of α (the unwrapped value
     /// nearest to it), so that α stays continuous along a path.
-    pub fn to_polar(&self, p: &Pose, alpha_hint: f64) -> PolarState {
+    pub fn to_polar(&self, p: &Se2, alpha_hint: f64) -> PolarState {
         let dx = p.x - self.xr;
         let dy = p.y - self.yr;
         let beta = dy.atan2(dx);
@@ -136,17 +121,17 @@ impl PolarFrame {
         PolarState {
             alpha,
             r: dx.hypot(dy),
-            phi: wrap(FRAC_PI_2 + self.dir * (p.psi - beta)),
+            phi: wrap(FRAC_PI_2 + self.dir * (p.theta - beta)),
         }
     }
 
     /// World pose of a polar state.
-    pub fn to_world(&self, s: &PolarState) -> Pose {
+    pub fn to_world(&self, s: &PolarState) -> Se2 {
         let beta = self.beta0 - self.dir * s.alpha;
-        Pose {
+        Se2 {
             x: self.xr + s.r * beta.cos(),
             y: self.yr + s.r * beta.sin(),
-            psi: wrap(beta + self.dir * (s.phi - FRAC_PI_2)),
+            theta: wrap(beta + self.dir * (s.phi - FRAC_PI_2)),
         }
     }
 }
@@ -170,17 +155,17 @@ mod tests {
             (x + 14.990).abs() < 1e-3 && (y - 14.990).abs() < 1e-3,
             "{x} {y}"
         );
-        let p = Pose {
+        let p = Se2 {
             x: -3.0,
             y: 7.0,
-            psi: 0.4,
+            theta: 0.4,
         };
         let s = f.to_polar(&p, 0.0);
         let q = f.to_world(&s);
         assert!(
             (q.x - p.x).abs() < 1e-12
                 && (q.y - p.y).abs() < 1e-12
-                && wrap(q.psi - p.psi).abs() < 1e-12
+                && wrap(q.theta - p.theta).abs() < 1e-12
         );
         assert!((heading_to_planner(heading_from_planner(0.3)) - 0.3).abs() < 1e-15);
         // Planner heading 0 (along +y) is world 90°; planner 90° (along +x) is world 0.
@@ -192,17 +177,17 @@ mod tests {
     fn eq62_matches_cartesian_unicycle() {
         // Finite-difference the polar state of a unicycle moving with (v, ω).
         let f = PolarFrame::new(1.0, -2.0, -10.0, 3.0);
-        let p = Pose {
+        let p = Se2 {
             x: -6.0,
             y: 5.0,
-            psi: 1.1,
+            theta: 1.1,
         };
         let (v, w, h) = (2.0, 0.3, 1e-6);
         let s0 = f.to_polar(&p, 0.0);
-        let p1 = Pose {
-            x: p.x + v * p.psi.cos() * h,
-            y: p.y + v * p.psi.sin() * h,
-            psi: p.psi + w * h,
+        let p1 = Se2 {
+            x: p.x + v * p.theta.cos() * h,
+            y: p.y + v * p.theta.sin() * h,
+            theta: p.theta + w * h,
         };
         let s1 = f.to_polar(&p1, s0.alpha);
         let (da, dr, dp) = polar_rates(&s0, v, w);
@@ -221,7 +206,7 @@ mod tests {
         assert!(
             (q.x - p.x).abs() < 1e-12
                 && (q.y - p.y).abs() < 1e-12
-                && wrap(q.psi - p.psi).abs() < 1e-12
+                && wrap(q.theta - p.theta).abs() < 1e-12
         );
         assert!((m.world_rate(0.3) + 0.3).abs() < 1e-15);
     }

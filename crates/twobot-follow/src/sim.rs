@@ -9,14 +9,16 @@ use rand_xoshiro::rand_core::SeedableRng;
 use crate::FollowError;
 use crate::control::{Command, Controller, Errors, Gains, errors};
 use crate::path::DesiredPath;
-use crate::polar::{PolarFrame, PolarState, Pose, wrap};
+use twobot_geom::{Se2, wrap_angle as wrap};
+
+use crate::polar::{PolarFrame, PolarState};
 
 /// Measurement noise on the polar measurements: the sensor model of twobot-mc
 /// (`twobot_geom::MeasurementNoise`: σ = σ_d · r on the range, σ_α on each bearing) applied to
 /// `r`, to `α` (the stationary robot's bearing) and to `φ` (which follows from the mover's
 /// bearing), with a seed.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MeasurementNoise {
+pub struct SeededNoise {
     /// The sensor model.
     pub model: twobot_geom::MeasurementNoise,
     /// Seed of the noise stream.
@@ -36,7 +38,7 @@ pub struct SimConfig {
     /// Control loops per metre of travel at the requested speed (thesis: 10⁴).
     pub rate_per_m: f64,
     /// Optional measurement noise.
-    pub noise: Option<MeasurementNoise>,
+    pub noise: Option<SeededNoise>,
     /// Keep every n-th tick in the time series (the summary uses every tick).
     pub record_every: usize,
     /// Give up after this multiple of the straight-line distance to the target.
@@ -65,7 +67,7 @@ pub struct Sample {
     /// Distance travelled, m.
     pub s: f64,
     /// True pose.
-    pub pose: Pose,
+    pub pose: Se2,
     /// True polar state.
     pub polar: PolarState,
     /// Errors of the true state against the path.
@@ -124,7 +126,7 @@ pub fn lyapunov_matrix(g: &Gains) -> [[f64; 2]; 2] {
 /// Simulates the robot from `start` following `path` (described in `frame`) to the target.
 pub fn simulate(
     frame: &PolarFrame,
-    start: &Pose,
+    start: &Se2,
     path: &dyn DesiredPath,
     controller: &Controller,
     cfg: &SimConfig,
@@ -132,7 +134,7 @@ pub fn simulate(
     for (what, v) in [
         ("x", start.x),
         ("y", start.y),
-        ("heading", start.psi),
+        ("heading", start.theta),
         ("v", controller.v),
     ] {
         if !v.is_finite() {
@@ -303,16 +305,16 @@ pub fn simulate(
 }
 
 /// One RK4 step of the unicycle `ẋ = v cos ψ, ẏ = v sin ψ, ψ̇ = ω` with constant `(v, ω)`.
-fn rk4(p: &Pose, v: f64, w: f64, h: f64) -> Pose {
+fn rk4(p: &Se2, v: f64, w: f64, h: f64) -> Se2 {
     let f = |psi: f64| (v * psi.cos(), v * psi.sin());
-    let k1 = f(p.psi);
-    let k2 = f(p.psi + 0.5 * h * w);
+    let k1 = f(p.theta);
+    let k2 = f(p.theta + 0.5 * h * w);
     let k3 = k2;
-    let k4 = f(p.psi + h * w);
-    Pose {
+    let k4 = f(p.theta + h * w);
+    Se2 {
         x: p.x + h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0),
         y: p.y + h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1),
-        psi: p.psi + h * w,
+        theta: p.theta + h * w,
     }
 }
 

@@ -2,7 +2,7 @@
 
 use proptest::prelude::*;
 use twobot_follow::{
-    Controller, FollowError, Gains, PolarFrame, Pose, SimConfig, StraightLine, errors,
+    Controller, FollowError, Gains, PolarFrame, Se2, SimConfig, StraightLine, errors,
     lyapunov_matrix, simulate,
 };
 
@@ -12,10 +12,10 @@ fn table_7_8(heading_offset_deg: f64, rate: f64) -> (twobot_follow::SimResult, f
     let line = StraightLine::new(15.0, 21.2, 45f64.to_radians()).expect("line");
     let (xe, ye) = frame.point(45f64.to_radians(), 21.2);
     let along = ye.atan2(xe + 15.0);
-    let start = Pose {
+    let start = Se2 {
         x: -15.0,
         y: 0.0,
-        psi: along + heading_offset_deg.to_radians(),
+        theta: along + heading_offset_deg.to_radians(),
     };
     let ctl = Controller {
         gains: Gains::thesis(line.length()),
@@ -98,10 +98,10 @@ fn saturation_lowers_speed_and_keeps_the_path() {
     let frame = PolarFrame::new(0.0, 0.0, -15.0, 0.0);
     let line = StraightLine::new(15.0, 21.2, 45f64.to_radians()).expect("line");
     let (xe, ye) = frame.point(45f64.to_radians(), 21.2);
-    let start = Pose {
+    let start = Se2 {
         x: -15.0,
         y: 0.0,
-        psi: ye.atan2(xe + 15.0) + 60f64.to_radians(),
+        theta: ye.atan2(xe + 15.0) + 60f64.to_radians(),
     };
     let mk = |w_max: f64| Controller {
         gains: Gains::thesis(line.length()),
@@ -136,19 +136,19 @@ fn bad_input_is_rejected() {
         min_denominator: 1e-3,
     };
     let cfg = SimConfig::default();
-    let on_stationary = Pose {
+    let on_stationary = Se2 {
         x: 0.0,
         y: 0.0,
-        psi: 0.0,
+        theta: 0.0,
     };
     assert_eq!(
         simulate(&frame, &on_stationary, &line, &ctl, &cfg),
         Err(FollowError::OnStationaryRobot)
     );
-    let nan = Pose {
+    let nan = Se2 {
         x: f64::NAN,
         y: 0.0,
-        psi: 0.0,
+        theta: 0.0,
     };
     assert!(matches!(
         simulate(&frame, &nan, &line, &ctl, &cfg),
@@ -159,10 +159,10 @@ fn bad_input_is_rejected() {
         Err(FollowError::Invalid(_))
     ));
     let slow = Controller { v: 0.0, ..ctl };
-    let p0 = Pose {
+    let p0 = Se2 {
         x: -15.0,
         y: 0.0,
-        psi: 1.0,
+        theta: 1.0,
     };
     assert!(simulate(&frame, &p0, &line, &slow, &cfg).is_err());
 }
@@ -180,7 +180,7 @@ proptest! {
         let frame = PolarFrame::new(0.0, 0.0, r0, 0.0);
         let line = StraightLine::new(r0, re, ae_deg.to_radians()).expect("valid task");
         let (xe, ye) = frame.point(ae_deg.to_radians(), re);
-        let start = Pose { x: r0, y: 0.0, psi: ye.atan2(xe - r0) + offset_deg.to_radians() };
+        let start = Se2 { x: r0, y: 0.0, theta: ye.atan2(xe - r0) + offset_deg.to_radians() };
         let gains = Gains::pole_placement(zeta, 0.5 * line.length()).expect("gains");
         let ctl = Controller { gains, v: 1.0, w_max: f64::INFINITY, min_denominator: 1e-3 };
         let cfg = SimConfig { rate_per_m: 2e3, record_every: 10, ..SimConfig::default() };
@@ -208,10 +208,10 @@ fn noisy_measurements_still_reach_the_target_and_are_seeded() {
     let frame = PolarFrame::new(0.0, 0.0, -15.0, 0.0);
     let line = StraightLine::new(15.0, 21.2, 45f64.to_radians()).expect("line");
     let (xe, ye) = frame.point(45f64.to_radians(), 21.2);
-    let start = Pose {
+    let start = Se2 {
         x: -15.0,
         y: 0.0,
-        psi: ye.atan2(xe + 15.0) + 0.5,
+        theta: ye.atan2(xe + 15.0) + 0.5,
     };
     let ctl = Controller {
         gains: Gains::thesis(line.length()),
@@ -219,7 +219,7 @@ fn noisy_measurements_still_reach_the_target_and_are_seeded() {
         w_max: f64::INFINITY,
         min_denominator: 1e-3,
     };
-    let noise = |seed| twobot_follow::MeasurementNoise {
+    let noise = |seed| twobot_follow::SeededNoise {
         model: twobot_geom::MeasurementNoise::new(0.01, 0.3f64.to_radians()).expect("noise"),
         seed,
     };
@@ -252,19 +252,19 @@ fn a_counter_clockwise_target_is_followed_as_the_mirror_image() {
         let ye = sign * ye;
         let frame = PolarFrame::towards(0.0, 0.0, -15.0, 0.0, xe, ye);
         let target = frame.to_polar(
-            &Pose {
+            &Se2 {
                 x: xe,
                 y: ye,
-                psi: 0.0,
+                theta: 0.0,
             },
             0.0,
         );
         let line = StraightLine::new(15.0, target.r, target.alpha).expect("line");
         let along = ye.atan2(xe + 15.0);
-        let start = Pose {
+        let start = Se2 {
             x: -15.0,
             y: 0.0,
-            psi: along - sign * 30f64.to_radians(),
+            theta: along - sign * 30f64.to_radians(),
         };
         let ctl = Controller {
             gains: Gains::thesis(line.length()),

@@ -3,7 +3,7 @@
 //! (d), as the thesis did), gains of eq. 86.
 
 use twobot_follow::polar::heading_from_planner;
-use twobot_follow::{Controller, Gains, PolarFrame, PolyPath, Pose, SimConfig, Summary, simulate};
+use twobot_follow::{Controller, Gains, PolarFrame, PolyPath, Se2, SimConfig, Summary, simulate};
 use twobot_plan::{PlanOptions, Scenario, plan};
 
 fn fused(name: &str, order: usize, w_max: Option<f64>) -> (Summary, f64, f64) {
@@ -16,12 +16,12 @@ fn fused(name: &str, order: usize, w_max: Option<f64>) -> (Summary, f64, f64) {
     assert!(p.converged, "({name}) plan did not converge");
     let xy: Vec<(f64, f64)> = p.states.iter().map(|x| (x[0], x[1])).collect();
     let frame = PolarFrame::along(s.stationary[0], s.stationary[1], &xy);
-    let pts: Vec<Pose> = xy.iter().map(|&(x, y)| Pose { x, y, psi: 0.0 }).collect();
+    let pts: Vec<Se2> = xy.iter().map(|&(x, y)| Se2 { x, y, theta: 0.0 }).collect();
     let path = PolyPath::fit(&frame, &pts, order).expect("fit");
-    let start = Pose {
+    let start = Se2 {
         x: s.start[0],
         y: s.start[1],
-        psi: heading_from_planner(s.start[2]),
+        theta: heading_from_planner(s.start[2]),
     };
     let ctl = Controller {
         gains: Gains::thesis(p.path_length_m),

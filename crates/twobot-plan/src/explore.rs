@@ -12,10 +12,10 @@
 //!
 //! Extensions beyond Appendix E, each because a run otherwise stopped or wandered:
 //! - when the most advanced ring point cannot be reached, the next ones (at least 1.5 m apart,
-//!   never behind the mover) are tried, up to [`TARGETS_TRIED`];
+//!   never behind the mover) are tried, up to eight;
 //! - when the mover reaches none, the other robot moves instead (`swap_when_stuck`);
 //! - a new obstacle is drawn again when it would leave no final position, wall the tunnel off
-//!   ([`tunnel_open`]) or make the step infeasible (up to 10 draws).
+//!   (a flood fill of the tunnel grid) or make the step infeasible (up to 10 draws).
 //!
 //! `TUNNEL.toml` (every key optional; defaults after `=`): `max_steps = 40`,
 //! `swap_when_stuck = true`; `[tunnel]` `x = [-2, 7]`, `y = [0, 30]` (m); `[robots]`
@@ -27,6 +27,10 @@
 
 use serde::Deserialize;
 
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+use crate::grid::{Grid, RES};
 use crate::scenario::ellipse_margin;
 use crate::{Ellipse, Plan, PlanError, PlanOptions, Scenario, plan};
 
@@ -271,80 +275,28 @@ pub struct Exploration {
     pub failed: Option<Scenario>,
 }
 
-/// SplitMix64: a tiny seeded generator (no dependency; every draw is a pure function of the
-/// seed and the draw index, so runs are reproducible).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
+/// A uniform draw in `[lo, hi)` (`lo` when the range is empty).
+fn uniform(rng: &mut Xoshiro256PlusPlus, lo: f64, hi: f64) -> f64 {
+    lo + (hi - lo) * rng.random::<f64>()
 }
 
 /// Whether the tunnel stays passable: on a 0.2 m grid of the tunnel (ε from the x walls),
 /// every robot position connects to the tunnel's end (within ε of `y_ub`) through cells that
 /// keep ε + 0.2 m from every obstacle. (An extension: Appendix E redraws an obstacle only when
 /// it is too close to a robot, so its tunnel could be walled off for good.)
-pub fn tunnel_open(cfg: &TunnelConfig, from: &[[f64; 2]], obstacles: &[Ellipse]) -> bool {
-    const RES: f64 = 0.2;
+pub(crate) fn tunnel_open(cfg: &TunnelConfig, from: &[[f64; 2]], obstacles: &[Ellipse]) -> bool {
     let eps = cfg.visibility.eps;
     let (x0, x1) = (cfg.tunnel.x[0] + eps, cfg.tunnel.x[1] - eps);
     let (y0, y1) = (cfg.tunnel.y[0], cfg.tunnel.y[1]);
     let nx = ((x1 - x0) / RES).floor() as usize + 1;
     let ny = ((y1 - y0) / RES).floor() as usize + 1;
-    let free: Vec<bool> = (0..nx * ny)
-        .map(|c| {
-            let p = [x0 + RES * (c % nx) as f64, y0 + RES * (c / nx) as f64];
-            obstacles.iter().all(|e| ellipse_margin(e, eps, p) >= RES)
-        })
-        .collect();
-    let cell = |p: [f64; 2]| {
-        let i = (((p[0] - x0) / RES).round().max(0.0) as usize).min(nx - 1);
-        let j = (((p[1] - y0) / RES).round().max(0.0) as usize).min(ny - 1);
-        j * nx + i
-    };
+    let grid = Grid::new(x0, y0, nx, ny, |p| {
+        obstacles.iter().all(|e| ellipse_margin(e, eps, p) >= RES)
+    });
     let goal_row = (((y1 - eps - y0) / RES).ceil().max(0.0) as usize).min(ny - 1);
-    from.iter().all(|&p| {
-        let mut seen = vec![false; nx * ny];
-        // The robot's own cell may sit in an obstacle's margin band: start from it anyway.
-        let start = cell(p);
-        let mut stack = vec![start];
-        seen[start] = true;
-        while let Some(c) = stack.pop() {
-            if c / nx >= goal_row {
-                return true;
-            }
-            let (i, j) = (c % nx, c / nx);
-            let mut visit = |ii: usize, jj: usize| {
-                let nc = jj * nx + ii;
-                if !seen[nc] && free[nc] {
-                    seen[nc] = true;
-                    stack.push(nc);
-                }
-            };
-            if i > 0 {
-                visit(i - 1, j);
-            }
-            if i + 1 < nx {
-                visit(i + 1, j);
-            }
-            if j > 0 {
-                visit(i, j - 1);
-            }
-            if j + 1 < ny {
-                visit(i, j + 1);
-            }
-        }
-        false
-    })
+    // A robot's own cell may sit in an obstacle's margin band: the search starts from it anyway.
+    from.iter()
+        .all(|&p| grid.reaches(grid.cell(p), |c| grid.row(c) >= goal_row))
 }
 
 /// A path the robot may drive: its RK4 re-integration clears every constraint by −1 mm and ends
@@ -357,13 +309,21 @@ fn verified(p: &Plan) -> bool {
 /// Appendix E `finalPos`: the point of the ring `r = r_max` around `s` with the largest `y`
 /// that keeps ε from the x walls, stays within the y extent and keeps `eps + clearance` from
 /// every obstacle. `None` if no point qualifies.
-pub fn final_position(cfg: &TunnelConfig, s: [f64; 2], obstacles: &[Ellipse]) -> Option<[f64; 2]> {
+pub(crate) fn final_position(
+    cfg: &TunnelConfig,
+    s: [f64; 2],
+    obstacles: &[Ellipse],
+) -> Option<[f64; 2]> {
     final_positions(cfg, s, obstacles).first().copied()
 }
 
 /// All admissible ring points, most advanced first, at least 1.5 m apart: the fall-backs when
 /// the most advanced one cannot be reached (Appendix E checks admissibility, not reachability).
-pub fn final_positions(cfg: &TunnelConfig, s: [f64; 2], obstacles: &[Ellipse]) -> Vec<[f64; 2]> {
+pub(crate) fn final_positions(
+    cfg: &TunnelConfig,
+    s: [f64; 2],
+    obstacles: &[Ellipse],
+) -> Vec<[f64; 2]> {
     let (r, eps) = (cfg.visibility.r_max, cfg.visibility.eps);
     let (x, y) = (cfg.tunnel.x, cfg.tunnel.y);
     let n = 4000;
@@ -452,7 +412,7 @@ fn plan_to_ring(
 }
 
 /// Ring targets tried per step before the new obstacles are drawn again.
-pub const TARGETS_TRIED: usize = 8;
+pub(crate) const TARGETS_TRIED: usize = 8;
 
 /// Runs the exploration. `on_step` sees each completed step (for progress output).
 pub fn explore(
@@ -463,7 +423,7 @@ pub fn explore(
 ) -> Result<Exploration, PlanError> {
     cfg.validate()?;
     options.validate()?;
-    let mut rng = Rng(seed);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let heading = |deg: f64| deg.to_radians();
     let mut robots = [
         [
@@ -507,11 +467,11 @@ pub fn explore(
                 for _ in 0..500 {
                     let [lo, hi] = cfg.obstacles.semi_axes;
                     let e = Ellipse {
-                        cx: rng.range(cfg.tunnel.x[0], cfg.tunnel.x[1]),
-                        cy: rng.range(s[1], s[1] + r_max),
-                        a: rng.range(lo, hi),
-                        b: rng.range(lo, hi),
-                        rho: rng.range(0.0, std::f64::consts::PI),
+                        cx: uniform(&mut rng, cfg.tunnel.x[0], cfg.tunnel.x[1]),
+                        cy: uniform(&mut rng, s[1], s[1] + r_max),
+                        a: uniform(&mut rng, lo, hi),
+                        b: uniform(&mut rng, lo, hi),
+                        rho: uniform(&mut rng, 0.0, std::f64::consts::PI),
                     };
                     let clear =
                         |p: [f64; 2]| ellipse_margin(&e, eps, p) >= cfg.obstacles.robot_clearance_m;

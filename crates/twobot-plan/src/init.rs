@@ -6,125 +6,68 @@ use std::collections::BinaryHeap;
 
 use rayon::prelude::*;
 
+use crate::grid::{Grid, RES};
 use crate::layout::Layout;
 use crate::scenario::Scenario;
 
-/// Grid resolution, m.
-const RES: f64 = 0.2;
 /// Clearance the grid path keeps, m.
 const MARGIN: f64 = 0.15;
 
-struct Grid {
-    x0: f64,
-    y0: f64,
-    nx: usize,
-    ny: usize,
-    free: Vec<bool>,
+/// The grid of the visibility ring's bounding box (inside the walls), free where a point keeps
+/// [`MARGIN`] from every constraint (−5 cm within 1 m of the start and the target, which may
+/// lie on a constraint).
+fn ring_grid(s: &Scenario) -> Option<Grid> {
+    let r = s.r_max;
+    let x0 = (s.stationary[0] - r).max(s.x_bounds[0] + s.eps) - RES;
+    let x1 = (s.stationary[0] + r).min(s.x_bounds[1] - s.eps) + RES;
+    let y0 = (s.stationary[1] - r).max(s.y_bounds[0]) - RES;
+    let y1 = (s.stationary[1] + r).min(s.y_bounds[1]) + RES;
+    if !(x1 > x0 && y1 > y0) {
+        return None;
+    }
+    let nx = ((x1 - x0) / RES).ceil() as usize + 1;
+    let ny = ((y1 - y0) / RES).ceil() as usize + 1;
+    Some(Grid::new(x0, y0, nx, ny, |p| {
+        let near_end = [[s.start[0], s.start[1]], s.target]
+            .iter()
+            .any(|e| (e[0] - p[0]).hypot(e[1] - p[1]) < 1.0);
+        let need = if near_end { -0.05 } else { MARGIN };
+        s.min_margin(p).0 >= need
+    }))
 }
 
-impl Grid {
-    fn new(s: &Scenario) -> Option<Grid> {
-        let r = s.r_max;
-        let x0 = (s.stationary[0] - r).max(s.x_bounds[0] + s.eps) - RES;
-        let x1 = (s.stationary[0] + r).min(s.x_bounds[1] - s.eps) + RES;
-        let y0 = (s.stationary[1] - r).max(s.y_bounds[0]) - RES;
-        let y1 = (s.stationary[1] + r).min(s.y_bounds[1]) + RES;
-        if !(x1 > x0 && y1 > y0) {
-            return None;
+/// Dijkstra distances and parents from `src` over free cells (8-connected), and the cells in
+/// the order they were settled (every parent before its children).
+fn dijkstra(g: &Grid, src: usize) -> Tree {
+    let n = g.nx * g.ny;
+    let mut dist = vec![f64::INFINITY; n];
+    let mut parent = vec![usize::MAX; n];
+    let mut heap = BinaryHeap::new();
+    dist[src] = 0.0;
+    heap.push(Node(0.0, src));
+    let mut order = Vec::new();
+    while let Some(Node(d, c)) = heap.pop() {
+        if d > dist[c] {
+            continue;
         }
-        let nx = ((x1 - x0) / RES).ceil() as usize + 1;
-        let ny = ((y1 - y0) / RES).ceil() as usize + 1;
-        // Every cell against every constraint: rows in parallel (with twenty obstacles this
-        // was a third of the initialisation).
-        let mut free = vec![false; nx * ny];
-        free.par_chunks_mut(nx).enumerate().for_each(|(j, row)| {
-            for (i, cell) in row.iter_mut().enumerate() {
-                let p = [x0 + RES * i as f64, y0 + RES * j as f64];
-                let near_end = [[s.start[0], s.start[1]], s.target]
-                    .iter()
-                    .any(|e| (e[0] - p[0]).hypot(e[1] - p[1]) < 1.0);
-                let need = if near_end { -0.05 } else { MARGIN };
-                *cell = s.min_margin(p).0 >= need;
-            }
-        });
-        Some(Grid {
-            x0,
-            y0,
-            nx,
-            ny,
-            free,
-        })
-    }
-
-    fn cell(&self, p: [f64; 2]) -> usize {
-        let i = (((p[0] - self.x0) / RES).round().max(0.0) as usize).min(self.nx - 1);
-        let j = (((p[1] - self.y0) / RES).round().max(0.0) as usize).min(self.ny - 1);
-        j * self.nx + i
-    }
-
-    fn pos(&self, c: usize) -> [f64; 2] {
-        [
-            self.x0 + RES * (c % self.nx) as f64,
-            self.y0 + RES * (c / self.nx) as f64,
-        ]
-    }
-
-    /// Dijkstra distances and parents from `src` over free cells (8-connected), and the cells in
-    /// the order they were settled (every parent before its children).
-    fn dijkstra(&self, src: usize) -> Tree {
-        let n = self.nx * self.ny;
-        let mut dist = vec![f64::INFINITY; n];
-        let mut parent = vec![usize::MAX; n];
-        let mut heap = BinaryHeap::new();
-        dist[src] = 0.0;
-        heap.push(Node(0.0, src));
-        let mut order = Vec::new();
-        while let Some(Node(d, c)) = heap.pop() {
-            if d > dist[c] {
-                continue;
-            }
-            order.push(c);
-            let (i, j) = ((c % self.nx) as i64, (c / self.nx) as i64);
-            for (di, dj) in [
-                (-1, 0),
-                (1, 0),
-                (0, -1),
-                (0, 1),
-                (-1, -1),
-                (-1, 1),
-                (1, -1),
-                (1, 1),
-            ] {
-                let (a, b) = (i + di, j + dj);
-                if a < 0 || b < 0 || a >= self.nx as i64 || b >= self.ny as i64 {
-                    continue;
-                }
-                let nc = b as usize * self.nx + a as usize;
-                if !self.free[nc] {
-                    continue;
-                }
-                let nd = d + RES
-                    * if di != 0 && dj != 0 {
-                        std::f64::consts::SQRT_2
-                    } else {
-                        1.0
-                    };
-                if nd < dist[nc] {
-                    dist[nc] = nd;
-                    parent[nc] = c;
-                    heap.push(Node(nd, nc));
-                }
+        order.push(c);
+        for (nc, step) in g.free_neighbours(c, true) {
+            let nd = d + step;
+            if nd < dist[nc] {
+                dist[nc] = nd;
+                parent[nc] = c;
+                heap.push(Node(nd, nc));
             }
         }
-        Tree {
-            dist,
-            parent,
-            order,
-        }
+    }
+    Tree {
+        dist,
+        parent,
+        order,
     }
 }
 
-/// A shortest-path tree on the grid (see [`Grid::dijkstra`]).
+/// A shortest-path tree on the grid (see [`dijkstra`]).
 struct Tree {
     dist: Vec<f64>,
     parent: Vec<usize>,
@@ -182,11 +125,11 @@ fn tree_winding(g: &Grid, t: &Tree, c: [f64; 2]) -> Vec<f64> {
 /// Up to `k` geometric paths from start to target, shortest first, in distinct homotopy classes
 /// (the sign of their winding around each obstacle and around the stationary robot).
 pub(crate) fn candidate_paths(s: &Scenario, k: usize) -> Vec<Vec<[f64; 2]>> {
-    let Some(g) = Grid::new(s) else {
+    let Some(g) = ring_grid(s) else {
         return Vec::new();
     };
     let (a, b) = (g.cell([s.start[0], s.start[1]]), g.cell(s.target));
-    let (ta, tb) = (g.dijkstra(a), g.dijkstra(b));
+    let (ta, tb) = (dijkstra(&g, a), dijkstra(&g, b));
     let (da, pa, db, pb) = (&ta.dist, &ta.parent, &tb.dist, &tb.parent);
     if !da[b].is_finite() {
         return Vec::new();

@@ -70,6 +70,7 @@ use std::time::Instant;
 mod closest;
 mod constraint;
 pub mod explore;
+mod grid;
 mod hermite;
 mod hessian;
 mod init;

@@ -151,11 +151,11 @@ fn a_walled_off_target_is_reported_infeasible() {
 /// Multi-step exploration (sec. 7.1.4(2)) on the Table 7.7 tunnel with two new obstacles per
 /// step, all kept, two steps: every completed step's path is re-integrated and clears every
 /// constraint by >= -1 mm, each step's problem holds every obstacle placed so far, targets are
-/// admissible ring points (Appendix E `finalPos`), movers alternate, and a seed gives the same
+/// admissible ring points (Appendix E `finalPos`: clear, ahead), movers alternate, and a seed gives the same
 /// run.
 #[test]
 fn explore_keeps_every_obstacle_and_verifies_every_step() {
-    use twobot_plan::explore::{TunnelConfig, explore, final_positions};
+    use twobot_plan::explore::{TunnelConfig, explore};
     let cfg = TunnelConfig::from_toml("max_steps = 2\n[obstacles]\nper_step = 2\n").unwrap();
     let o = PlanOptions {
         intervals: 100,
@@ -190,7 +190,9 @@ fn explore_keeps_every_obstacle_and_verifies_every_step() {
             st.plan.min_clearance_m
         );
         let t = st.scenario.target;
-        assert!(final_positions(&cfg, st.scenario.stationary, &st.scenario.ellipses).contains(&t));
+        // Admissible: clear of the walls and of every obstacle with ε, ahead of the mover.
+        assert!(st.scenario.min_margin(t).0 >= 0.0, "step {}", k + 1);
+        assert!(t[1] > st.scenario.start[1], "step {}", k + 1);
         let r = (t[0] - st.scenario.stationary[0]).hypot(t[1] - st.scenario.stationary[1]);
         assert!((r - cfg.visibility.r_max).abs() < 1e-9);
         // The path ends at the target.

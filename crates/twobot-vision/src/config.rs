@@ -124,25 +124,16 @@ impl ColorMask {
     /// Whether an sRGB pixel is in the mask.
     #[inline]
     pub fn contains(&self, r: u8, g: u8, b: u8) -> bool {
-        let (r, g, b) = (r as f32, g as f32, b as f32);
-        let max = r.max(g).max(b);
-        let min = r.min(g).min(b);
-        let delta = max - min;
-        if max < self.value_min as f32 * 255.0 || delta <= 0.0 {
+        if (r.max(g).max(b) as f32) < self.value_min as f32 * 255.0 {
             return false;
         }
-        let s = delta / max;
-        if s < self.saturation[0] as f32 || s > self.saturation[1] as f32 {
+        let Some((h, s)) = crate::color::hue_saturation(r, g, b) else {
             return false;
-        }
-        let h = if max == r {
-            60.0 * ((g - b) / delta).rem_euclid(6.0)
-        } else if max == g {
-            60.0 * ((b - r) / delta + 2.0)
-        } else {
-            60.0 * ((r - g) / delta + 4.0)
         };
-        h >= self.hue_deg[0] as f32 && h <= self.hue_deg[1] as f32
+        s >= self.saturation[0] as f32
+            && s <= self.saturation[1] as f32
+            && h >= self.hue_deg[0] as f32
+            && h <= self.hue_deg[1] as f32
     }
 }
 

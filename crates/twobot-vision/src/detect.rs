@@ -117,7 +117,7 @@ impl<'a> View<'a> {
 pub(crate) fn srgb_lut() -> [f32; 256] {
     let mut t = [0f32; 256];
     for (i, x) in t.iter_mut().enumerate() {
-        *x = crate::synth::srgb_decode(i as u8);
+        *x = crate::color::srgb_decode(i as u8);
     }
     t
 }

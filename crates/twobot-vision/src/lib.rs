@@ -33,6 +33,7 @@
 #![deny(missing_docs)]
 
 mod camera;
+mod color;
 mod config;
 mod detect;
 #[cfg(feature = "opencv")]

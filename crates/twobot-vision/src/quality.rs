@@ -1,5 +1,7 @@
 //! Detection quality on seeded synthetic frame sets (the quality bars of `docs/performance.md`).
 
+use statrs::statistics::{Data, OrderStatistics};
+
 use crate::synth::{Difficulty, random_scene, render};
 use crate::{Detector, RangeModel, VisionConfig, VisionError, measure};
 
@@ -22,13 +24,10 @@ pub struct QualityReport {
     pub failures: Vec<(usize, String)>,
 }
 
-/// The `q`-quantile (nearest rank) of sorted data, `NaN` when empty.
-pub fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let k = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-    sorted[k - 1]
+/// The `q`-quantile of the data (statrs' definition, R's type 8: median-unbiased linear
+/// interpolation between order statistics), `NaN` when empty or `q ∉ [0, 1]`.
+pub fn quantile(data: &[f64], q: f64) -> f64 {
+    Data::new(data.to_vec()).quantile(q)
 }
 
 impl QualityReport {

@@ -8,10 +8,12 @@
 //! the same bytes.
 
 use image::RgbImage;
+use rand::Rng as _;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
-use rand_xoshiro::Xoshiro256PlusPlus;
+use rand_xoshiro::{SplitMix64, Xoshiro256PlusPlus};
 
+use crate::color::{hsv_to_rgb, srgb_encode, srgb_to_lin};
 use crate::{Camera, Features, Target, VisionError};
 
 /// A colour in linear light, each channel in [0, 1].
@@ -201,25 +203,10 @@ pub fn ideal_features(
     }
 }
 
-fn srgb_encode(x: f32) -> f32 {
-    let x = x.clamp(0.0, 1.0);
-    if x <= 0.003_130_8 {
-        12.92 * x
-    } else {
-        1.055 * x.powf(1.0 / 2.4) - 0.055
-    }
-}
-
-/// sRGB (8-bit) to linear light.
-pub fn srgb_decode(c: u8) -> f32 {
-    srgb_to_lin(c as f32 / 255.0)
-}
-
-fn hash(mut x: u64) -> u64 {
-    x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^ (x >> 31)
+/// A stateless hash of a pixel-grid key: the first output of rand_xoshiro's SplitMix64 seeded
+/// with it (value noise needs a draw per grid corner, not a stream).
+fn hash(x: u64) -> u64 {
+    SplitMix64::seed_from_u64(x).next_u64()
 }
 
 fn unit(h: u64) -> f32 {
@@ -237,31 +224,6 @@ fn palette(h: u64) -> Linear {
         srgb_to_lin(rgb[1]),
         srgb_to_lin(rgb[2]),
     ]
-}
-
-fn srgb_to_lin(x: f32) -> f32 {
-    if x <= 0.040_45 {
-        x / 12.92
-    } else {
-        ((x + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-/// HSV (hue in degrees) to sRGB components in [0, 1].
-pub fn hsv_to_rgb(h: f32, s: f32, v: f32) -> [f32; 3] {
-    let c = v * s;
-    let hp = (h.rem_euclid(360.0)) / 60.0;
-    let x = c * (1.0 - (hp % 2.0 - 1.0).abs());
-    let (r, g, b) = match hp as u32 {
-        0 => (c, x, 0.0),
-        1 => (x, c, 0.0),
-        2 => (0.0, c, x),
-        3 => (0.0, x, c),
-        4 => (x, 0.0, c),
-        _ => (c, 0.0, x),
-    };
-    let m = v - c;
-    [r + m, g + m, b + m]
 }
 
 impl Background {
@@ -875,6 +837,14 @@ pub fn random_scene(difficulty: Difficulty, i: usize, seed: u64) -> Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The texture hash is SplitMix64's first output: 0xE220A8397B1DCDAF for seed 0 is the
+    /// value of Vigna's reference implementation (splitmix64.c), so textures stay the same
+    /// pixels whichever implementation computes them.
+    #[test]
+    fn the_texture_hash_is_splitmix64() {
+        assert_eq!(hash(0), 0xE220_A839_7B1D_CDAF);
+    }
 
     #[test]
     fn deterministic_and_ball_where_expected() {
