@@ -11,9 +11,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
-use twobot_cli::plot::{Series, render_lines};
 use twobot_fuse::{McOptions, SolveOptions, StepLog, Team, TeamSensors, monte_carlo};
 use twobot_mc::{Advance, PathSpec};
+use twobot_plot::{Series, render_lines};
 
 /// Monte Carlo samples per configuration.
 const SAMPLES: usize = 500;

@@ -7,8 +7,8 @@ use std::path::Path as FsPath;
 
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
-use twobot_cli::plot::{self, Series, SigmaPoint, TrackFigure};
 use twobot_mc::{McConfig, McResult, MeasurementNoise, Methods, Path, StepResult, run};
+use twobot_plot::{self as plot, Series, SigmaPoint, TrackFigure};
 
 use crate::geometry::{self, Geometry, quantity};
 use crate::thesis::{self, ThesisValue};

@@ -6,8 +6,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use twobot_cli::plot::{Series, render_lines};
 use twobot_geom::{Se2, StepMeasurement};
+use twobot_plot::{Series, render_lines};
 use twobot_vision::synth::{Difficulty, Scene, encode_jpeg, ideal_features, random_scene, render};
 use twobot_vision::{Camera, RangeModel, Target, bearing_and_range};
 

@@ -3,10 +3,10 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Result, anyhow};
-use plotters::prelude::*;
 use serde::Serialize;
 use twobot_plan::explore::{Exploration, ExploreStep, TunnelConfig, explore};
 use twobot_plan::{Ellipse, PlanOptions};
+use twobot_plot::{EllipseObstacle, TunnelFigure, render_tunnel};
 
 use crate::io::{csv_bytes, input_err};
 use crate::output::Outputs;
@@ -85,119 +85,57 @@ struct Summary {
     per_step: Vec<StepSummary>,
 }
 
-const BLUE: RGBColor = RGBColor(51, 132, 230);
-const GREEN: RGBColor = RGBColor(80, 170, 60);
-
-fn robot_colour(r: u8) -> RGBColor {
-    if r == 1 { BLUE } else { GREEN }
-}
-
-/// The whole tunnel after `upto` steps; `ring` draws the last step's visibility ring.
+/// The tunnel after `upto` steps, titled `title`; `ring` draws the last step's visibility
+/// ring.
 fn tunnel_svg(
     cfg: &TunnelConfig,
     run: &Exploration,
     upto: usize,
     obstacles: &[Ellipse],
     ring: bool,
+    title: String,
 ) -> Result<String> {
-    let plot_err = |e: String| anyhow!("plot: {e}");
-    let (x, y) = (cfg.tunnel.x, cfg.tunnel.y);
-    let eps = cfg.visibility.eps;
-    let scale = 24.0;
-    let w = ((x[1] - x[0] + 2.0) * scale) as u32 + 80;
-    let h = ((y[1] - y[0] + 4.0) * scale) as u32 + 60;
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| plot_err(e.to_string()))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(format!("twobot explore: step {upto}"), ("sans-serif", 16))
-            .margin(8)
-            .x_label_area_size(28)
-            .y_label_area_size(36)
-            .build_cartesian_2d(x[0] - 1.0..x[1] + 1.0, y[0] - 2.0..y[1] + 2.0)
-            .map_err(|e| plot_err(e.to_string()))?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc("x [m]")
-            .y_desc("y [m]")
-            .draw()
-            .map_err(|e| plot_err(e.to_string()))?;
-        for wx in x {
-            chart
-                .draw_series(LineSeries::new(
-                    [(wx, y[0]), (wx, y[1])],
-                    BLACK.stroke_width(3),
-                ))
-                .map_err(|e| plot_err(e.to_string()))?;
+    let steps = &run.steps[..upto.min(run.steps.len())];
+    let mut robots = [
+        (1, (cfg.robots.robot1[0], cfg.robots.robot1[1])),
+        (2, (cfg.robots.robot2[0], cfg.robots.robot2[1])),
+    ];
+    for st in steps {
+        if let Some(end) = st.plan.states.last() {
+            robots[usize::from(st.mover) - 1].1 = (end[0], end[1]);
         }
-        chart
-            .draw_series(LineSeries::new(
-                [(x[0], y[1]), (x[1], y[1])],
-                BLACK.mix(0.4).stroke_width(1),
-            ))
-            .map_err(|e| plot_err(e.to_string()))?;
-        let outline = |e: &Ellipse, grow: f64| -> Vec<(f64, f64)> {
-            let (sr, cr) = e.rho.sin_cos();
-            (0..=72)
-                .map(|k| {
-                    let a = std::f64::consts::TAU * f64::from(k) / 72.0;
-                    let (u, v) = ((e.a + grow) * a.cos(), (e.b + grow) * a.sin());
-                    (e.cx + u * cr - v * sr, e.cy + u * sr + v * cr)
-                })
-                .collect()
-        };
-        for e in obstacles {
-            chart
-                .draw_series(std::iter::once(Polygon::new(
-                    outline(e, 0.0),
-                    BLACK.mix(0.75).filled(),
-                )))
-                .map_err(|e| plot_err(e.to_string()))?;
-            chart
-                .draw_series(LineSeries::new(outline(e, eps), BLACK.mix(0.35)))
-                .map_err(|e| plot_err(e.to_string()))?;
-        }
-        let mut last = [None, None];
-        let starts = [cfg.robots.robot1, cfg.robots.robot2];
-        for (k, st) in run.steps.iter().take(upto).enumerate() {
-            let c = robot_colour(st.mover);
-            chart
-                .draw_series(LineSeries::new(
-                    st.plan.states.iter().map(|s| (s[0], s[1])),
-                    c.stroke_width(2),
-                ))
-                .map_err(|e| plot_err(e.to_string()))?;
-            last[st.mover as usize - 1] = st.plan.states.last().map(|s| (s[0], s[1]));
-            if ring && k + 1 == upto {
-                let (sx, sy) = (st.scenario.stationary[0], st.scenario.stationary[1]);
-                let r = st.scenario.r_max;
-                let pts: Vec<(f64, f64)> = (0..=120)
-                    .map(|i| {
-                        let a = std::f64::consts::TAU * f64::from(i) / 120.0;
-                        (sx + r * a.cos(), sy + r * a.sin())
-                    })
-                    .filter(|p| p.0 >= x[0] - 1.0 && p.0 <= x[1] + 1.0)
-                    .collect();
-                chart
-                    .draw_series(pts.iter().map(|p| Circle::new(*p, 1, BLACK.filled())))
-                    .map_err(|e| plot_err(e.to_string()))?;
-            }
-        }
-        for r in 0..2 {
-            let p = last[r].unwrap_or((starts[r][0], starts[r][1]));
-            let c = robot_colour(r as u8 + 1);
-            chart
-                .draw_series(std::iter::once(Rectangle::new(
-                    [(p.0 - 0.4, p.1 - 0.4), (p.0 + 0.4, p.1 + 0.4)],
-                    c.filled(),
-                )))
-                .map_err(|e| plot_err(e.to_string()))?;
-        }
-        root.present().map_err(|e| plot_err(e.to_string()))?;
     }
-    Ok(svg)
+    let fig = TunnelFigure {
+        title,
+        walls_x_m: cfg.tunnel.x,
+        y_m: cfg.tunnel.y,
+        eps_m: cfg.visibility.eps,
+        obstacles: obstacles
+            .iter()
+            .map(|e| EllipseObstacle {
+                cx_m: e.cx,
+                cy_m: e.cy,
+                a_m: e.a,
+                b_m: e.b,
+                rho_rad: e.rho,
+            })
+            .collect(),
+        paths: steps
+            .iter()
+            .map(|st| {
+                let path = st.plan.states.iter().map(|s| (s[0], s[1])).collect();
+                (usize::from(st.mover), path)
+            })
+            .collect(),
+        ring: steps.last().filter(|_| ring).map(|st| {
+            (
+                (st.scenario.stationary[0], st.scenario.stationary[1]),
+                st.scenario.r_max,
+            )
+        }),
+        robots: robots.to_vec(),
+    };
+    Ok(render_tunnel(&fig)?)
 }
 
 fn trajectory_csv(st: &ExploreStep) -> Result<Vec<u8>> {
@@ -258,7 +196,21 @@ pub fn run(a: &Args) -> Result<()> {
         out.add_in_dir(
             &dir,
             &Path::new("frames").join(format!("frame_{:02}.svg", k + 1)),
-            tunnel_svg(&cfg, &run, k + 1, &st.scenario.ellipses, true)?.into_bytes(),
+            tunnel_svg(
+                &cfg,
+                &run,
+                k + 1,
+                &st.scenario.ellipses,
+                true,
+                format!(
+                    "twobot explore, seed {}: step {} of {}, robot {} moves",
+                    a.seed,
+                    k + 1,
+                    run.steps.len(),
+                    st.mover
+                ),
+            )?
+            .into_bytes(),
         )?;
         out.add_in_dir(
             &dir,
@@ -292,7 +244,25 @@ pub fn run(a: &Args) -> Result<()> {
     out.add_in_dir(
         &dir,
         Path::new("run.svg"),
-        tunnel_svg(&cfg, &run, run.steps.len(), &run.obstacles, false)?.into_bytes(),
+        tunnel_svg(
+            &cfg,
+            &run,
+            run.steps.len(),
+            &run.obstacles,
+            false,
+            format!(
+                "twobot explore, seed {}: {} in {} steps, {:.1} s of driving",
+                a.seed,
+                if run.reached_end {
+                    "reached the end"
+                } else {
+                    "stopped"
+                },
+                run.steps.len(),
+                run.steps.iter().map(|s| s.plan.t_f).sum::<f64>()
+            ),
+        )?
+        .into_bytes(),
     )?;
     let summary = Summary {
         status: if run.reached_end {

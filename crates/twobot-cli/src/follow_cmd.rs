@@ -13,7 +13,7 @@ use twobot_follow::{
 use crate::common::numbers;
 use crate::io::{Table, csv_bytes, input_err};
 use crate::output::Outputs;
-use crate::plot::{self, Series};
+use twobot_plot::{self as plot, Series};
 
 /// Arguments of `twobot follow`. Defaults are the thesis' Table 7.8 scenario. Headings are in
 /// the planner's convention (degrees clockwise from +y, as in `twobot plan`'s files).

@@ -18,8 +18,8 @@ use twobot_mc::Ellipse;
 use crate::common;
 use crate::io::{Row, Table, input_err};
 use crate::output::Outputs;
-use crate::plot;
 use crate::pose_csv::{PoseCsv, number};
+use twobot_plot as plot;
 
 /// Estimation mode.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

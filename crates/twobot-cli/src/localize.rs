@@ -9,8 +9,8 @@ use twobot_mc::Ellipse;
 use crate::common;
 use crate::io::Table;
 use crate::output::Outputs;
-use crate::plot;
 use crate::pose_csv::PoseCsv;
+use twobot_plot as plot;
 
 /// Defaults: the thesis experiment's repeatability (sec. 6.3).
 const DEFAULT_SIGMA_D: f64 = 0.01;

@@ -34,7 +34,7 @@ mod simulate;
 mod simulate_fused;
 mod vision_cmd;
 
-use twobot_cli::plot;
+use twobot_plot as plot;
 
 /// Two-robot cooperative self-localization (range + mutual bearings, alternating steps).
 #[derive(Parser)]

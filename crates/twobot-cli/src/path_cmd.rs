@@ -8,7 +8,7 @@ use twobot_mc::{Advance, Path, PathSpec, Shape, TeamPath};
 
 use crate::io::{Table, csv_bytes, input_err};
 use crate::output::Outputs;
-use crate::plot;
+use twobot_plot as plot;
 
 /// Arguments of `twobot path`.
 #[derive(clap::Args)]

@@ -8,7 +8,7 @@ use twobot_plan::{PlanError, PlanOptions, Scenario, plan};
 
 use crate::io::{csv_bytes, input_err};
 use crate::output::Outputs;
-use crate::plot::{self, Series};
+use twobot_plot::{self as plot, Series};
 
 /// Arguments of `twobot plan`.
 #[derive(clap::Args)]
@@ -280,4 +280,5 @@ fn figure(s: &Scenario, p: &twobot_plan::Plan) -> Result<String> {
             ),
         ],
     )
+    .map_err(Into::into)
 }

@@ -1,11 +1,11 @@
-//! SVG figures (plotters' SVG backend): the robots' paths with error ellipses and sample clouds
-//! (like Fig. 5.4), σ, σ₁, σ₂ per step (Fig. 5.5), grids of path panels (Fig. 5.7) and plain line
-//! charts (Fig. 5.3, 5.6).
+//! Track figures: the robots' paths with error ellipses and sample clouds (like Fig. 5.4), with
+//! an optional panel of σ, σ₁, σ₂ per step (Fig. 5.5), and grids of them (Fig. 5.7).
 
-use anyhow::{Result, anyhow};
-use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use twobot_mc::Ellipse;
+
+use crate::PlotError;
+use crate::style::{legend, plot_err, robot_colour};
 
 /// What to draw on the track panel.
 pub struct TrackFigure {
@@ -34,21 +34,8 @@ pub struct SigmaPoint {
     pub minor: f64,
 }
 
-/// Robot k's colour is `ROBOT_COLOURS[(k - 1) % 5]`.
-const ROBOT_COLOURS: [RGBColor; 5] = [
-    RGBColor(31, 119, 180),
-    RGBColor(44, 160, 44),
-    RGBColor(255, 127, 14),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-];
-
-fn plot_err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
-    anyhow!("plot: {e:?}")
-}
-
 /// Renders the figure to an SVG string.
-pub fn render(fig: &TrackFigure) -> Result<String> {
+pub fn render(fig: &TrackFigure) -> Result<String, PlotError> {
     let size = if fig.sigmas.is_some() {
         (1500, 700)
     } else {
@@ -80,7 +67,7 @@ fn draw_tracks<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     fig: &TrackFigure,
     caption: Option<&str>,
-) -> Result<()>
+) -> Result<(), PlotError>
 where
     DB::ErrorType: 'static,
 {
@@ -131,7 +118,7 @@ where
             .map_err(plot_err)?;
     }
     for (i, track) in fig.tracks.iter().enumerate() {
-        let colour = ROBOT_COLOURS[i % ROBOT_COLOURS.len()];
+        let colour = robot_colour(i + 1);
         chart
             .draw_series(LineSeries::new(
                 track.iter().copied(),
@@ -173,7 +160,7 @@ where
 fn draw_sigmas<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     sigmas: &[SigmaPoint],
-) -> Result<()>
+) -> Result<(), PlotError>
 where
     DB::ErrorType: 'static,
 {
@@ -220,22 +207,6 @@ where
     Ok(())
 }
 
-type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
-
-/// The legend box, upper left, as every figure here draws it.
-fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()
-        .map_err(plot_err)
-}
-
 fn bounds(pts: &[(f64, f64)]) -> (f64, f64, f64, f64) {
     let mut b = (
         f64::INFINITY,
@@ -253,25 +224,8 @@ fn bounds(pts: &[(f64, f64)]) -> (f64, f64, f64, f64) {
     (b.0 - pad, b.1 + pad, b.2 - pad, b.3 + pad)
 }
 
-/// The x and y ranges of a line chart: the data's, with zero included in y, each padded by 5 %
-/// of its own span (30 % above the data, where the legend sits).
-fn axis_ranges(pts: &[(f64, f64)]) -> (f64, f64, f64, f64) {
-    let finite = || pts.iter().filter(|p| p.0.is_finite() && p.1.is_finite());
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64, 0.0f64);
-    for &(x, y) in finite() {
-        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
-    }
-    if !x0.is_finite() {
-        return (-1.0, 1.0, -1.0, 1.0);
-    }
-    let pad = |a: f64, b: f64| 0.05 * (b - a).max(1e-12 * a.abs().max(b.abs()).max(1.0));
-    let (px, py) = (pad(x0, x1), pad(y0, y1));
-    // Six times the pad on top: the legend's room above the data, so it covers no line.
-    (x0 - px, x1 + px, y0 - py, y1 + 6.0 * py)
-}
-
 /// A grid of path panels (each panel's `title` is its caption), e.g. Fig. 5.7's nine scenarios.
-pub fn render_grid(title: &str, panels: &[TrackFigure], cols: usize) -> Result<String> {
+pub fn render_grid(title: &str, panels: &[TrackFigure], cols: usize) -> Result<String, PlotError> {
     let cols = cols.max(1);
     let rows = panels.len().div_ceil(cols).max(1);
     let size = (420 * cols as u32, 420 * rows as u32 + 40);
@@ -283,82 +237,6 @@ pub fn render_grid(title: &str, panels: &[TrackFigure], cols: usize) -> Result<S
         let areas = root.split_evenly((rows, cols));
         for (area, fig) in areas.iter().zip(panels) {
             draw_tracks(area, fig, Some(&fig.title))?;
-        }
-        root.present().map_err(plot_err)?;
-    }
-    Ok(svg)
-}
-
-/// One named line of a line chart.
-#[derive(Debug, Clone)]
-pub struct Series {
-    /// Legend entry.
-    pub name: String,
-    /// Points `(x, y)`.
-    pub points: Vec<(f64, f64)>,
-}
-
-const LINE_COLOURS: [RGBColor; 6] = [
-    RGBColor(0, 0, 0),
-    RGBColor(214, 39, 40),
-    RGBColor(31, 119, 180),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(255, 127, 14),
-];
-
-/// A line chart with markers, one or more panels side by side (`panels[i] = (caption, x label,
-/// y label, series)`).
-pub fn render_lines(
-    title: &str,
-    panels: &[(String, String, String, Vec<Series>)],
-) -> Result<String> {
-    let n = panels.len().max(1) as u32;
-    let size = (620 * n, 480);
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
-        let root = root.titled(title, ("sans-serif", 20)).map_err(plot_err)?;
-        let areas = root.split_evenly((1, panels.len().max(1)));
-        for (area, (caption, xd, yd, series)) in areas.iter().zip(panels) {
-            let pts: Vec<(f64, f64)> = series
-                .iter()
-                .flat_map(|s| s.points.iter().copied())
-                .collect();
-            // Each axis padded by its own span; zero stays in view (σ's start there; errors
-            // cross it), and no axis runs far beyond the data.
-            let (x0, x1, y0, y1) = axis_ranges(&pts);
-            let mut chart = ChartBuilder::on(area)
-                .margin(15)
-                .caption(caption, ("sans-serif", 15))
-                .x_label_area_size(35)
-                .y_label_area_size(70)
-                .build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(plot_err)?;
-            chart
-                .configure_mesh()
-                .x_desc(xd.as_str())
-                .y_desc(yd.as_str())
-                .draw()
-                .map_err(plot_err)?;
-            for (i, s) in series.iter().enumerate() {
-                let colour = LINE_COLOURS[i % LINE_COLOURS.len()];
-                chart
-                    .draw_series(LineSeries::new(
-                        s.points.iter().copied(),
-                        colour.stroke_width(2),
-                    ))
-                    .map_err(plot_err)?
-                    .label(s.name.clone())
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-                    });
-                chart
-                    .draw_series(s.points.iter().map(|&p| Circle::new(p, 3, colour.filled())))
-                    .map_err(plot_err)?;
-            }
-            legend(&mut chart)?;
         }
         root.present().map_err(plot_err)?;
     }
