@@ -97,9 +97,9 @@ pub fn run(args: &Args) -> Result<()> {
     opts.validate()
         .map_err(|e| input_err(format!("--intervals/--candidates: {e}")))?;
     let p = plan(&s, &opts).map_err(|e| match e {
-        PlanError::Parse(_)
-        | PlanError::Invalid(_)
-        | PlanError::Infeasible(_)
+        PlanError::Parse { .. }
+        | PlanError::Invalid { .. }
+        | PlanError::Infeasible(..)
         | PlanError::Limit { .. } => input_err(format!("{shown}: {e}")),
     })?;
     let rows = trajectory_rows(&p);

@@ -168,7 +168,7 @@ pub fn run(a: &Args) -> Result<()> {
                 failed += 1;
             }
             Ok(Err(e)) => {
-                if !matches!(e, VisionError::NotFound(_)) {
+                if !matches!(e, VisionError::NotFound { .. }) {
                     eprintln!("twobot: {file}: {e}");
                 }
                 rows.push(FrameRow {

@@ -165,14 +165,21 @@ impl Default for TunnelConfig {
 impl TunnelConfig {
     /// Parses and validates a `TUNNEL.toml`.
     pub fn from_toml(text: &str) -> Result<Self, PlanError> {
-        let c: Self = toml::from_str(text).map_err(|e| PlanError::Parse(e.to_string()))?;
+        let c: Self = toml::from_str(text).map_err(|e| PlanError::Parse {
+            message: e.to_string(),
+        })?;
         c.validate()?;
         Ok(c)
     }
 
     /// Checks the numbers.
     pub fn validate(&self) -> Result<(), PlanError> {
-        let bad = |m: String| Err(PlanError::Invalid(m));
+        let bad = |field: &str, reason: String| {
+            Err(PlanError::Invalid {
+                field: field.into(),
+                reason,
+            })
+        };
         let t = &self.tunnel;
         let v = &self.visibility;
         let all_finite =
@@ -182,33 +189,45 @@ impl TunnelConfig {
                 .chain(&self.robots.robot2)
                 .all(|x| x.is_finite());
         if !all_finite {
-            return bad("tunnel bounds and robot poses must be finite".into());
+            return bad("tunnel, robots", "must be finite".into());
         }
         if !(t.x[1] - t.x[0] > 2.0 * v.eps && t.y[1] > t.y[0]) {
-            return bad(format!(
-                "tunnel x {:?} must be wider than 2 eps and y {:?} increasing",
-                t.x, t.y
-            ));
+            return bad(
+                "tunnel",
+                format!(
+                    "x {:?} must be wider than 2 eps and y {:?} increasing",
+                    t.x, t.y
+                ),
+            );
         }
         if !(v.eps > 0.0 && v.r_max > 2.0 * v.eps && v.r_max.is_finite()) {
-            return bad(format!(
-                "visibility needs 0 < 2 eps < r_max, got eps {} and r_max {}",
-                v.eps, v.r_max
-            ));
+            return bad(
+                "visibility",
+                format!(
+                    "needs 0 < 2 eps < r_max, got eps {} and r_max {}",
+                    v.eps, v.r_max
+                ),
+            );
         }
         let o = &self.obstacles;
         if !(o.semi_axes[0] > 0.0 && o.semi_axes[1] >= o.semi_axes[0] && o.semi_axes[1].is_finite())
         {
-            return bad(format!(
-                "obstacles.semi_axes must be 0 < min <= max, got {:?}",
-                o.semi_axes
-            ));
+            return bad(
+                "obstacles.semi_axes",
+                format!("must be 0 < min <= max, got {:?}", o.semi_axes),
+            );
         }
         if !(o.robot_clearance_m >= 0.0 && o.target_clearance_m >= 0.0) {
-            return bad("obstacle clearances must be >= 0".into());
+            return bad(
+                "obstacles.robot_clearance_m, target_clearance_m",
+                format!(
+                    "must be >= 0, got {} and {}",
+                    o.robot_clearance_m, o.target_clearance_m
+                ),
+            );
         }
         if self.max_steps == 0 {
-            return bad("max_steps must be at least 1".into());
+            return bad("max_steps", "must be at least 1".into());
         }
         crate::at_most(
             "max_steps",
@@ -232,9 +251,10 @@ impl TunnelConfig {
         let (r1, r2) = (self.robots.robot1, self.robots.robot2);
         let d = (r1[0] - r2[0]).hypot(r1[1] - r2[1]);
         if d > v.r_max || d < v.eps {
-            return bad(format!(
-                "the robots start {d:.3} m apart, outside [eps, r_max]"
-            ));
+            return bad(
+                "robots",
+                format!("start {d:.3} m apart, outside [eps, r_max]"),
+            );
         }
         Ok(())
     }
@@ -400,8 +420,8 @@ fn plan_to_ring(
                     break;
                 }
             }
-            Err(e @ PlanError::Infeasible(_)) if !unverified => result = Some(Err((scenario, e))),
-            Err(PlanError::Infeasible(_)) => {}
+            Err(e @ PlanError::Infeasible(..)) if !unverified => result = Some(Err((scenario, e))),
+            Err(PlanError::Infeasible(..)) => {}
             Err(e) => {
                 result = Some(Err((scenario, e)));
                 break;
@@ -528,7 +548,7 @@ pub fn explore(
             }
             match result {
                 Some(Ok(found)) => break found,
-                Some(Err((_, PlanError::Infeasible(_)))) if redraw => out.redrawn += 1,
+                Some(Err((_, PlanError::Infeasible(..)))) if redraw => out.redrawn += 1,
                 Some(Err((sc, e))) => {
                     out.failed = Some(sc);
                     out.failure = Some(format!(

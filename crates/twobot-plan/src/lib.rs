@@ -69,6 +69,7 @@ use std::time::Instant;
 
 mod closest;
 mod constraint;
+mod error;
 pub mod explore;
 mod grid;
 mod hermite;
@@ -89,31 +90,7 @@ use layout::Layout;
 use transcription::resample;
 use verify::{Verification, verify};
 
-/// Errors of the planner.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum PlanError {
-    /// The scenario file could not be read.
-    #[error("scenario: {0}")]
-    Parse(String),
-    /// An ill-posed problem (non-finite or inconsistent numbers).
-    #[error("scenario: {0}")]
-    Invalid(String),
-    /// Start or target violate a constraint, or no path exists.
-    #[error("infeasible: {0}")]
-    Infeasible(String),
-    /// A request larger than the planner serves (memory or time a real use never needs).
-    #[error("{what} = {requested} exceeds the limit of {limit} ({why})")]
-    Limit {
-        /// What was asked for (an option or a derived size).
-        what: &'static str,
-        /// The amount asked for.
-        requested: u64,
-        /// The largest amount served.
-        limit: u64,
-        /// Why the limit is there.
-        why: &'static str,
-    },
-}
+pub use error::{Infeasibility, PlanError};
 
 /// Most transcription intervals per step: 100 is the default; scenario (d) solves in about
 /// 0.3 s at 1000 and 4 s at 10 000 (`twobot plan fixtures/plan/d.toml --intervals 10000`).
@@ -131,7 +108,10 @@ impl PlanOptions {
     /// Checks the options against the limits ([`MAX_INTERVALS`], [`MAX_CANDIDATES`]).
     pub fn validate(&self) -> Result<(), PlanError> {
         if self.intervals < 4 {
-            return Err(PlanError::Invalid("at least 4 intervals".into()));
+            return Err(PlanError::Invalid {
+                field: "intervals".into(),
+                reason: format!("must be at least 4, got {}", self.intervals),
+            });
         }
         crate::at_most(
             "intervals",
@@ -284,10 +264,7 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     o.validate()?;
     let mut paths = init::candidate_paths(s, o.candidates.max(1));
     if paths.is_empty() {
-        return Err(PlanError::Infeasible(
-            "no path from the start to the target keeps the clearances inside the visibility ring"
-                .into(),
-        ));
+        return Err(PlanError::Infeasible(Infeasibility::NoPath));
     }
     paths.truncate(o.candidates.max(1));
     let n = o.intervals;
@@ -439,7 +416,7 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
                 .min_by(|a, b| a.0.max_violation.total_cmp(&b.0.max_violation))
         });
     let Some((r, v)) = best else {
-        return Err(PlanError::Infeasible("no candidate trajectory".into()));
+        return Err(PlanError::Infeasible(Infeasibility::NoCandidate));
     };
     let z = &r.z;
     let t_f = z[l.t()];

@@ -6,7 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::{Constraint, PlanError};
+use crate::{Constraint, Infeasibility, PlanError};
 
 /// An ellipse obstacle (eq. 60): centre, semi-axes `a`, `b`, and `rho`, the direction of `a`
 /// counter-clockwise from +x (rad).
@@ -128,7 +128,9 @@ struct File {
 impl Scenario {
     /// Parses and validates a scenario file (see the crate docs for the format).
     pub fn from_toml(text: &str) -> Result<Self, PlanError> {
-        let f: File = toml::from_str(text).map_err(|e| PlanError::Parse(e.to_string()))?;
+        let f: File = toml::from_str(text).map_err(|e| PlanError::Parse {
+            message: e.to_string(),
+        })?;
         let s = Scenario {
             start: [
                 f.robot.start[0],
@@ -217,7 +219,10 @@ impl Scenario {
                 })
                 .collect(),
         };
-        toml::to_string(&f).map_err(|e| PlanError::Invalid(e.to_string()))
+        toml::to_string(&f).map_err(|e| PlanError::Invalid {
+            field: "scenario".into(),
+            reason: format!("cannot be written as TOML: {e}"),
+        })
     }
 
     /// Checks the problem is well posed: finite numbers, positive limits, a non-empty ring, and
@@ -240,36 +245,49 @@ impl Scenario {
         ];
         for (what, ok) in finite {
             if !ok {
-                return Err(PlanError::Invalid(format!(
-                    "{what} must be finite (bounds may be ±inf)"
-                )));
+                return Err(PlanError::Invalid {
+                    field: what.into(),
+                    reason: "must be finite (bounds may be ±inf)".into(),
+                });
             }
         }
         if self.v_max <= 0.0 || self.w_max <= 0.0 {
-            return Err(PlanError::Invalid(
-                "robot.v_max and robot.w_max_deg_s must be positive".into(),
-            ));
+            return Err(PlanError::Invalid {
+                field: if self.v_max <= 0.0 {
+                    "robot.v_max"
+                } else {
+                    "robot.w_max_deg_s"
+                }
+                .into(),
+                reason: format!(
+                    "must be positive, got v_max = {} m/s, w_max = {} rad/s",
+                    self.v_max, self.w_max
+                ),
+            });
         }
         if self.eps < 0.0 || self.r_max <= self.eps {
-            return Err(PlanError::Invalid(format!(
-                "empty visibility ring: need 0 ≤ eps < r_max, got eps = {}, r_max = {}",
-                self.eps, self.r_max
-            )));
+            return Err(PlanError::Invalid {
+                field: "visibility".into(),
+                reason: format!(
+                    "is an empty visibility ring: need 0 ≤ eps < r_max, got eps = {}, r_max = {}",
+                    self.eps, self.r_max
+                ),
+            });
         }
         for (i, e) in self.ellipses.iter().enumerate() {
             if !(e.a > 0.0 && e.b > 0.0 && [e.cx, e.cy, e.rho].iter().all(|v| v.is_finite())) {
-                return Err(PlanError::Invalid(format!(
-                    "ellipse {}: needs positive finite semi-axes",
-                    i + 1
-                )));
+                return Err(PlanError::Invalid {
+                    field: format!("ellipse {}", i + 1),
+                    reason: "needs positive finite semi-axes and a finite centre and angle".into(),
+                });
             }
         }
         for (i, r) in self.rectangles.iter().enumerate() {
             if !(r.p > 0.0 && r.q > 0.0 && r.cx.is_finite() && r.cy.is_finite()) {
-                return Err(PlanError::Invalid(format!(
-                    "rectangle {}: needs positive finite half sizes",
-                    i + 1
-                )));
+                return Err(PlanError::Invalid {
+                    field: format!("rectangle {}", i + 1),
+                    reason: "needs positive finite half sizes and a finite centre".into(),
+                });
             }
         }
         let (c, r) = (self.stationary, self.r_max);
@@ -290,33 +308,34 @@ impl Scenario {
             "visibility.r_max sizes the grid",
         )?;
         if (self.start[0] - self.target[0]).hypot(self.start[1] - self.target[1]) < 1e-6 {
-            return Err(PlanError::Invalid("the target equals the start".into()));
+            return Err(PlanError::Invalid {
+                field: "target.position".into(),
+                reason: "equals the start".into(),
+            });
         }
         for (what, p) in [
             ("start", [self.start[0], self.start[1]]),
             ("target", self.target),
         ] {
-            if let Some(c) = self.violated(p, 1e-3) {
-                return Err(PlanError::Infeasible(format!(
-                    "the {what} ({}, {}) violates {c}",
-                    p[0], p[1]
-                )));
+            let (m, constraint) = self.min_margin(p);
+            if m < -1e-3 {
+                return Err(PlanError::Infeasible(Infeasibility::Endpoint {
+                    endpoint: what,
+                    position: p,
+                    constraint,
+                    by_m: -m,
+                }));
             }
         }
         if let Some([lo, hi]) = self.heading_bounds
             && !(lo <= self.start[2] && self.start[2] <= hi)
         {
-            return Err(PlanError::Infeasible(
-                "the start heading is outside bounds.heading_deg".into(),
-            ));
+            return Err(PlanError::Infeasible(Infeasibility::StartHeading {
+                heading_rad: self.start[2],
+                bounds_rad: [lo, hi],
+            }));
         }
         Ok(())
-    }
-
-    /// The first constraint a point violates by more than `tol` (metres, approximately), named.
-    pub fn violated(&self, p: [f64; 2], tol: f64) -> Option<String> {
-        let (m, c) = self.min_margin(p);
-        (m < -tol).then(|| format!("{c} (by {:.3} m)", -m))
     }
 
     /// Every constraint a position is checked against, in the order of [`Constraint`].

@@ -127,7 +127,7 @@ proptest! {
         };
         let e = plan(&s, &PlanOptions { intervals: 40, ..PlanOptions::default() })
             .expect_err("an infeasible problem must be rejected");
-        prop_assert!(matches!(e, PlanError::Infeasible(_)), "{e}");
+        prop_assert!(matches!(e, PlanError::Infeasible(..)), "{e}");
         prop_assert!(e.to_string().contains(expect), "{e} (expected '{expect}')");
     }
 }

@@ -133,7 +133,7 @@ fn ill_posed_problems_name_the_violated_constraint() {
     let unknown = format!("{BASE}[target]\nposition = [8.0, 16.0]\ncolour = 3\n");
     assert!(matches!(
         Scenario::from_toml(&unknown),
-        Err(PlanError::Parse(_))
+        Err(PlanError::Parse { .. })
     ));
 }
 
@@ -145,7 +145,7 @@ fn a_walled_off_target_is_reported_infeasible() {
     )
     .expect("start and target themselves are clear");
     let e = plan(&s, &PlanOptions::default()).expect_err("no path");
-    assert!(matches!(e, PlanError::Infeasible(_)), "{e}");
+    assert!(matches!(e, PlanError::Infeasible(..)), "{e}");
 }
 
 /// Multi-step exploration (sec. 7.1.4(2)) on the Table 7.7 tunnel with two new obstacles per

@@ -53,16 +53,17 @@ impl Camera {
     /// at the image centre.
     pub fn from_fov(width: u32, height: u32, fov_x: f64, fov_y: f64) -> Result<Self, VisionError> {
         if width < 8 || height < 8 {
-            return Err(VisionError::Config(format!(
-                "image size {width} x {height} px is too small (at least 8 x 8)"
-            )));
+            return Err(VisionError::Config {
+                field: "camera.width_px, height_px",
+                reason: format!("{width} x {height} px is too small (at least 8 x 8)"),
+            });
         }
-        for (name, fov) in [("fov_x", fov_x), ("fov_y", fov_y)] {
+        for (field, fov) in [("camera.fov_x_deg", fov_x), ("camera.fov_y_deg", fov_y)] {
             if !(fov.is_finite() && fov > 0.0 && fov < std::f64::consts::PI) {
-                return Err(VisionError::Config(format!(
-                    "{name} must be in (0°, 180°), got {}°",
-                    fov.to_degrees()
-                )));
+                return Err(VisionError::Config {
+                    field,
+                    reason: format!("must be in (0°, 180°), got {}°", fov.to_degrees()),
+                });
             }
         }
         Ok(Self {
@@ -134,22 +135,22 @@ impl Target {
     pub fn validate(&self) -> Result<(), VisionError> {
         let ok = |x: f64| x.is_finite() && x >= 0.0;
         if !(ok(self.ball_diameter_m) && self.ball_diameter_m > 0.0) {
-            return Err(VisionError::Config(format!(
-                "target.ball_diameter_m must be positive, got {}",
-                self.ball_diameter_m
-            )));
+            return Err(VisionError::Config {
+                field: "target.ball_diameter_m",
+                reason: format!("must be positive, got {}", self.ball_diameter_m),
+            });
         }
         if !(ok(self.l_m) && self.l_m > self.ball_diameter_m) {
-            return Err(VisionError::Config(format!(
-                "target.l_m must exceed the ball diameter, got {}",
-                self.l_m
-            )));
+            return Err(VisionError::Config {
+                field: "target.l_m",
+                reason: format!("must exceed the ball diameter, got {}", self.l_m),
+            });
         }
         if !ok(self.body_radius_m) {
-            return Err(VisionError::Config(format!(
-                "target.body_radius_m must be >= 0, got {}",
-                self.body_radius_m
-            )));
+            return Err(VisionError::Config {
+                field: "target.body_radius_m",
+                reason: format!("must be >= 0, got {}", self.body_radius_m),
+            });
         }
         Ok(())
     }
@@ -176,9 +177,10 @@ impl std::str::FromStr for RangeModel {
         match s {
             "thesis" => Ok(Self::Thesis),
             "pinhole" => Ok(Self::Pinhole),
-            other => Err(VisionError::Config(format!(
-                "unknown model '{other}' (expected 'thesis' or 'pinhole')"
-            ))),
+            other => Err(VisionError::Config {
+                field: "range model",
+                reason: format!("'{other}' is unknown (expected 'thesis' or 'pinhole')"),
+            }),
         }
     }
 }
@@ -219,10 +221,7 @@ pub fn bearing_and_range(
             // eq. 49 then eq. 48.
             let alpha_l = f.n_l() / camera.height as f64 * camera.fov_y;
             if !(alpha_l > 0.0 && alpha_l < std::f64::consts::FRAC_PI_2) {
-                return Err(VisionError::Geometry(format!(
-                    "N_L = {:.2} px gives no range",
-                    f.n_l()
-                )));
+                return Err(VisionError::FeatureLength { n_l_px: f.n_l() });
             }
             Ok((alpha, target.l_m / alpha_l.tan()))
         }
@@ -250,10 +249,10 @@ fn pinhole(camera: &Camera, target: &Target, f: &Features) -> Result<(f64, f64),
     let num = target.l_m - target.ball_radius() - a_s.abs() * target.body_radius_m;
     let d = num / denom;
     if !(d.is_finite() && d > 0.0 && denom > 0.0) {
-        return Err(VisionError::Geometry(format!(
-            "ball centre row {:.2} and surface row {:.2} give no range",
-            f.center_v, f.surface_v
-        )));
+        return Err(VisionError::Rows {
+            center_v_px: f.center_v,
+            surface_v_px: f.surface_v,
+        });
     }
     Ok((alpha, d))
 }

@@ -53,17 +53,18 @@ impl CameraSpec {
             self.fov_x_deg.to_radians(),
             self.fov_y_deg.to_radians(),
         )?;
-        let positive = |name: &str, x: Option<f64>, dflt: f64| match x {
+        let positive = |field: &'static str, x: Option<f64>, dflt: f64| match x {
             None => Ok(dflt),
             Some(v) if v.is_finite() && v > 0.0 => Ok(v),
-            Some(v) => Err(VisionError::Config(format!(
-                "camera.{name} must be positive, got {v}"
-            ))),
+            Some(v) => Err(VisionError::Config {
+                field,
+                reason: format!("must be positive, got {v}"),
+            }),
         };
-        c.fx = positive("fx_px", self.fx_px, c.fx)?;
-        c.fy = positive("fy_px", self.fy_px, c.fy)?;
-        c.cx = positive("cx_px", self.cx_px, c.cx)?;
-        c.cy = positive("cy_px", self.cy_px, c.cy)?;
+        c.fx = positive("camera.fx_px", self.fx_px, c.fx)?;
+        c.fy = positive("camera.fy_px", self.fy_px, c.fy)?;
+        c.cx = positive("camera.cx_px", self.cx_px, c.cx)?;
+        c.cy = positive("camera.cy_px", self.cy_px, c.cy)?;
         Ok(c)
     }
 }
@@ -103,20 +104,22 @@ impl ColorMask {
             && h0 < h1
             && h1 <= 360.0)
         {
-            return Err(VisionError::Config(format!(
-                "color.hue_deg must be an increasing pair in [0, 360], got [{h0}, {h1}]"
-            )));
+            return Err(VisionError::Config {
+                field: "color.hue_deg",
+                reason: format!("must be an increasing pair in [0, 360], got [{h0}, {h1}]"),
+            });
         }
         if !((0.0..=1.0).contains(&s0) && (0.0..=1.0).contains(&s1) && s0 < s1) {
-            return Err(VisionError::Config(format!(
-                "color.saturation must be an increasing pair in [0, 1], got [{s0}, {s1}]"
-            )));
+            return Err(VisionError::Config {
+                field: "color.saturation",
+                reason: format!("must be an increasing pair in [0, 1], got [{s0}, {s1}]"),
+            });
         }
         if !(0.0..1.0).contains(&self.value_min) {
-            return Err(VisionError::Config(format!(
-                "color.value_min must be in [0, 1), got {}",
-                self.value_min
-            )));
+            return Err(VisionError::Config {
+                field: "color.value_min",
+                reason: format!("must be in [0, 1), got {}", self.value_min),
+            });
         }
         Ok(())
     }
@@ -180,7 +183,9 @@ pub struct VisionConfig {
 impl VisionConfig {
     /// Parses and validates a `CAMERA.toml`.
     pub fn from_toml(text: &str) -> Result<Self, VisionError> {
-        let c: Self = toml::from_str(text).map_err(|e| VisionError::Config(e.to_string()))?;
+        let c: Self = toml::from_str(text).map_err(|e| VisionError::Parse {
+            message: e.to_string(),
+        })?;
         c.validate()?;
         Ok(c)
     }
@@ -195,16 +200,19 @@ impl VisionConfig {
             && d.min_radius_px >= 1.0
             && d.max_radius_px > d.min_radius_px)
         {
-            return Err(VisionError::Config(format!(
-                "detector radii must satisfy 1 <= min_radius_px < max_radius_px, got {} and {}",
-                d.min_radius_px, d.max_radius_px
-            )));
+            return Err(VisionError::Config {
+                field: "detector.min_radius_px, max_radius_px",
+                reason: format!(
+                    "must satisfy 1 <= min_radius_px < max_radius_px, got {} and {}",
+                    d.min_radius_px, d.max_radius_px
+                ),
+            });
         }
         if !(0.0..=1.0).contains(&d.min_confidence) {
-            return Err(VisionError::Config(format!(
-                "detector.min_confidence must be in [0, 1], got {}",
-                d.min_confidence
-            )));
+            return Err(VisionError::Config {
+                field: "detector.min_confidence",
+                reason: format!("must be in [0, 1], got {}", d.min_confidence),
+            });
         }
         Ok(())
     }

@@ -832,12 +832,8 @@ pub(crate) fn verify(
             best = Some(d);
         }
     }
-    best.ok_or_else(|| {
-        VisionError::NotFound(if reasons.is_empty() {
-            "no green blob".into()
-        } else {
-            reasons.into_iter().take(12).collect::<Vec<_>>().join("; ")
-        })
+    best.ok_or_else(|| VisionError::NotFound {
+        reasons: reasons.into_iter().take(12).collect(),
     })
 }
 

@@ -36,6 +36,7 @@ mod camera;
 mod color;
 mod config;
 mod detect;
+mod error;
 #[cfg(feature = "opencv")]
 mod opencv_backend;
 pub mod quality;
@@ -48,59 +49,31 @@ pub use detect::{Detection, Detector, RustDetector};
 #[cfg(feature = "opencv")]
 pub use opencv_backend::OpenCvDetector;
 
-use thiserror::Error;
-
-/// Errors of the vision pipeline.
-#[derive(Debug, Error)]
-pub enum VisionError {
-    /// A configuration value is out of range.
-    #[error("invalid camera configuration: {0}")]
-    Config(String),
-    /// The frame could not be decoded.
-    #[error("cannot decode image: {0}")]
-    Decode(String),
-    /// The frame's size differs from the camera's.
-    #[error("frame is {got_w} x {got_h} px but the camera is {want_w} x {want_h} px")]
-    FrameSize {
-        /// Frame width.
-        got_w: u32,
-        /// Frame height.
-        got_h: u32,
-        /// Camera width.
-        want_w: u32,
-        /// Camera height.
-        want_h: u32,
-    },
-    /// No target in the frame.
-    #[error("target not found: {0}")]
-    NotFound(String),
-    /// Features found but they give no bearing/range.
-    #[error("no range from the detected features: {0}")]
-    Geometry(String),
-    /// A backend's own failure (OpenCV).
-    #[error("backend error: {0}")]
-    Backend(String),
-}
+pub use error::VisionError;
 
 /// Decodes an encoded frame (PNG or JPEG) into 8-bit RGB.
 pub fn decode(bytes: &[u8]) -> Result<image::RgbImage, VisionError> {
     if bytes.is_empty() {
-        return Err(VisionError::Decode("empty file".into()));
+        return Err(VisionError::Decode {
+            reason: "empty file".into(),
+        });
     }
-    let format = image::guess_format(bytes).map_err(|e| VisionError::Decode(e.to_string()))?;
+    let format = image::guess_format(bytes).map_err(|e| VisionError::Decode {
+        reason: e.to_string(),
+    })?;
     if !matches!(format, image::ImageFormat::Png | image::ImageFormat::Jpeg) {
-        return Err(VisionError::Decode(format!(
-            "unsupported format {format:?} (PNG or JPEG)"
-        )));
+        return Err(VisionError::Decode {
+            reason: format!("unsupported format {format:?} (PNG or JPEG)"),
+        });
     }
     // JPEG decoders fill a truncated scan with grey instead of failing; a complete file ends
     // with the end-of-image marker (allowing a little trailing padding).
     if format == image::ImageFormat::Jpeg {
         let tail = &bytes[bytes.len().saturating_sub(1024)..];
         if !tail.windows(2).any(|w| w == [0xFF, 0xD9]) {
-            return Err(VisionError::Decode(
-                "truncated JPEG (no end-of-image marker)".into(),
-            ));
+            return Err(VisionError::Decode {
+                reason: "truncated JPEG (no end-of-image marker)".into(),
+            });
         }
     }
     let mut reader = image::ImageReader::with_format(std::io::Cursor::new(bytes), format);
@@ -109,9 +82,9 @@ pub fn decode(bytes: &[u8]) -> Result<image::RgbImage, VisionError> {
     limits.max_image_height = Some(16_384);
     limits.max_alloc = Some(1 << 30);
     reader.limits(limits);
-    let img = reader
-        .decode()
-        .map_err(|e| VisionError::Decode(e.to_string()))?;
+    let img = reader.decode().map_err(|e| VisionError::Decode {
+        reason: e.to_string(),
+    })?;
     Ok(img.to_rgb8())
 }
 

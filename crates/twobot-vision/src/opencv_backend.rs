@@ -136,9 +136,9 @@ impl Detector for OpenCvDetector {
     }
 
     fn detect(&self, frame: &RgbImage) -> Result<Detection, VisionError> {
-        let fits = self
-            .fits(frame)
-            .map_err(|e| VisionError::Backend(e.to_string()))?;
+        let fits = self.fits(frame).map_err(|e| VisionError::Backend {
+            reason: e.to_string(),
+        })?;
         let view = View::new(frame, &self.setup.lut);
         verify(&view, &self.setup.config, &self.setup.camera, fits)
     }

@@ -27,8 +27,9 @@ pub fn frame_stem(step: u32, robot: Robot) -> String {
 /// any case). Two files for the same frame are an error.
 pub fn find_frame(dir: &Path, step: u32, robot: Robot) -> Result<Option<PathBuf>, VisionError> {
     let stem = frame_stem(step, robot);
-    let entries = std::fs::read_dir(dir).map_err(|e| {
-        VisionError::Config(format!("cannot read frame folder {}: {e}", dir.display()))
+    let entries = std::fs::read_dir(dir).map_err(|e| VisionError::Folder {
+        dir: dir.to_path_buf(),
+        reason: e.to_string(),
     })?;
     let mut found = Vec::new();
     for entry in entries.flatten() {
@@ -47,15 +48,11 @@ pub fn find_frame(dir: &Path, step: u32, robot: Robot) -> Result<Option<PathBuf>
     match found.len() {
         0 => Ok(None),
         1 => Ok(found.pop()),
-        _ => Err(VisionError::Config(format!(
-            "several frames for {stem} in {}: {}",
-            dir.display(),
-            found
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ))),
+        _ => Err(VisionError::AmbiguousFrame {
+            stem,
+            dir: dir.to_path_buf(),
+            files: found,
+        }),
     }
 }
 
@@ -73,7 +70,7 @@ pub fn step_measurement(
         turret_stationary + stationary.alpha_image,
         turret_mover + mover.alpha_image,
     )
-    .map_err(|e| VisionError::Geometry(e.to_string()))
+    .map_err(VisionError::from)
 }
 
 #[cfg(test)]

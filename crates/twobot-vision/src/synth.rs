@@ -539,11 +539,14 @@ pub fn render(scene: &Scene) -> Result<(RgbImage, GroundTruth), VisionError> {
     if scene.present
         && !(scene.range_m.is_finite() && scene.range_m > 0.2 && scene.bearing.abs() < 1.4)
     {
-        return Err(VisionError::Config(format!(
-            "scene needs range > 0.2 m and |bearing| < 80°, got {} m, {}°",
-            scene.range_m,
-            scene.bearing.to_degrees()
-        )));
+        return Err(VisionError::Config {
+            field: "scene.range_m, bearing",
+            reason: format!(
+                "need range > 0.2 m and |bearing| < 80°, got {} m, {}°",
+                scene.range_m,
+                scene.bearing.to_degrees()
+            ),
+        });
     }
     let (w, h) = (cam.width as usize, cam.height as usize);
     let mut buf = Buffer {
@@ -622,8 +625,11 @@ pub fn render(scene: &Scene) -> Result<(RgbImage, GroundTruth), VisionError> {
         buf.blur(scene.blur_px);
     }
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(scene.seed);
-    let normal = Normal::new(0.0f32, scene.noise.max(0.0) as f32)
-        .map_err(|e| VisionError::Config(format!("noise: {e}")))?;
+    let normal =
+        Normal::new(0.0f32, scene.noise.max(0.0) as f32).map_err(|e| VisionError::Config {
+            field: "scene.noise",
+            reason: e.to_string(),
+        })?;
     let mut img = RgbImage::new(cam.width, cam.height);
     for (dst, p) in img.as_mut().chunks_exact_mut(3).zip(&buf.px) {
         for c in 0..3 {
@@ -637,7 +643,10 @@ pub fn render(scene: &Scene) -> Result<(RgbImage, GroundTruth), VisionError> {
     if let Some(q) = scene.jpeg_quality {
         let bytes = encode_jpeg(&img, q)?;
         img = image::load_from_memory(&bytes)
-            .map_err(|e| VisionError::Config(format!("jpeg: {e}")))?
+            .map_err(|e| VisionError::Encode {
+                format: "jpeg",
+                reason: e.to_string(),
+            })?
             .to_rgb8();
     }
     Ok((img, truth))
@@ -648,7 +657,10 @@ pub fn encode_jpeg(img: &RgbImage, quality: u8) -> Result<Vec<u8>, VisionError> 
     let mut bytes = Vec::new();
     let enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, quality.clamp(1, 100));
     img.write_with_encoder(enc)
-        .map_err(|e| VisionError::Config(format!("jpeg: {e}")))?;
+        .map_err(|e| VisionError::Encode {
+            format: "jpeg",
+            reason: e.to_string(),
+        })?;
     Ok(bytes)
 }
 
@@ -657,7 +669,10 @@ pub fn encode_png(img: &RgbImage) -> Result<Vec<u8>, VisionError> {
     let mut bytes = Vec::new();
     let enc = image::codecs::png::PngEncoder::new(&mut bytes);
     img.write_with_encoder(enc)
-        .map_err(|e| VisionError::Config(format!("png: {e}")))?;
+        .map_err(|e| VisionError::Encode {
+            format: "png",
+            reason: e.to_string(),
+        })?;
     Ok(bytes)
 }
 

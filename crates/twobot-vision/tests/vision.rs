@@ -120,7 +120,10 @@ fn frames_without_target_never_detect() {
     s.present = false;
     let (frame, _) = render(&s).unwrap();
     let det = RustDetector::new(&config).unwrap();
-    assert!(matches!(det.detect(&frame), Err(VisionError::NotFound(_))));
+    assert!(matches!(
+        det.detect(&frame),
+        Err(VisionError::NotFound { .. })
+    ));
 }
 
 // The committed fixtures.
@@ -141,7 +144,7 @@ fn committed_frames_match_their_truth() {
             let got = measure(det.as_ref(), &config, RangeModel::Pinhole, &frame);
             if f[1] == "false" {
                 assert!(
-                    matches!(got, Err(VisionError::NotFound(_))),
+                    matches!(got, Err(VisionError::NotFound { .. })),
                     "{} {}: {got:?}",
                     det.name(),
                     f[0]
@@ -257,14 +260,14 @@ fn backends_agree_on_clean_frames() {
 
 #[test]
 fn decoder_rejects_empty_truncated_and_foreign_files() {
-    assert!(matches!(decode(&[]), Err(VisionError::Decode(_))));
+    assert!(matches!(decode(&[]), Err(VisionError::Decode { .. })));
     assert!(matches!(
         decode(b"GIF89a......"),
-        Err(VisionError::Decode(_))
+        Err(VisionError::Decode { .. })
     ));
     assert!(matches!(
         decode(b"not an image at all"),
-        Err(VisionError::Decode(_))
+        Err(VisionError::Decode { .. })
     ));
     let jpeg = std::fs::read(fixtures().join("frames/clean_2m_left5.jpg")).unwrap();
     for cut in [2, 100, 600, jpeg.len() / 3] {
