@@ -143,6 +143,11 @@ fn ci() -> Result<()> {
         &["doc", "--workspace", "--no-deps"],
         &[("RUSTDOCFLAGS", "-D warnings")],
     )?;
+    // Every library crate packages on its own (README, metadata, no file outside the crate).
+    cargo(
+        &["package", "--workspace", "--no-verify", "--allow-dirty"],
+        &[],
+    )?;
     let t = Instant::now();
     eprintln!("==> fusion-study --check");
     fusion_study::run(&workspace_root(), true)?;

@@ -1,34 +1,4 @@
-//! # twobot-follow
-//!
-//! Closed-loop path following in polar coordinates about the stationary robot (Shalev thesis
-//! sec. 7.2): the moving robot measures only its range and bearings to the stationary one, and a
-//! feedback law on the polar state `(α, r, φ)` (eq. 62) keeps it on a desired path `r_d = f(α)`.
-//!
-//! * [`polar`]: the polar frame and its conversions (the crate's only angle-convention change).
-//! * [`DesiredPath`]: `f, f′, f″`; [`StraightLine`] (eq. 79-82) and [`PolyPath`], a least-squares
-//!   polynomial (faer QR) fitted to any trajectory, e.g. a planner's (eq. 87-93).
-//! * [`Controller`]: eq. 76 with `u = −k1 e_r − k2 e_φ` (eq. 70), a guard for the singularity of
-//!   eq. 77-78 and saturation handled by lowering v at constant curvature; [`Gains`] by pole
-//!   placement (eq. 83-86) or LQR on eq. 75.
-//! * [`simulate`]: a Cartesian unicycle integrated by RK4 at a fixed control rate, with the
-//!   thesis' metrics (cross-track error, settling distance, overshoot).
-//!
-//! ```
-//! use twobot_follow::{Controller, Gains, PolarFrame, Se2, SimConfig, StraightLine, simulate};
-//!
-//! // Table 7.8: stationary robot at the origin, start at (−15, 0), target at r_e = 21.2 m,
-//! // α_e = 45°, v = 1 m/s, gains of eq. 86.
-//! let frame = PolarFrame::new(0.0, 0.0, -15.0, 0.0);
-//! let line = StraightLine::new(15.0, 21.2, 45f64.to_radians())?;
-//! let ctl = Controller { gains: Gains::thesis(line.length()), v: 1.0, w_max: f64::INFINITY,
-//!                        min_denominator: 1e-3 };
-//! let (xe, ye) = frame.point(45f64.to_radians(), 21.2);
-//! let start = Se2 { x: -15.0, y: 0.0, theta: (ye - 0.0).atan2(xe + 15.0) }; // along the path
-//! let cfg = SimConfig { rate_per_m: 1e3, ..SimConfig::default() };
-//! let run = simulate(&frame, &start, &line, &ctl, &cfg)?;
-//! assert!(run.summary.reached && run.summary.max_cross_track_m < 1e-4 * line.length());
-//! # Ok::<(), twobot_follow::FollowError>(())
-//! ```
+#![doc = include_str!("../README.md")]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 

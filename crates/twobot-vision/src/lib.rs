@@ -1,34 +1,4 @@
-//! # twobot-vision
-//!
-//! The turret camera pipeline of the Shalev thesis (sec. 6.1, eq. 46-49, Appendix C): find the
-//! other robot's green ball and the top surface of its dark body in a frame, turn the ball's
-//! column into a bearing (eq. 47) and the pixel height `N_L` from the top surface to the ball's
-//! top into a range (eq. 48-49, or an exact pinhole inversion), add the turret angle (eq. 46),
-//! and combine both robots' frames of a step into a [`twobot_geom::StepMeasurement`].
-//!
-//! - [`Camera`], [`Target`], [`RangeModel`], [`bearing_and_range`]: geometry; `Thesis` is
-//!   eq. 47-49 as printed, `Pinhole` the exact inversion (see `docs/vision.md` for the
-//!   difference: eq. 49's constant angle per pixel over-estimates range by 5-15 % on this camera).
-//! - [`Detector`]: one trait, two backends — [`RustDetector`] (pure Rust, the default) and, with
-//!   the `opencv` cargo feature, `OpenCvDetector` (cvtColor, inRange, findContours, fitEllipse).
-//! - [`synth`]: deterministic synthetic frames with ground truth.
-//! - [`steps`]: frames + turret angles → step measurements.
-//!
-//! Conventions: radians and metres; bearings counter-clockwise (left of the image centre is
-//! positive), as in `twobot-geom`; image `u` right, `v` down, pixel centres at integers.
-//!
-//! ```
-//! use twobot_vision::{synth, Detector, RustDetector, VisionConfig, RangeModel, measure};
-//! // A clean synthetic frame: target 2.5 m away, 5° left of the optical axis.
-//! let scene = synth::Scene::clean(2.5, 5f64.to_radians());
-//! let (frame, _truth) = synth::render(&scene)?;
-//! let config = VisionConfig::default();
-//! let detector = RustDetector::new(&config)?;
-//! let m = measure(&detector, &config, RangeModel::Pinhole, &frame)?;
-//! assert!((m.alpha_image.to_degrees() - 5.0).abs() < 0.02);
-//! assert!((m.range_m - 2.5).abs() < 0.025);
-//! # Ok::<(), twobot_vision::VisionError>(())
-//! ```
+#![doc = include_str!("../README.md")]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
