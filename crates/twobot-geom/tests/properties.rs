@@ -72,6 +72,99 @@ fn arb_meas() -> impl Strategy<Value = StepMeasurement> {
 
 const TOL: f64 = 2e-6;
 
+/// The Jacobian checks, one per operation (max abs error against central differences); the
+/// property tests run them at random states, [`jacobians_at_pinned_states`] at the pinned ones.
+fn err_compose(a: &Se2, b: &Se2) -> f64 {
+    let (_, ja, jb) = a.compose_with_jacobians(b);
+    let x = DVector::from_vec([pose_vec(a), pose_vec(b)].concat());
+    let f = |v: &DVector<f64>| DVector::from_vec(pose_vec(&pose(v, 0).compose(&pose(v, 3))));
+    fd_check(&f, &x, &hstack(&dm(&ja), &dm(&jb)), POSE)
+}
+
+fn err_inverse(a: &Se2) -> f64 {
+    let (_, j) = a.inverse_with_jacobian();
+    let x = DVector::from_vec(pose_vec(a));
+    let f = |v: &DVector<f64>| DVector::from_vec(pose_vec(&pose(v, 0).inverse()));
+    fd_check(&f, &x, &dm(&j), POSE)
+}
+
+fn err_between(a: &Se2, b: &Se2) -> f64 {
+    let (_, ja, jb) = a.between_with_jacobians(b);
+    let x = DVector::from_vec([pose_vec(a), pose_vec(b)].concat());
+    let f = |v: &DVector<f64>| DVector::from_vec(pose_vec(&pose(v, 0).between(&pose(v, 3))));
+    fd_check(&f, &x, &hstack(&dm(&ja), &dm(&jb)), POSE)
+}
+
+fn err_log(a: &Se2) -> f64 {
+    let (_, j) = a.log_with_jacobian();
+    let x = DVector::from_vec(pose_vec(a));
+    let f = |q: &DVector<f64>| {
+        let l = pose(q, 0).log();
+        DVector::from_vec(vec![l.x, l.y, l.z])
+    };
+    fd_check(&f, &x, &dm(&j), POSE)
+}
+
+fn err_act(a: &Se2, px: f64, py: f64) -> f64 {
+    let p = twobot_geom::Vec2::new(px, py);
+    let (_, jp, jq) = a.act_with_jacobians(&p);
+    let x = DVector::from_vec(vec![a.x, a.y, a.theta, px, py]);
+    let f = |v: &DVector<f64>| {
+        let q = pose(v, 0).act(&twobot_geom::Vec2::new(v[3], v[4]));
+        DVector::from_vec(vec![q.x, q.y])
+    };
+    fd_check(&f, &x, &hstack(&dm(&jp), &dm(&jq)), POINT)
+}
+
+fn err_locate(s: &Se2, m: &StepMeasurement) -> f64 {
+    let (_, js, jm) = locate_with_jacobians(s, m);
+    let x = DVector::from_vec(vec![s.x, s.y, s.theta, m.r(), m.alpha_s(), m.alpha_t()]);
+    let f = |v: &DVector<f64>| {
+        let m = StepMeasurement::new(v[3], v[4], v[5]).expect("r stays positive");
+        DVector::from_vec(pose_vec(&twobot_geom::locate(&pose(v, 0), &m)))
+    };
+    fd_check(&f, &x, &hstack(&dm(&js), &dm(&jm)), POSE)
+}
+
+fn err_from_poses(s: &Se2, m: &StepMeasurement) -> f64 {
+    let mover = twobot_geom::locate(s, m);
+    let (_, js, jm) = StepMeasurement::from_poses_with_jacobians(s, &mover).expect("r > 0");
+    let x = DVector::from_vec([pose_vec(s), pose_vec(&mover)].concat());
+    let f = |v: &DVector<f64>| {
+        let m = StepMeasurement::from_poses(&pose(v, 0), &pose(v, 3)).expect("r > 0");
+        DVector::from_vec(vec![m.r(), m.alpha_s(), m.alpha_t()])
+    };
+    fd_check(&f, &x, &hstack(&dm(&js), &dm(&jm)), MEAS)
+}
+
+/// manif's pinned states: the identity, a near-identity pose (1e-8) and headings within 1e-5 of
+/// ±π (the finite-difference step, 1e-6, stays on one side of the wrap).
+fn pinned() -> [Se2; 4] {
+    [
+        Se2::identity(),
+        Se2::new(1e-8, -1e-8, 1e-8),
+        Se2::new(-3.0, 4.0, std::f64::consts::PI - 1e-5),
+        Se2::new(2.0, -1.0, -std::f64::consts::PI + 1e-5),
+    ]
+}
+
+/// Every operation's Jacobian at every pinned state and pair of pinned states.
+#[test]
+fn jacobians_at_pinned_states() {
+    let m = StepMeasurement::new(7.0, 0.4, std::f64::consts::PI - 1e-5).expect("valid");
+    for a in pinned() {
+        assert!(err_inverse(&a) < TOL, "inverse {a:?}");
+        assert!(err_log(&a) < TOL, "log {a:?}");
+        assert!(err_act(&a, 1e-8, -2.0) < TOL, "act {a:?}");
+        assert!(err_locate(&a, &m) < TOL, "locate {a:?}");
+        assert!(err_from_poses(&a, &m) < TOL, "from_poses {a:?}");
+        for b in pinned() {
+            assert!(err_compose(&a, &b) < TOL, "compose {a:?} {b:?}");
+            assert!(err_between(&a, &b) < TOL, "between {a:?} {b:?}");
+        }
+    }
+}
+
 /// The log's Jacobian at the states where its formula changes or is delicate (manif's
 /// pinned identity, near-identity and θ ≈ ±π).
 #[test]
@@ -105,52 +198,30 @@ proptest! {
 
     #[test]
     fn jacobian_compose(a in arb_pose(), b in arb_pose()) {
-        let (_, ja, jb) = a.compose_with_jacobians(&b);
-        let x = DVector::from_vec([pose_vec(&a), pose_vec(&b)].concat());
-        let f = |v: &DVector<f64>| DVector::from_vec(pose_vec(&pose(v, 0).compose(&pose(v, 3))));
-        prop_assert!(fd_check(&f, &x, &hstack(&dm(&ja), &dm(&jb)), POSE) < TOL);
+        prop_assert!(err_compose(&a, &b) < TOL);
     }
 
     #[test]
     fn jacobian_inverse(a in arb_pose()) {
-        let (_, j) = a.inverse_with_jacobian();
-        let x = DVector::from_vec(pose_vec(&a));
-        let f = |v: &DVector<f64>| DVector::from_vec(pose_vec(&pose(v, 0).inverse()));
-        prop_assert!(fd_check(&f, &x, &dm(&j), POSE) < TOL);
+        prop_assert!(err_inverse(&a) < TOL);
     }
 
     #[test]
     fn jacobian_between(a in arb_pose(), b in arb_pose()) {
-        let (_, ja, jb) = a.between_with_jacobians(&b);
-        let x = DVector::from_vec([pose_vec(&a), pose_vec(&b)].concat());
-        let f = |v: &DVector<f64>| DVector::from_vec(pose_vec(&pose(v, 0).between(&pose(v, 3))));
-        prop_assert!(fd_check(&f, &x, &hstack(&dm(&ja), &dm(&jb)), POSE) < TOL);
+        prop_assert!(err_between(&a, &b) < TOL);
     }
 
     #[test]
     fn jacobian_log_and_exp_inverts_it(a in arb_pose()) {
-        let (v, j) = a.log_with_jacobian();
-        let x = DVector::from_vec(pose_vec(&a));
-        let f = |q: &DVector<f64>| {
-            let l = pose(q, 0).log();
-            DVector::from_vec(vec![l.x, l.y, l.z])
-        };
-        prop_assert!(fd_check(&f, &x, &dm(&j), POSE) < TOL);
-        let back = Se2::exp(&v);
+        prop_assert!(err_log(&a) < TOL);
+        let back = Se2::exp(&a.log());
         prop_assert!((back.x - a.x).abs() < 1e-9 && (back.y - a.y).abs() < 1e-9);
         prop_assert!(wrap_angle(back.theta - a.theta).abs() < 1e-12);
     }
 
     #[test]
     fn jacobian_act(a in arb_pose(), px in -20.0..20.0f64, py in -20.0..20.0f64) {
-        let p = twobot_geom::Vec2::new(px, py);
-        let (_, jp, jq) = a.act_with_jacobians(&p);
-        let x = DVector::from_vec(vec![a.x, a.y, a.theta, px, py]);
-        let f = |v: &DVector<f64>| {
-            let q = pose(v, 0).act(&twobot_geom::Vec2::new(v[3], v[4]));
-            DVector::from_vec(vec![q.x, q.y])
-        };
-        prop_assert!(fd_check(&f, &x, &hstack(&dm(&jp), &dm(&jq)), POINT) < TOL);
+        prop_assert!(err_act(&a, px, py) < TOL);
     }
 
     #[test]
@@ -166,13 +237,8 @@ proptest! {
 
     #[test]
     fn jacobian_locate_eq35(s in arb_pose(), m in arb_meas()) {
-        let (_, js, jm) = locate_with_jacobians(&s, &m);
-        let x = DVector::from_vec(vec![s.x, s.y, s.theta, m.r(), m.alpha_s(), m.alpha_t()]);
-        let f = |v: &DVector<f64>| {
-            let m = StepMeasurement::new(v[3], v[4], v[5]).expect("r stays positive");
-            DVector::from_vec(pose_vec(&twobot_geom::locate(&pose(v, 0), &m)))
-        };
-        prop_assert!(fd_check(&f, &x, &hstack(&dm(&js), &dm(&jm)), POSE) < TOL);
+        prop_assert!(err_locate(&s, &m) < TOL);
+        let (_, _, jm) = locate_with_jacobians(&s, &m);
         // Eq. 35 literally, with φ = θ_s + α_s.
         let phi = s.theta + m.alpha_s();
         let eq35 = twobot_geom::Mat3::new(
@@ -184,14 +250,7 @@ proptest! {
 
     #[test]
     fn jacobian_from_poses(s in arb_pose(), m in arb_meas()) {
-        let mover = twobot_geom::locate(&s, &m);
-        let (_, js, jm) = StepMeasurement::from_poses_with_jacobians(&s, &mover).expect("r > 0");
-        let x = DVector::from_vec([pose_vec(&s), pose_vec(&mover)].concat());
-        let f = |v: &DVector<f64>| {
-            let m = StepMeasurement::from_poses(&pose(v, 0), &pose(v, 3)).expect("r > 0");
-            DVector::from_vec(vec![m.r(), m.alpha_s(), m.alpha_t()])
-        };
-        prop_assert!(fd_check(&f, &x, &hstack(&dm(&js), &dm(&jm)), MEAS) < TOL);
+        prop_assert!(err_from_poses(&s, &m) < TOL);
     }
 
     #[test]

@@ -230,7 +230,83 @@ fn eq42_heading_sigma_and_fig_5_3_exact_vs_first_order() {
 
 #[test]
 fn exact_method_equals_chained_localization_of_perturbed_measurements() {
-    // With σ = 0 both methods reproduce the truth exactly.
+    // The exact method's statistics against an independent simulation: the path's true
+    // measurements perturbed here (r by σ_d·r, each bearing by σ_α, Gaussian, another
+    // generator stream) and chained by twobot-geom's localize(). N = 20 000 each: the
+    // variances' standard error is √(2/N) ≈ 1 % per estimate, so 6 % is over 4 σ of their
+    // difference; the means agree within 4 standard errors.
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    let path = PathSpec {
+        shape: Shape::S,
+        advance: Advance::Alternating,
+        steps: 12,
+        length: 100.0,
+        spacing: 5.0,
+    }
+    .generate()
+    .expect("path");
+    let (sd, sa) = (0.02, 0.5f64.to_radians());
+    let n = 20_000;
+    let res = run(&path, &noise(0.02, 0.5), &McConfig::new(n, 1)).expect("run");
+    let last = path.steps().len() - 1;
+    let truth = path.steps()[last].pose;
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(77);
+    let mut z = || -> f64 { StandardNormal.sample(&mut rng) };
+    let errors: Vec<[f64; 3]> = (0..n)
+        .map(|_| {
+            let steps: Vec<twobot_geom::Step> = path
+                .measurements()
+                .iter()
+                .map(|st| {
+                    let m = st.measurement;
+                    let r = m.r() * (1.0 + sd * z());
+                    let m = StepMeasurement::new(r, m.alpha_s() + sa * z(), m.alpha_t() + sa * z())
+                        .expect("r stays positive at σ_d = 2 %");
+                    twobot_geom::Step::new(st.mover, m)
+                })
+                .collect();
+            let e = localize(path.initial(), &steps)[last].error_from(&truth);
+            [e[0], e[1], e[2]]
+        })
+        .collect();
+    let mean: Vec<f64> = (0..3)
+        .map(|i| errors.iter().map(|e| e[i]).sum::<f64>() / n as f64)
+        .collect();
+    let cov = |i: usize, j: usize| {
+        errors
+            .iter()
+            .map(|e| (e[i] - mean[i]) * (e[j] - mean[j]))
+            .sum::<f64>()
+            / (n - 1) as f64
+    };
+    let exact = res.steps[last].exact.as_ref().expect("exact").stats;
+    for i in 0..3 {
+        let var = cov(i, i);
+        let rel = exact.covariance[(i, i)] / var - 1.0;
+        assert!(
+            rel.abs() < 0.06,
+            "variance {i}: MC {} vs independent {var}",
+            exact.covariance[(i, i)]
+        );
+        let se = (var / n as f64).sqrt();
+        assert!(
+            (exact.mean_error[i] - mean[i]).abs() < 4.0 * se * 2f64.sqrt(),
+            "mean {i}"
+        );
+    }
+    // The position correlation too (an S path correlates x and y).
+    let rho = |c: &dyn Fn(usize, usize) -> f64| c(0, 1) / (c(0, 0) * c(1, 1)).sqrt();
+    let rho_mc = rho(&|i, j| exact.covariance[(i, j)]);
+    assert!(
+        (rho_mc - rho(&cov)).abs() < 0.03,
+        "ρ_xy {rho_mc} vs {}",
+        rho(&cov)
+    );
+}
+
+#[test]
+fn noise_free_runs_reproduce_the_truth() {
     let path = PathSpec {
         shape: Shape::S,
         advance: Advance::Alternating,
@@ -247,7 +323,6 @@ fn exact_method_equals_chained_localization_of_perturbed_measurements() {
             assert!(st.mean_error.amax() < 1e-9 && st.covariance.amax() < 1e-18);
         }
     }
-    // And localize() on the noise-free measurements gives back the true poses.
     let est = localize(path.initial(), path.measurements());
     for (e, s) in est.iter().zip(path.steps()) {
         assert!(e.error_from(&s.pose).amax() < 1e-9);

@@ -664,18 +664,6 @@ pub fn encode_jpeg(img: &RgbImage, quality: u8) -> Result<Vec<u8>, VisionError> 
     Ok(bytes)
 }
 
-/// Encodes a frame as PNG.
-pub fn encode_png(img: &RgbImage) -> Result<Vec<u8>, VisionError> {
-    let mut bytes = Vec::new();
-    let enc = image::codecs::png::PngEncoder::new(&mut bytes);
-    img.write_with_encoder(enc)
-        .map_err(|e| VisionError::Encode {
-            format: "png",
-            reason: e.to_string(),
-        })?;
-    Ok(bytes)
-}
-
 /// Difficulty classes of the quality bars (issue #4 / `docs/performance.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Difficulty {
