@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Same-machine IPOPT baseline for the planner's speed bar (issue #5, docs/performance.md).
+"""Same-machine IPOPT baseline for the planner's speed (docs/performance.md).
 
 The bar quotes IPOPT's 33-61 ms per N = 200 solve "given a good initial guess", measured on
 another machine. This script times CasADi + IPOPT on *this* machine on the same problems and
@@ -11,7 +11,7 @@ to `twobot plan` itself, so the two are compared in one run. Not part of CI (nee
     /tmp/cas/bin/python xtask/scripts/ipopt_baseline.py --intervals 200 --runs 7
 
 The NLP (eq. 50, 53-61): states x, y, θ (heading clockwise from +y) and controls v, ω on N + 1
-nodes, free t_f, trapezoidal defects (as the issue's independent solution), every position
+nodes, free t_f, trapezoidal defects (an independent transcription), every position
 constraint at the nodes, ω-smoothness 1e-4 Σ (Δω)² as in the SQP. Eq. 61 (max of two absolute
 values) is not smooth: each node keeps the face its initial guess is nearest to leaving
 through, a half-plane — an easier problem than the SQP's, so the baseline favours IPOPT.

@@ -33,7 +33,11 @@ fn main() -> Result<()> {
             let check = args.iter().skip(1).any(|a| a == "--check");
             fusion_study::run(&workspace_root(), check)
         }
-        Some("mrclam") => mrclam::run(&workspace_root(), args.get(1).map(String::as_str)),
+        Some("mrclam") => mrclam::run(
+            &workspace_root(),
+            args.get(1).map(String::as_str).filter(|a| *a != "--check"),
+            args.iter().any(|a| a == "--check"),
+        ),
         Some("reproduce-tables") => {
             let check = args.iter().skip(1).any(|a| a == "--check");
             if let Some(bad) = args.iter().skip(1).find(|a| *a != "--check") {
@@ -60,7 +64,7 @@ fn print_help() {
          rustdoc -D warnings, reproduce-tables --check\n  \
          reproduce-tables [--check] the thesis' tables as golden tests; writes docs/reproduction.*\n  \
          fit-geometry              reconstruct the 'S'/square geometries (fixtures/thesis/geometry.csv)\n  \
-         mrclam [DIR]              the method on real robots (MRCLAM tables); writes docs/mrclam.md\n  \
+         mrclam [DIR] [--check]    the method on real robots (MRCLAM tables); writes docs/mrclam.md\n  \
          vision                    regenerate fixtures/vision/ and the eq. 49 model-error table\n  \
          fusion-study [--check]    2-4 robots, mover range, odometry: writes docs/fusion-study.md"
     );
@@ -148,6 +152,19 @@ fn ci() -> Result<()> {
         &["package", "--workspace", "--no-verify", "--allow-dirty"],
         &[],
     )?;
+    // The tests on the real data beside the project: mandatory under CI=true, run whenever the
+    // folder exists, skipped with a note otherwise.
+    let shared = workspace_root().join("../shared/data/mrclam");
+    if on_ci || shared.is_dir() {
+        let t = Instant::now();
+        eprintln!("==> mrclam --check");
+        mrclam::run(&workspace_root(), None, true)?;
+        eprintln!("<== mrclam ({:.1} s, ok)", t.elapsed().as_secs_f64());
+    } else {
+        eprintln!(
+            "note: ../shared/data/mrclam not found: the real-data checks are skipped; CI=true makes them mandatory"
+        );
+    }
     let t = Instant::now();
     eprintln!("==> fusion-study --check");
     fusion_study::run(&workspace_root(), true)?;

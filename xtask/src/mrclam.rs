@@ -118,8 +118,9 @@ fn stats(rows: &[&Row], noise: &MeasurementNoise, use_avg: bool) -> Result<Stats
     })
 }
 
-/// Runs the comparison and writes `docs/mrclam.md`.
-pub fn run(root: &Path, dir: Option<&str>) -> Result<()> {
+/// Runs the comparison and writes `docs/mrclam.md`; with `check`, fails instead when the
+/// committed file differs from what the data gives.
+pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let dir = dir.map_or_else(
         || root.join("../shared/data/mrclam"),
         |d| Path::new(d).to_owned(),
@@ -241,7 +242,7 @@ pub fn run(root: &Path, dir: Option<&str>) -> Result<()> {
     let _ = writeln!(
         md,
         "\n**Model.** `r (observer)` uses the observer's range reading; `r_avg` the mean of both robots' readings \
-         (as the thesis did, sec. 6.1), whose error has σ_d/√2. Ellipse fractions use χ²₂ quantiles 2.279 (68.27 %) and \
+         (as the thesis did, sec. 6.1), whose error has σ_d/√2. Median and p95 are R's type-8 quantiles (statrs). Ellipse fractions use χ²₂ quantiles 2.279 (68.27 %) and \
          6.180 (95.45 %).\n\n\
          **Reading.** With the thesis' own sensor figures (1 %, 0.3°) the predicted covariance is far too small for \
          these robots (NEES ≫ 2, few errors inside the 68 % ellipse); with the σ's measured on the same readings \
@@ -255,7 +256,18 @@ pub fn run(root: &Path, dir: Option<&str>) -> Result<()> {
          fractions agree to the printed digits; the 68 % ellipse fractions differ by one or two of 218 steps lying at the \
          ellipse's edge.\n"
     );
-    std::fs::write(root.join("docs/mrclam.md"), &md)?;
+    let out = root.join("docs/mrclam.md");
+    if check {
+        let committed = std::fs::read_to_string(&out).unwrap_or_default();
+        if committed != md {
+            bail!(
+                "docs/mrclam.md is stale: `cargo xtask mrclam` regenerates it from {}",
+                dir.display()
+            );
+        }
+        return Ok(());
+    }
+    std::fs::write(out, &md)?;
     print!("{md}");
     eprintln!("mrclam: wrote docs/mrclam.md");
     Ok(())

@@ -226,12 +226,9 @@ fn shortcut(s: &Scenario, pts: &[[f64; 2]]) -> Vec<[f64; 2]> {
 /// The initial trajectories along a polyline (see [`trajectory`]): the one that turns on the
 /// spot only when the start heading is more than 60° off the path's first direction, and, when
 /// that heading error is smaller but still more than the robot could turn in the first half of
-/// the drive at ω_max, a second one that turns on the spot first. Without that second start a
-/// short step whose start heading points towards a wall (`twobot explore`, default tunnel,
-/// seed 2, step 7: 25° off, a 2.6 m drive) began 0.59 s fast and 0.44 m infeasible, the coarse
-/// SQP crept up to 2.03 s in its 40 iterations without converging, and the fine grid at
-/// N = 200 ended in a 1.80 s local optimum where IPOPT and the N = 100 solve reach 1.400 s
-/// (`fixtures/plan/explore_seed2_step7.toml`).
+/// the drive at ω_max, a second one that turns on the spot first: a short step whose start
+/// heading points towards a wall otherwise starts far from feasible and ends in a slower local
+/// optimum (`fixtures/plan/explore_seed2_step7.toml`: 1.80 s instead of 1.40 s).
 pub(crate) fn trajectories(s: &Scenario, n: usize, path: &[[f64; 2]]) -> Vec<Vec<f64>> {
     let (drive_first, turn0, t_drive) = trajectory(s, n, path, false);
     if turn0.abs() <= SPOT_TURN && turn0.abs() > 0.5 * s.w_max * t_drive {

@@ -222,17 +222,11 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
         }
         // Once one candidate has converged, another is abandoned when it is still 25 % slower
         // after 8 iterations from a point within 1 cm of feasible (it would not be refined,
-        // which needs 10 %, and t_f rarely falls by another 12 % that late; with 0.1 mm here,
-        // scenario (d)'s losing start, 1.3 mm off at its 8th iteration, ran 4 more on the
-        // critical path: 8 ms of a 75 ms solve; every explore step unchanged), or still
-        // violates a constraint by more than 1 mm after 15 and is already slower (it would be
-        // scored as infeasible; with twenty obstacles two such candidates ran all 40
-        // iterations, 130 ms).
-        // Without "already slower" the cut depended on which candidate converged first, i.e.
-        // on the thread count: a `twobot explore` step (100 m tunnel, seed 6, step 12) lost on
-        // one thread the start that converges to 3.73 s on the coarse grid, still infeasible at
-        // its 15th iteration, and ended at 5.17 s instead of 3.66 s. Which candidates count as
-        // converged is decided by iteration counts, not wall time ([`race`]).
+        // which needs 10 %, and t_f rarely falls by another 12 % that late), or still violates
+        // a constraint by more than 1 mm after 15 and is already slower (it would be scored as
+        // infeasible). "Already slower" keeps the cut from depending on which candidate
+        // converged first: which candidates count as converged is decided by iteration counts,
+        // not wall time ([`race`]).
         race::Race::run(starts.len(), |c, race| {
             let r = sqp::solve(
                 s,

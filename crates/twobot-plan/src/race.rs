@@ -7,9 +7,8 @@
 //! candidate at its `it`-th iteration counts exactly those that converged within `it`
 //! iterations, and waits, when the cut could apply to it, until every other candidate has
 //! either finished or reached that iteration too. The outcome of `plan()` is then a function
-//! of the scenario and the options only, on any number of cores. (Before session 9 it read
-//! the best converged t_f as it stood at that moment: `twobot explore` on the 100 m tunnel,
-//! seed 4, step 1 gave 5 fine iterations in one run and 9 in another of the same binary.)
+//! of the scenario and the options only, on any number of cores (reading the best converged
+//! t_f as it stands in wall time would make it depend on the thread schedule).
 //!
 //! No deadlock: a candidate waits only for candidates at a lower iteration, so the one
 //! furthest behind never waits; each has its own OS thread, so a waiting one never keeps

@@ -311,7 +311,7 @@ mod tests {
             let (a, r) = bearing_and_range(&cam, &t, RangeModel::Pinhole, &f).unwrap();
             assert!((a - alpha).abs() < 1e-9, "{a} vs {alpha}");
             assert!((r - d).abs() < 1e-9 * d, "{r} vs {d}");
-            // The thesis model over-estimates range (the issue: roughly 5-15 %).
+            // The thesis model over-estimates range (roughly 5-15 % on this camera).
             let (_, rt) = bearing_and_range(&cam, &t, RangeModel::Thesis, &f).unwrap();
             assert!(rt > d, "thesis {rt} vs {d}");
         }

@@ -664,7 +664,7 @@ pub fn encode_jpeg(img: &RgbImage, quality: u8) -> Result<Vec<u8>, VisionError> 
     Ok(bytes)
 }
 
-/// Difficulty classes of the quality bars (issue #4 / `docs/performance.md`).
+/// Difficulty classes of the quality bars (`docs/vision.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Difficulty {
     /// Plain backgrounds, 0.8-4 m, level camera.

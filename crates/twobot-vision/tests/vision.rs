@@ -1,4 +1,4 @@
-//! twobot-vision integration tests: quality bars on seeded synthetic sets (issue #4), the
+//! twobot-vision integration tests: quality bars on seeded synthetic sets, the
 //! committed fixtures against their ground truth, the eq. 49 model error, backend agreement
 //! (feature `opencv`) and decoder robustness.
 //!
@@ -43,7 +43,7 @@ fn report(d: Difficulty) -> QualityReport {
     r
 }
 
-// Quality bars from issue #4 (pinhole model).
+// Quality bars (pinhole model; docs/vision.md).
 
 #[test]
 fn easy_frames_bars() {
