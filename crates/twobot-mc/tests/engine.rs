@@ -281,7 +281,7 @@ fn exact_method_equals_chained_localization_of_perturbed_measurements() {
             / (n - 1) as f64
     };
     let exact = res.steps[last].exact.as_ref().expect("exact").stats;
-    for i in 0..3 {
+    for (i, &m) in mean.iter().enumerate() {
         let var = cov(i, i);
         let rel = exact.covariance[(i, i)] / var - 1.0;
         assert!(
@@ -291,7 +291,7 @@ fn exact_method_equals_chained_localization_of_perturbed_measurements() {
         );
         let se = (var / n as f64).sqrt();
         assert!(
-            (exact.mean_error[i] - mean[i]).abs() < 4.0 * se * 2f64.sqrt(),
+            (exact.mean_error[i] - m).abs() < 4.0 * se * 2f64.sqrt(),
             "mean {i}"
         );
     }
