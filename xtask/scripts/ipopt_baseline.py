@@ -40,7 +40,9 @@ def scenario(path):
     d = tomllib.loads(path.read_text())
     r, st, vis, b, tg = d["robot"], d["stationary"], d["visibility"], d["bounds"], d["target"]
     return {
-        "start": (r["start"][0], r["start"][1], math.radians(r["start"][2])),
+        # Files are REP-103 (counter-clockwise from +x); the NLP uses eq. 50's heading,
+        # clockwise from +y: θ_p = 90° − θ, and bounds [lo, hi] → [90° − hi, 90° − lo].
+        "start": (r["position"][0], r["position"][1], math.radians(90.0 - r["theta_deg"])),
         "v_max": r["v_max"],
         "w_max": math.radians(r["w_max_deg_s"]),
         "stationary": st["position"],
@@ -48,7 +50,7 @@ def scenario(path):
         "eps": vis["eps"],
         "x": b["x"],
         "y": b["y"],
-        "heading": [math.radians(v) for v in b["heading_deg"]] if "heading_deg" in b else None,
+        "heading": [math.radians(90.0 - v) for v in reversed(b["theta_deg"])] if "theta_deg" in b else None,
         "target": tg["position"],
         "ellipses": d.get("ellipse", []),
         "rectangles": d.get("rectangle", []),
@@ -59,8 +61,9 @@ def read_traj(path):
     with open(path, newline="") as f:
         rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
     cols = {k: np.array([r[k] for r in rows]) for k in rows[0]}
-    cols["heading"] = np.radians(cols.pop("heading_deg"))
-    cols["w"] = np.radians(cols.pop("w_deg_s"))
+    # TRAJ.csv is REP-103: θ_p = 90° − θ (unwrapped along the path), ω_p = −ω.
+    cols["heading"] = np.unwrap(np.radians(90.0 - cols.pop("theta_deg")))
+    cols["w"] = -np.radians(cols.pop("w_deg_s"))
     return cols
 
 

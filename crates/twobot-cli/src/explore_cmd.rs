@@ -97,8 +97,14 @@ fn tunnel_svg(
 ) -> Result<String> {
     let steps = &run.steps[..upto.min(run.steps.len())];
     let mut robots = [
-        (1, (cfg.robots.robot1[0], cfg.robots.robot1[1])),
-        (2, (cfg.robots.robot2[0], cfg.robots.robot2[1])),
+        (
+            1,
+            (cfg.robots.robot1_position[0], cfg.robots.robot1_position[1]),
+        ),
+        (
+            2,
+            (cfg.robots.robot2_position[0], cfg.robots.robot2_position[1]),
+        ),
     ];
     for st in steps {
         if let Some(end) = st.plan.states.last() {

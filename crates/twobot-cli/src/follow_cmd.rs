@@ -5,7 +5,6 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use serde::Serialize;
-use twobot_follow::polar::{heading_from_planner, heading_to_planner};
 use twobot_follow::{
     Controller, DesiredPath, Gains, PolarFrame, PolyPath, Se2, SimConfig, StraightLine, simulate,
 };
@@ -15,8 +14,8 @@ use crate::io::{Table, csv_bytes, input_err};
 use crate::output::Outputs;
 use twobot_plot::{self as plot, Series};
 
-/// Arguments of `twobot follow`. Defaults are the thesis' Table 7.8 scenario. Headings are in
-/// the planner's convention (degrees clockwise from +y, as in `twobot plan`'s files).
+/// Arguments of `twobot follow`. Defaults are the thesis' Table 7.8 scenario. Headings in
+/// degrees counter-clockwise from +x (REP-103), as in every file of the workspace.
 #[derive(clap::Args)]
 pub struct Args {
     /// Stationary robot position `X,Y` (m).
@@ -27,9 +26,9 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     pub stationary: String,
-    /// Start pose `X,Y,HEADING_DEG` (heading clockwise from +y); default (−15, 0) heading along
-    /// the path (or the trajectory's first pose with --path).
-    #[arg(long, value_name = "X,Y,HEADING_DEG", allow_hyphen_values = true)]
+    /// Start pose `X,Y,THETA_DEG` (m, m, degrees counter-clockwise from +x, REP-103); default
+    /// (−15, 0) heading along the path (or the trajectory's first pose with --path).
+    #[arg(long, value_name = "X,Y,THETA_DEG", allow_hyphen_values = true)]
     pub start: Option<String>,
     /// Target `X,Y` (m) for a straight path; default as in Table 7.8: 21.2 m from the
     /// stationary robot, 45° clockwise from the start.
@@ -40,8 +39,8 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     pub target: Option<String>,
-    /// A trajectory CSV (`x_m`, `y_m`, and `heading_deg` clockwise from +y, as `twobot plan`
-    /// writes) to follow through a least-squares polynomial r_d(α).
+    /// A trajectory CSV (`x_m`, `y_m`, optionally `theta_deg` counter-clockwise from +x, as
+    /// `twobot plan` writes) to follow through a least-squares polynomial r_d(α).
     #[arg(long, value_name = "TRAJ.csv")]
     pub path: Option<PathBuf>,
     /// Order of the polynomial fitted to --path.
@@ -88,7 +87,7 @@ struct SeriesRow {
     s_m: f64,
     x_m: f64,
     y_m: f64,
-    heading_deg: f64,
+    theta_deg: f64,
     r_m: f64,
     alpha_deg: f64,
     phi_deg: f64,
@@ -125,7 +124,14 @@ fn read_trajectory(file: &std::path::Path) -> Result<Vec<(f64, f64, Option<f64>)
     let t = Table::read(file)?;
     let cx = t.column("x_m")?;
     let cy = t.column("y_m")?;
-    let ch = t.column("heading_deg").ok();
+    let ch = t.column("theta_deg").ok();
+    if ch.is_none() && t.column("heading_deg").is_ok() {
+        return Err(input_err(format!(
+            "{}: column 'heading_deg' (clockwise from +y) is no longer read: trajectories carry \
+             'theta_deg', counter-clockwise from +x (REP-103): theta_deg = 90 − heading_deg",
+            file.display()
+        )));
+    }
     if t.rows().len() < 2 {
         return Err(input_err(format!(
             "{}: a trajectory needs at least two points, the file has {}",
@@ -139,7 +145,7 @@ fn read_trajectory(file: &std::path::Path) -> Result<Vec<(f64, f64, Option<f64>)
             let x = t.number(row, cx, "x_m")?;
             let y = t.number(row, cy, "y_m")?;
             let h = match ch {
-                Some(c) => Some(t.number(row, c, "heading_deg")?),
+                Some(c) => Some(t.number(row, c, "theta_deg")?),
                 None => None,
             };
             Ok((x, y, h))
@@ -150,7 +156,12 @@ fn read_trajectory(file: &std::path::Path) -> Result<Vec<(f64, f64, Option<f64>)
 /// Runs the subcommand.
 pub fn run(args: &Args) -> Result<()> {
     let st = numbers("--stationary", &args.stationary, 2)?;
-    let bad = |e: twobot_follow::FollowError| input_err(e.to_string());
+    // With --path every later failure (the fit, the gains from its length, the run's size)
+    // comes from the trajectory: the message names its file.
+    let bad = |e: twobot_follow::FollowError| match &args.path {
+        Some(file) => input_err(format!("{}: {e}", file.display())),
+        None => input_err(e.to_string()),
+    };
     for (flag, v, ok) in [
         ("--v", args.v, args.v > 0.0),
         ("--zeta", args.zeta, args.zeta > 0.0 && args.zeta < 1.0),
@@ -237,10 +248,8 @@ pub fn run(args: &Args) -> Result<()> {
     };
     let length = desired_length(&frame, path.as_ref());
     let psi0 = match (&start_given, &traj) {
-        (Some(s), _) => heading_from_planner(s[2].to_radians()),
-        (None, Some(t)) if t[0].2.is_some() => {
-            heading_from_planner(t[0].2.unwrap_or(0.0).to_radians())
-        }
+        (Some(s), _) => s[2].to_radians(),
+        (None, Some(t)) if t[0].2.is_some() => t[0].2.unwrap_or(0.0).to_radians(),
         _ => {
             // Along the desired path at its start.
             let (a, b) = (
@@ -307,15 +316,15 @@ pub fn run(args: &Args) -> Result<()> {
             s_m: m.s,
             x_m: m.pose.x,
             y_m: m.pose.y,
-            heading_deg: heading_to_planner(m.pose.theta).to_degrees(),
+            theta_deg: m.pose.theta.to_degrees(),
             r_m: m.polar.r,
             alpha_deg: m.polar.alpha.to_degrees(),
             phi_deg: m.polar.phi.to_degrees(),
             e_r_m: m.errors.e_r,
             e_phi: m.errors.e_phi,
             v_m_s: m.command.v,
-            // Planner convention: clockwise positive.
-            w_deg_s: -frame.world_rate(m.command.w).to_degrees(),
+            // Counter-clockwise positive (REP-103).
+            w_deg_s: frame.world_rate(m.command.w).to_degrees(),
         })
         .collect();
     out.set(series_slot, csv_bytes(&rows)?);

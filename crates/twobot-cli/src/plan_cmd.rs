@@ -14,7 +14,7 @@ use twobot_plot::{self as plot, Series};
 #[derive(clap::Args)]
 pub struct Args {
     /// Scenario TOML (`[robot]`, `[stationary]`, `[visibility]`, `[bounds]`, `[target]`,
-    /// `[[ellipse]]`, `[[rectangle]]`; see fixtures/plan/). Headings clockwise from +y.
+    /// `[[ellipse]]`, `[[rectangle]]`; see fixtures/plan/). Headings in degrees counter-clockwise from +x (REP-103).
     pub scenario: PathBuf,
     /// Transcription intervals N.
     #[arg(long, default_value_t = 100)]
@@ -22,7 +22,8 @@ pub struct Args {
     /// Initial trajectories (homotopy classes) tried.
     #[arg(long, default_value_t = 4)]
     pub candidates: usize,
-    /// Trajectory CSV `t_s,x_m,y_m,heading_deg,v_m_s,w_deg_s` (default: standard output).
+    /// Trajectory CSV `t_s,x_m,y_m,theta_deg,v_m_s,w_deg_s` (default: standard output): θ and
+    /// ω counter-clockwise from +x (REP-103).
     #[arg(long, short, value_name = "TRAJ.csv")]
     pub out: Option<PathBuf>,
     /// Summary JSON.
@@ -39,7 +40,7 @@ pub struct Row {
     t_s: f64,
     x_m: f64,
     y_m: f64,
-    heading_deg: f64,
+    theta_deg: f64,
     v_m_s: f64,
     w_deg_s: f64,
 }
@@ -59,7 +60,7 @@ struct Summary {
     candidate_t_f_s: Vec<Option<f64>>,
 }
 
-/// TRAJ.csv rows `t_s,x_m,y_m,heading_deg,v_m_s,w_deg_s` of a plan (also `twobot explore`'s
+/// TRAJ.csv rows `t_s,x_m,y_m,theta_deg,v_m_s,w_deg_s` of a plan (also `twobot explore`'s
 /// per-step files).
 pub fn trajectory_rows(p: &twobot_plan::Plan) -> Vec<Row> {
     p.t.iter()
@@ -69,7 +70,7 @@ pub fn trajectory_rows(p: &twobot_plan::Plan) -> Vec<Row> {
             t_s: *t,
             x_m: x[0],
             y_m: x[1],
-            heading_deg: x[2].to_degrees(),
+            theta_deg: x[2].to_degrees(),
             v_m_s: u[0],
             w_deg_s: u[1].to_degrees(),
         })
@@ -258,7 +259,7 @@ fn figure(s: &Scenario, p: &twobot_plan::Plan) -> Result<String> {
                         points: time(&|k| p.states[k][1]),
                     },
                     Series {
-                        name: "θ (cw from +y)".into(),
+                        name: "θ (ccw from +x)".into(),
                         points: time(&|k| p.states[k][2]),
                     },
                 ],
@@ -273,7 +274,7 @@ fn figure(s: &Scenario, p: &twobot_plan::Plan) -> Result<String> {
                         points: time(&|k| p.controls[k][0]),
                     },
                     Series {
-                        name: "ω (cw)".into(),
+                        name: "ω (ccw)".into(),
                         points: time(&|k| p.controls[k][1]),
                     },
                 ],

@@ -5,7 +5,6 @@
 //!
 //! `cargo run --release -p twobot-follow --example fusion`
 
-use twobot_follow::polar::heading_from_planner;
 use twobot_follow::{
     Controller, DesiredPath, Gains, PolarFrame, PolyPath, Se2, SimConfig, simulate,
 };
@@ -34,7 +33,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let start = Se2 {
             x: s.start[0],
             y: s.start[1],
-            theta: heading_from_planner(s.start[2]),
+            theta: s.start[2],
         };
         let open_loop = p.controls.iter().map(|u| u[1].abs()).fold(0.0, f64::max);
         let run = |w_max: f64| {

@@ -8,23 +8,10 @@
 //! heading measured from the perpendicular to the radius, `φ = π/2 + ψ − β` with `β` the world
 //! bearing of the robot from `P_r`. With these signs eq. 62 holds with ω counter-clockwise:
 //! `α̇ = (v/r) cos φ`, `ṙ = v sin φ`, `φ̇ = ω + (v/r) cos φ`.
-//!
-//! The planner's convention (sec. 7.1, eq. 50: heading clockwise from +y, ω clockwise) is
-//! converted by [`heading_from_planner`] / [`heading_to_planner`].
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
 use twobot_geom::{Se2, wrap_angle as wrap};
-
-/// World heading (counter-clockwise from +x) from a planner heading (clockwise from +y).
-pub fn heading_from_planner(theta_cw_from_y: f64) -> f64 {
-    wrap(FRAC_PI_2 - theta_cw_from_y)
-}
-
-/// Planner heading (clockwise from +y) from a world heading (counter-clockwise from +x).
-pub fn heading_to_planner(theta: f64) -> f64 {
-    wrap(FRAC_PI_2 - theta)
-}
 
 /// Polar state `(α, r, φ)` of eq. 62.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -167,10 +154,6 @@ mod tests {
                 && (q.y - p.y).abs() < 1e-12
                 && wrap(q.theta - p.theta).abs() < 1e-12
         );
-        assert!((heading_to_planner(heading_from_planner(0.3)) - 0.3).abs() < 1e-15);
-        // Planner heading 0 (along +y) is world 90°; planner 90° (along +x) is world 0.
-        assert!((heading_from_planner(0.0) - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
-        assert!(heading_from_planner(std::f64::consts::FRAC_PI_2).abs() < 1e-15);
     }
 
     #[test]

@@ -2,7 +2,6 @@
 //! controller at v = 5 m/s through a least-squares polynomial (4th order for (a)-(c), 6th for
 //! (d), as the thesis did), gains of eq. 86.
 
-use twobot_follow::polar::heading_from_planner;
 use twobot_follow::{Controller, Gains, PolarFrame, PolyPath, Se2, SimConfig, Summary, simulate};
 use twobot_plan::{PlanOptions, Scenario, plan};
 
@@ -21,7 +20,7 @@ fn fused(name: &str, order: usize, w_max: Option<f64>) -> (Summary, f64, f64) {
     let start = Se2 {
         x: s.start[0],
         y: s.start[1],
-        theta: heading_from_planner(s.start[2]),
+        theta: s.start[2],
     };
     let ctl = Controller {
         gains: Gains::thesis(p.path_length_m),

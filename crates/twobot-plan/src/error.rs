@@ -52,7 +52,7 @@ pub enum Infeasibility {
         by_m: f64,
     },
     /// The start heading is outside the heading bounds.
-    #[error("the start heading {heading_rad} rad is outside bounds.heading_deg {bounds_rad:?} rad")]
+    #[error("the start heading {heading_rad} rad is outside bounds.theta_deg {bounds_rad:?} rad")]
     StartHeading {
         /// The start heading, rad.
         heading_rad: f64,

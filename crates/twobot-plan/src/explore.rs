@@ -19,8 +19,9 @@
 //!
 //! `TUNNEL.toml` (every key optional; defaults after `=`): `max_steps = 40`,
 //! `swap_when_stuck = true`; `[tunnel]` `x = [-2, 7]`, `y = [0, 30]` (m); `[robots]`
-//! `robot1 = [5, 0, 0]`, `robot2 = [0, 0, 0]` (`[x_m, y_m, heading_deg]`, heading clockwise from
-//! +y; robot 2 moves first), `v_max = 5` (m/s), `w_max_deg_s = 22.5`; `[visibility]`
+//! `robot1_position = [5, 0]`, `robot1_theta_deg = 90`, `robot2_position = [0, 0]`,
+//! `robot2_theta_deg = 90` (m; degrees counter-clockwise from +x, REP-103; robot 2 moves
+//! first), `v_max = 5` (m/s), `w_max_deg_s = 22.5`; `[visibility]`
 //! `r_max = 5`, `eps = 1` (m); `[obstacles]` `per_step = 1`, `semi_axes = [0.5, 2]` (m),
 //! `robot_clearance_m = 0.5`, `target_clearance_m = 0.5`. Top-level keys come before the
 //! first table.
@@ -70,15 +71,20 @@ pub struct TunnelSpec {
     pub y: [f64; 2],
 }
 
-/// Initial poses and limits (Appendix E: stationary robot 1 at (5, 0), robot 2 at (0, 0)
-/// heading 0, i.e. along +y; Table 7.7: v_max 5 m/s, ω_max π/8 rad/s).
+/// Initial poses and limits (Appendix E: stationary robot 1 at (5, 0), robot 2 at (0, 0), both
+/// facing +y, θ = 90°; Table 7.7: v_max 5 m/s, ω_max π/8 rad/s). Headings counter-clockwise
+/// from +x (REP-103).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotsSpec {
-    /// Robot 1 (stationary in the first step) `[x_m, y_m, heading_deg]`.
-    pub robot1: [f64; 3],
-    /// Robot 2 (moves first) `[x_m, y_m, heading_deg]`, heading clockwise from +y.
-    pub robot2: [f64; 3],
+    /// Robot 1 (stationary in the first step), m.
+    pub robot1_position: [f64; 2],
+    /// Robot 1's heading, degrees counter-clockwise from +x.
+    pub robot1_theta_deg: f64,
+    /// Robot 2 (moves first), m.
+    pub robot2_position: [f64; 2],
+    /// Robot 2's heading, degrees counter-clockwise from +x.
+    pub robot2_theta_deg: f64,
     /// m/s.
     pub v_max: f64,
     /// deg/s.
@@ -121,8 +127,10 @@ impl Default for TunnelSpec {
 impl Default for RobotsSpec {
     fn default() -> Self {
         Self {
-            robot1: [5.0, 0.0, 0.0],
-            robot2: [0.0, 0.0, 0.0],
+            robot1_position: [5.0, 0.0],
+            robot1_theta_deg: 90.0,
+            robot2_position: [0.0, 0.0],
+            robot2_theta_deg: 90.0,
             v_max: 5.0,
             w_max_deg_s: 22.5,
         }
@@ -165,6 +173,13 @@ impl Default for TunnelConfig {
 impl TunnelConfig {
     /// Parses and validates a `TUNNEL.toml`.
     pub fn from_toml(text: &str) -> Result<Self, PlanError> {
+        let moved = "[x_m, y_m, heading_deg] (heading clockwise from +y) is replaced by \
+                     robotN_position = [x_m, y_m] and robotN_theta_deg, counter-clockwise from +x \
+                     (REP-103): theta_deg = 90 − heading_deg";
+        crate::scenario::legacy_keys(
+            text,
+            &[("robots", "robot1", moved), ("robots", "robot2", moved)],
+        )?;
         let c: Self = toml::from_str(text).map_err(|e| PlanError::Parse {
             message: e.to_string(),
         })?;
@@ -185,8 +200,9 @@ impl TunnelConfig {
         let all_finite =
             t.x.iter()
                 .chain(&t.y)
-                .chain(&self.robots.robot1)
-                .chain(&self.robots.robot2)
+                .chain(&self.robots.robot1_position)
+                .chain(&self.robots.robot2_position)
+                .chain([&self.robots.robot1_theta_deg, &self.robots.robot2_theta_deg])
                 .all(|x| x.is_finite());
         if !all_finite {
             return bad("tunnel, robots", "must be finite".into());
@@ -248,7 +264,7 @@ impl TunnelConfig {
             crate::MAX_GRID_CELLS,
             "the passability check grids the whole tunnel",
         )?;
-        let (r1, r2) = (self.robots.robot1, self.robots.robot2);
+        let (r1, r2) = (self.robots.robot1_position, self.robots.robot2_position);
         let d = (r1[0] - r2[0]).hypot(r1[1] - r2[1]);
         if d > v.r_max || d < v.eps {
             return bad(
@@ -280,7 +296,7 @@ pub struct Exploration {
     pub steps: Vec<ExploreStep>,
     /// Every obstacle placed (the last ones may belong to a failed step).
     pub obstacles: Vec<Ellipse>,
-    /// Both robots' final poses `[x, y, heading]` (heading clockwise from +y, rad).
+    /// Both robots' final poses `[x, y, θ]` (m, rad; θ counter-clockwise from +x).
     pub robots: [[f64; 3]; 2],
     /// Whether a robot reached the tunnel's end.
     pub reached_end: bool,
@@ -444,17 +460,17 @@ pub fn explore(
     cfg.validate()?;
     options.validate()?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-    let heading = |deg: f64| deg.to_radians();
+    let r = &cfg.robots;
     let mut robots = [
         [
-            cfg.robots.robot1[0],
-            cfg.robots.robot1[1],
-            heading(cfg.robots.robot1[2]),
+            r.robot1_position[0],
+            r.robot1_position[1],
+            r.robot1_theta_deg.to_radians(),
         ],
         [
-            cfg.robots.robot2[0],
-            cfg.robots.robot2[1],
-            heading(cfg.robots.robot2[2]),
+            r.robot2_position[0],
+            r.robot2_position[1],
+            r.robot2_theta_deg.to_radians(),
         ],
     ];
     let (eps, r_max) = (cfg.visibility.eps, cfg.visibility.r_max);

@@ -8,6 +8,7 @@ mod closest;
 mod constraint;
 mod error;
 pub mod explore;
+mod frame;
 mod grid;
 mod hermite;
 mod hessian;
@@ -135,9 +136,9 @@ pub struct Plan {
     pub t_f: f64,
     /// Node times, s.
     pub t: Vec<f64>,
-    /// States `(x, y, θ)` at the nodes (θ clockwise from +y).
+    /// States `(x, y, θ)` at the nodes (θ counter-clockwise from +x, wrapped to `[-π, π)`).
     pub states: Vec<[f64; 3]>,
-    /// Controls `(v, ω)` at the nodes (ω clockwise positive).
+    /// Controls `(v, ω)` at the nodes (m/s; ω counter-clockwise positive, rad/s).
     pub controls: Vec<[f64; 2]>,
     /// SQP iterations of the kept candidate.
     pub iterations: usize,
@@ -195,10 +196,12 @@ impl PartialEq for Plan {
 }
 
 /// Plans the step.
-pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
+pub fn plan(scenario: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
     let t0 = Instant::now();
-    s.validate()?;
+    scenario.validate()?;
     o.validate()?;
+    // Solved in the planner's convention (eq. 50); the plan is converted back below.
+    let s = &scenario.planner_frame();
     let mut paths = init::candidate_paths(s, o.candidates.max(1));
     if paths.is_empty() {
         return Err(PlanError::Infeasible(Infeasibility::NoPath));
@@ -360,9 +363,17 @@ pub fn plan(s: &Scenario, o: &PlanOptions) -> Result<Plan, PlanError> {
         t_f,
         t: (0..=n).map(|k| t_f * k as f64 / n as f64).collect(),
         states: (0..=n)
-            .map(|k| [z[l.x(k)], z[l.y(k)], z[l.th(k)]])
+            .map(|k| {
+                [
+                    z[l.x(k)],
+                    z[l.y(k)],
+                    frame::heading_from_planner(z[l.th(k)]),
+                ]
+            })
             .collect(),
-        controls: (0..=n).map(|k| [z[l.v(k)], z[l.w(k)]]).collect(),
+        controls: (0..=n)
+            .map(|k| [z[l.v(k)], frame::swap_rate(z[l.w(k)])])
+            .collect(),
         iterations: r.iterations,
         max_violation: r.max_violation,
         min_clearance_m: v.min_clearance,

@@ -1,8 +1,8 @@
 //! The single-step planning problem (sec. 7.1.3) and its TOML file.
 //!
-//! Convention (the planner's, eq. 50): heading θ clockwise from +y, ω clockwise positive;
-//! `ẋ = v sin θ`, `ẏ = v cos θ`, `θ̇ = ω`. Metres, radians and seconds inside; degrees only in
-//! the file's `*_deg` fields.
+//! Convention: REP-103, as every file of the workspace — heading θ counter-clockwise from +x.
+//! Metres, radians and seconds inside; degrees only in the file's `*_deg` fields. [`crate::plan`]
+//! solves a copy in the planner's eq. 50 convention (`Scenario::planner_frame`, `frame.rs`).
 
 use serde::{Deserialize, Serialize};
 
@@ -40,7 +40,7 @@ pub struct Rectangle {
 /// A validated single-step problem.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
-    /// Start `(x, y, θ)`, θ clockwise from +y.
+    /// Start `(x, y, θ)`, θ counter-clockwise from +x (REP-103).
     pub start: [f64; 3],
     /// Largest speed, m/s.
     pub v_max: f64,
@@ -56,7 +56,8 @@ pub struct Scenario {
     pub x_bounds: [f64; 2],
     /// Tunnel y bounds (as given), m; infinite allowed.
     pub y_bounds: [f64; 2],
-    /// Optional heading bounds, rad.
+    /// Optional heading bounds `[lo, hi]`, rad, counter-clockwise from +x (on the continuous
+    /// heading along the path, not wrapped).
     pub heading_bounds: Option<[f64; 2]>,
     /// Target position.
     pub target: [f64; 2],
@@ -69,7 +70,8 @@ pub struct Scenario {
 #[derive(Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct FileRobot {
-    start: [f64; 3],
+    position: [f64; 2],
+    theta_deg: f64,
     v_max: f64,
     w_max_deg_s: f64,
 }
@@ -93,7 +95,7 @@ struct FileBounds {
     x: [f64; 2],
     y: [f64; 2],
     #[serde(skip_serializing_if = "Option::is_none")]
-    heading_deg: Option<[f64; 2]>,
+    theta_deg: Option<[f64; 2]>,
 }
 
 #[derive(Deserialize, Serialize)]
@@ -128,14 +130,32 @@ struct File {
 impl Scenario {
     /// Parses and validates a scenario file (see the crate docs for the format).
     pub fn from_toml(text: &str) -> Result<Self, PlanError> {
+        legacy_keys(
+            text,
+            &[
+                (
+                    "robot",
+                    "start",
+                    "robot.start = [x, y, heading_deg] (heading clockwise from +y) is replaced by \
+                     robot.position = [x, y] and robot.theta_deg, counter-clockwise from +x \
+                     (REP-103): theta_deg = 90 − heading_deg",
+                ),
+                (
+                    "bounds",
+                    "heading_deg",
+                    "bounds.heading_deg = [lo, hi] (clockwise from +y) is replaced by \
+                     bounds.theta_deg, counter-clockwise from +x (REP-103): [90 − hi, 90 − lo]",
+                ),
+            ],
+        )?;
         let f: File = toml::from_str(text).map_err(|e| PlanError::Parse {
             message: e.to_string(),
         })?;
         let s = Scenario {
             start: [
-                f.robot.start[0],
-                f.robot.start[1],
-                f.robot.start[2].to_radians(),
+                f.robot.position[0],
+                f.robot.position[1],
+                f.robot.theta_deg.to_radians(),
             ],
             v_max: f.robot.v_max,
             w_max: f.robot.w_max_deg_s.to_radians(),
@@ -146,7 +166,7 @@ impl Scenario {
             y_bounds: f.bounds.y,
             heading_bounds: f
                 .bounds
-                .heading_deg
+                .theta_deg
                 .map(|h| [h[0].to_radians(), h[1].to_radians()]),
             target: f.target.position,
             ellipses: f
@@ -180,7 +200,8 @@ impl Scenario {
     pub fn to_toml(&self) -> Result<String, PlanError> {
         let f = File {
             robot: FileRobot {
-                start: [self.start[0], self.start[1], self.start[2].to_degrees()],
+                position: [self.start[0], self.start[1]],
+                theta_deg: self.start[2].to_degrees(),
                 v_max: self.v_max,
                 w_max_deg_s: self.w_max.to_degrees(),
             },
@@ -194,7 +215,7 @@ impl Scenario {
             bounds: FileBounds {
                 x: self.x_bounds,
                 y: self.y_bounds,
-                heading_deg: self
+                theta_deg: self
                     .heading_bounds
                     .map(|h| [h[0].to_degrees(), h[1].to_degrees()]),
             },
@@ -223,6 +244,15 @@ impl Scenario {
             field: "scenario".into(),
             reason: format!("cannot be written as TOML: {e}"),
         })
+    }
+
+    /// This scenario with its headings in the planner's convention (eq. 50: clockwise from +y),
+    /// the form the solver's modules work on.
+    pub(crate) fn planner_frame(&self) -> Self {
+        let mut s = self.clone();
+        s.start[2] = crate::frame::swap_heading(self.start[2]);
+        s.heading_bounds = self.heading_bounds.map(crate::frame::swap_bounds);
+        s
     }
 
     /// Checks the problem is well posed: finite numbers, positive limits, a non-empty ring, and
@@ -425,4 +455,22 @@ pub(crate) fn rectangle_level(r: &Rectangle, eps: f64, p: [f64; 2]) -> (f64, [f6
     } else {
         (w.abs(), [0.0, w.signum() / sq])
     }
+}
+
+/// Refuses a file that still uses a key of an earlier format, saying what replaces it:
+/// `(table, key, message)`.
+pub(crate) fn legacy_keys(text: &str, old: &[(&str, &str, &str)]) -> Result<(), PlanError> {
+    let Ok(table) = text.parse::<toml::Table>() else {
+        // Not TOML: the typed parse that follows reports where.
+        return Ok(());
+    };
+    for &(t, key, message) in old {
+        if table.get(t).and_then(|v| v.get(key)).is_some() {
+            return Err(PlanError::Invalid {
+                field: format!("{t}.{key}"),
+                reason: format!("is no longer read: {message}"),
+            });
+        }
+    }
+    Ok(())
 }

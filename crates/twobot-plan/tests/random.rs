@@ -169,7 +169,7 @@ fn known_hard_thin_ellipses_converge() {
 }
 
 /// A tunnel TOML that sets every key (the defaults of Table 7.7).
-const TUNNEL: &str = "max_steps = 40\nswap_when_stuck = true\n[tunnel]\nx = [-2.0, 7.0]\ny = [0.0, 30.0]\n[robots]\nrobot1 = [5.0, 0.0, 0.0]\nrobot2 = [0.0, 0.0, 0.0]\nv_max = 5.0\nw_max_deg_s = 22.5\n[visibility]\nr_max = 5.0\neps = 1.0\n[obstacles]\nper_step = 1\nsemi_axes = [0.5, 2.0]\nrobot_clearance_m = 0.5\ntarget_clearance_m = 0.5\n";
+const TUNNEL: &str = "max_steps = 40\nswap_when_stuck = true\n[tunnel]\nx = [-2.0, 7.0]\ny = [0.0, 30.0]\n[robots]\nrobot1_position = [5.0, 0.0]\nrobot1_theta_deg = 90.0\nrobot2_position = [0.0, 0.0]\nrobot2_theta_deg = 90.0\nv_max = 5.0\nw_max_deg_s = 22.5\n[visibility]\nr_max = 5.0\neps = 1.0\n[obstacles]\nper_step = 1\nsemi_axes = [0.5, 2.0]\nrobot_clearance_m = 0.5\ntarget_clearance_m = 0.5\n";
 
 /// `TUNNEL` with `edits` (position, replacement) applied, each replacing one character.
 fn mutated(edits: &[(usize, String)]) -> String {

@@ -87,7 +87,8 @@ fn a_short_step_pointing_at_a_wall_turns_first() {
 
 const BASE: &str = r#"
 [robot]
-start = [0.0, 0.0, 0.0]
+position = [0.0, 0.0]
+theta_deg = 90.0
 v_max = 5.0
 w_max_deg_s = 22.5
 [stationary]
@@ -276,11 +277,75 @@ fn bad_tunnel_configs_are_rejected() {
     use twobot_plan::explore::TunnelConfig;
     for (text, needle) in [
         ("[visibility]\neps = 3.0\n", "r_max"),
-        ("[robots]\nrobot1 = [50.0, 0.0, 0.0]\n", "apart"),
+        ("[robots]\nrobot1_position = [50.0, 0.0]\n", "apart"),
         ("[tunnel]\nx = [0.0, 1.0]\n", "wider"),
         ("[tunel]\n", "tunel"),
+        // The earlier pose format (heading clockwise from +y) is refused with the conversion.
+        (
+            "[robots]\nrobot1 = [5.0, 0.0, 0.0]\n",
+            "theta_deg = 90 − heading_deg",
+        ),
     ] {
         let e = TunnelConfig::from_toml(text).unwrap_err();
         assert!(e.to_string().contains(needle), "{text}: {e}");
+    }
+}
+
+/// Files of the earlier format (heading clockwise from +y) are refused, naming the key and the
+/// conversion; the REP-103 heading means what it says: a start facing +x (θ = 0) turns left to a
+/// target straight ahead-left and the plan's first heading is θ = 0, its turn rate positive
+/// (counter-clockwise) at first.
+#[test]
+fn headings_are_counter_clockwise_from_x_and_old_keys_say_how_to_convert() {
+    let old = BASE.replace(
+        "position = [0.0, 0.0]\ntheta_deg = 90.0",
+        "start = [0.0, 0.0, 0.0]",
+    );
+    let e = Scenario::from_toml(&format!("{old}[target]\nposition = [8.0, 16.0]\n")).unwrap_err();
+    assert!(
+        matches!(&e, PlanError::Invalid { field, .. } if field == "robot.start")
+            && e.to_string().contains("theta_deg = 90 − heading_deg"),
+        "{e}"
+    );
+    // BASE ends inside [bounds].
+    let e = with("heading_deg = [-10.0, 10.0]\n[target]\nposition = [8.0, 16.0]\n").unwrap_err();
+    assert!(e.to_string().contains("bounds.theta_deg"), "{e}");
+    // Facing +x at the origin, target on the ring up and to the right: the first turn is to
+    // the left (counter-clockwise, ω > 0) towards +y.
+    let facing_x = with("[target]\nposition = [8.0, 16.0]\n")
+        .map(|mut s| {
+            s.start[2] = 0.0;
+            s
+        })
+        .expect("scenario");
+    let p = plan(&facing_x, &PlanOptions::default()).expect("plan");
+    assert!(p.converged);
+    assert!(
+        p.states[0][2].abs() < 1e-9,
+        "first heading {}",
+        p.states[0][2]
+    );
+    let last = p.states[p.states.len() - 1][2];
+    assert!(
+        last > 0.2,
+        "the path ends heading up-left of +x: θ = {last}"
+    );
+    assert!(
+        p.controls[0][1] > 0.0,
+        "first turn counter-clockwise: ω = {}",
+        p.controls[0][1]
+    );
+    // The trajectory moves along its heading: Δx ≈ h v cos θ, Δy ≈ h v sin θ at the start.
+    let (dx, dy) = (
+        p.states[1][0] - p.states[0][0],
+        p.states[1][1] - p.states[0][1],
+    );
+    if dx.hypot(dy) > 1e-6 {
+        let along = dy.atan2(dx);
+        assert!(
+            (along - p.states[0][2]).abs() < 0.2,
+            "moving at {along}, heading {}",
+            p.states[0][2]
+        );
     }
 }

@@ -23,7 +23,7 @@ fn follow_defaults_are_table_7_8_and_outputs_follow_the_contract() {
     let (h, rows) = read_csv(&d.path().join("series.csv"));
     assert_eq!(
         h.join(","),
-        "t_s,s_m,x_m,y_m,heading_deg,r_m,alpha_deg,phi_deg,e_r_m,e_phi,v_m_s,w_deg_s"
+        "t_s,s_m,x_m,y_m,theta_deg,r_m,alpha_deg,phi_deg,e_r_m,e_phi,v_m_s,w_deg_s"
     );
     let last = &rows[rows.len() - 1];
     // Table 7.8's target: r_e = 21.2 m at α_e = 45° from the initial radius → (−14.99, 14.99).
@@ -57,9 +57,9 @@ fn follow_defaults_are_table_7_8_and_outputs_follow_the_contract() {
 #[test]
 fn follow_a_curved_trajectory_through_a_polynomial() {
     // A planner-like trajectory: a circular arc from (−15, 0) to (−15, 15) bulging away from the
-    // stationary robot at the origin; headings clockwise from +y.
+    // stationary robot at the origin; headings counter-clockwise from +x.
     let d = tmpdir();
-    let mut csv = String::from("t_s,x_m,y_m,heading_deg,v_m_s,w_deg_s\n");
+    let mut csv = String::from("t_s,x_m,y_m,theta_deg,v_m_s,w_deg_s\n");
     let (cx, cy, rad) = (-10.0f64, 7.5f64, 9.013878f64);
     let a0 = (0.0 - cy).atan2(-15.0 - cx);
     // The short way round, through x = −19 (angle π): clockwise about the centre.
@@ -67,9 +67,8 @@ fn follow_a_curved_trajectory_through_a_polynomial() {
     for i in 0..=60 {
         let a = a0 + (a1 - a0) * f64::from(i) / 60.0;
         let (x, y) = (cx + rad * a.cos(), cy + rad * a.sin());
-        let psi = a - std::f64::consts::FRAC_PI_2; // clockwise travel around (cx, cy)
-        let heading = (std::f64::consts::FRAC_PI_2 - psi).to_degrees();
-        csv += &format!("{},{x},{y},{heading},1,0\n", f64::from(i) * 0.2);
+        let theta = (a - std::f64::consts::FRAC_PI_2).to_degrees(); // clockwise travel around (cx, cy)
+        csv += &format!("{},{x},{y},{theta},1,0\n", f64::from(i) * 0.2);
     }
     fs::write(d.path().join("traj.csv"), csv).expect("write");
     let o = twobot(
@@ -124,4 +123,24 @@ fn follow_bad_input_exits_2() {
         assert!(msg.contains(expect), "{args:?}: {msg}");
         assert!(!d.path().join("o.csv").exists());
     }
+}
+
+/// A trajectory in the earlier format (`heading_deg`, clockwise from +y) is refused, naming the
+/// file and the conversion, and nothing is written.
+#[test]
+fn follow_refuses_the_earlier_heading_column() {
+    let d = tmpdir();
+    fs::write(
+        d.path().join("old.csv"),
+        "t_s,x_m,y_m,heading_deg\n0,-15,0,0\n1,-10,5,30\n2,-5,8,45\n",
+    )
+    .expect("write");
+    let o = twobot(&["follow", "--path", "old.csv", "--out", "s.csv"], d.path());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("old.csv") && e.contains("theta_deg = 90 − heading_deg"),
+        "{e}"
+    );
+    assert!(!d.path().join("s.csv").exists());
 }

@@ -125,7 +125,8 @@ const STEPS: &[u8] =
     b"step,mover,r_m,alpha_s_deg,alpha_t_deg\n1,2,10,0,180\n2,1,5,10,-170\n3,2,8,-20,160\n";
 const POSES: &[u8] =
     b"step,robot,x_m,y_m,theta_deg\n0,1,0,0,90\n0,2,6,0,90\n1,2,6,8,90\n2,1,0,8,90\n";
-const TRAJ: &[u8] = b"t_s,x_m,y_m,heading_deg\n0,-15,0,0\n1,-10,5,30\n2,-5,8,45\n3,0,10,60\n4,5,12,80\n5,10,12,95\n";
+const TRAJ: &[u8] =
+    b"t_s,x_m,y_m,theta_deg\n0,-15,0,0\n1,-10,5,30\n2,-5,8,45\n3,0,10,60\n4,5,12,80\n5,10,12,95\n";
 /// docs/vision.md's CAMERA.toml: the thesis' camera and target.
 const CAMERA: &[u8] = b"[camera]\nwidth_px = 1080\nheight_px = 1920\nfov_x_deg = 40.0\nfov_y_deg = 70.0\n\n[target]\nball_diameter_m = 0.062\nl_m = 0.21\nbody_radius_m = 0.05\n\n[color]\nhue_deg = [63.28125, 140.625]\nsaturation = [0.09765625, 0.78125]\nvalue_min = 0.06\n\n[detector]\nmin_radius_px = 3.0\nmax_radius_px = 260.0\nmin_confidence = 0.5\nmin_chroma = 0.4\n";
 const FRAME: &[u8] = include_bytes!("../../../../fixtures/vision/frames/medium_1.jpg");

@@ -24,7 +24,7 @@ fn plan_scenario_a_contract_and_fusion_with_follow() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let (h, rows) = read_csv(&d.path().join("traj.csv"));
-    assert_eq!(h.join(","), "t_s,x_m,y_m,heading_deg,v_m_s,w_deg_s");
+    assert_eq!(h.join(","), "t_s,x_m,y_m,theta_deg,v_m_s,w_deg_s");
     assert_eq!(rows.len(), 61);
     let j: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(d.path().join("plan.json")).expect("json"))
@@ -75,7 +75,7 @@ fn plan_scenario_a_contract_and_fusion_with_follow() {
 #[test]
 fn plan_bad_scenarios_exit_2() {
     let d = tmpdir();
-    let base = "[robot]\nstart = [0.0, 0.0, 0.0]\nv_max = 5.0\nw_max_deg_s = 22.5\n[stationary]\nposition = [8.0, 6.0]\n[visibility]\nr_max = 10.0\neps = 0.5\n[bounds]\nx = [-2.0, 10.0]\ny = [0.0, inf]\n";
+    let base = "[robot]\nposition = [0.0, 0.0]\ntheta_deg = 90.0\nv_max = 5.0\nw_max_deg_s = 22.5\n[stationary]\nposition = [8.0, 6.0]\n[visibility]\nr_max = 10.0\neps = 0.5\n[bounds]\nx = [-2.0, 10.0]\ny = [0.0, inf]\n";
     let cases: [(&str, &str); 3] = [
         ("[target]\nposition = [8.0, 17.0]\n", "visibility range"),
         (
