@@ -76,7 +76,7 @@ fn frames(root: &Path) -> Result<()> {
 /// advancing 1.5 m per step, small heading errors), frames rendered from the true geometry.
 fn experiment(root: &Path) -> Result<()> {
     let dir = root.join("fixtures/vision/experiment");
-    // (mover, pose after the step: x, y, heading_deg counter-clockwise from +x).
+    // (mover, pose after the step: x, y, theta_deg counter-clockwise from +x).
     let moves: [(u8, f64, f64, f64); 4] = [
         (2, 0.1, 1.5, 3.0),
         (2, 1.6, 1.45, -4.0),
@@ -91,7 +91,7 @@ fn experiment(root: &Path) -> Result<()> {
     );
     let mut truth = String::from(
         "# True step measurements from the poses (twobot_geom::StepMeasurement::from_poses) and true poses.\n\
-         step,mover,r_m,alpha_s_deg,alpha_t_deg,mover_x_m,mover_y_m,mover_heading_deg\n",
+         step,mover,r_m,alpha_s_deg,alpha_t_deg,mover_x_m,mover_y_m,mover_theta_deg\n",
     );
     for (k, &(mover, x, y, h)) in moves.iter().enumerate() {
         let step = k as u32 + 1;

@@ -46,17 +46,16 @@ pub fn parse_initial(s: &str) -> Result<(Robot, Se2)> {
 }
 
 /// Initial poses of both robots: `0,0,0` unless given; a robot given twice is an error.
-pub fn initial_poses(specs: &[String]) -> Result<[Se2; 2]> {
-    let mut poses = [Se2::identity(); 2];
-    let mut seen = [false; 2];
+/// The two robots' initial poses from `--initial` values; a robot without one is `None`.
+pub fn initial_poses(specs: &[String]) -> Result<[Option<Se2>; 2]> {
+    let mut poses = [None; 2];
     for s in specs {
         let (robot, pose) = parse_initial(s)?;
-        if std::mem::replace(&mut seen[robot.index()], true) {
+        if poses[robot.index()].replace(pose).is_some() {
             return Err(input_err(format!(
                 "--initial given twice for robot {robot}"
             )));
         }
-        poses[robot.index()] = pose;
     }
     Ok(poses)
 }

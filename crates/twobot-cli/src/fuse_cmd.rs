@@ -79,8 +79,8 @@ pub struct Args {
     /// aside and listed in the summary (e.g. 0.999). Default: no gating.
     #[arg(long, value_name = "P")]
     pub gate: Option<f64>,
-    /// Poses CSV `step|t_s,robot,x_m,y_m,theta_deg,sigma_x_m,sigma_y_m,sigma_theta_deg,cov_xx,
-    /// cov_xy,cov_xtheta,cov_yy,cov_ytheta,cov_thetatheta` (covariance of (x, y, θ) in world
+    /// Poses CSV `step|t_s,robot,x_m,y_m,theta_deg,sigma_x_m,sigma_y_m,sigma_theta_deg,cov_xx_m2,
+    /// cov_xy_m2,cov_xtheta_m_rad,cov_yy_m2,cov_ytheta_m_rad,cov_thetatheta_rad2` (covariance of (x, y, θ) in world
     /// axes: m², m·rad, rad²), one row per robot per step (default: standard output).
     #[arg(long, short, value_name = "POSES.csv")]
     pub out: Option<PathBuf>,

@@ -3,11 +3,11 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use twobot_geom::{PoseEstimate, Robot, Step, StepMeasurement, localize_with_covariance};
+use twobot_geom::{PoseEstimate, Robot, Se2, Step, StepMeasurement, localize_with_covariance};
 use twobot_mc::Ellipse;
 
 use crate::common;
-use crate::io::Table;
+use crate::io::{Table, input_err};
 use crate::output::Outputs;
 use crate::pose_csv::PoseCsv;
 use twobot_plot as plot;
@@ -22,16 +22,24 @@ pub struct Args {
     /// Steps CSV with columns `mover` (1 or 2), `r_m`, `alpha_s_deg`, `alpha_t_deg`, found by
     /// header name (any order; other columns are ignored). One row per step, in order.
     pub steps: PathBuf,
-    /// Initial pose of a robot, `ROBOT:X,Y,THETA_DEG` (repeatable); default 0,0,0 for both.
+    /// Initial pose of a robot, `ROBOT:X,Y,THETA_DEG` (repeatable; m, m, degrees
+    /// counter-clockwise from +x). Default: robot 1 at 0,0,0 (it defines the frame); robot 2
+    /// unknown, which is allowed only when robot 2 moves before it is ever the stationary
+    /// reference (its step-0 row is then left out).
     #[arg(long = "initial", value_name = "ROBOT:X,Y,THETA_DEG")]
     pub initial: Vec<String>,
-    /// Range error as a fraction of range (default 0.01, the thesis experiment's).
+    /// Range error as a fraction of range. Default 0.01, the thesis experiment's, with a
+    /// warning: real cameras are often worse (MRCLAM: 0.043, docs/mrclam.md).
     #[arg(long, value_name = "F")]
     pub sigma_d: Option<f64>,
-    /// Bearing error, degrees (default 0.3, the thesis experiment's).
+    /// Bearing error, degrees. Default 0.3, the thesis experiment's, with a warning (MRCLAM:
+    /// 0.79°).
     #[arg(long, value_name = "F")]
     pub sigma_alpha_deg: Option<f64>,
-    /// Output poses CSV (default: standard output).
+    /// Output poses CSV (default: standard output): `step,robot,x_m,y_m,theta_deg,sigma_x_m,
+    /// sigma_y_m,sigma_theta_deg,cov_xx_m2,cov_xy_m2,cov_xtheta_m_rad,cov_yy_m2,cov_ytheta_m_rad,
+    /// cov_thetatheta_rad2`, one row per robot at step 0 and one for the mover of each step;
+    /// the covariance is of (x, y, θ) in world axes (first-order, eq. 35-37).
     #[arg(long, short, value_name = "FILE")]
     pub out: Option<PathBuf>,
     /// Also draw the localized paths with 1σ/2σ ellipses to an SVG file.
@@ -67,7 +75,7 @@ pub fn read_steps(table: &Table) -> Result<Vec<Step>> {
 
 /// Runs the subcommand.
 pub fn run(args: &Args) -> Result<()> {
-    let initial = common::initial_poses(&args.initial)?;
+    let given = common::initial_poses(&args.initial)?;
     let sd = args.sigma_d.unwrap_or(DEFAULT_SIGMA_D);
     let sa = args.sigma_alpha_deg.unwrap_or(DEFAULT_SIGMA_ALPHA_DEG);
     let noise = common::noise(sd, sa)?;
@@ -76,6 +84,30 @@ pub fn run(args: &Args) -> Result<()> {
     let plot_slot = out.declare_opt("--plot", args.plot.as_deref())?;
     let table = Table::read(&args.steps)?;
     let steps = read_steps(&table)?;
+    // Robot 1 defines the frame; an unknown robot 2 must move before it is a reference.
+    if given[1].is_none()
+        && let Some(k) = steps.iter().position(|s| s.mover == Robot::One)
+        && !steps[..k].iter().any(|s| s.mover == Robot::Two)
+    {
+        return Err(input_err(format!(
+            "{}: step {} measures robot 1 from robot 2, whose initial pose is unknown: give it \
+             with --initial 2:X,Y,THETA_DEG",
+            args.steps.display(),
+            k + 1
+        )));
+    }
+    let initial = [
+        given[0].unwrap_or_else(Se2::identity),
+        given[1].unwrap_or_else(Se2::identity),
+    ];
+    if args.sigma_d.is_none() || args.sigma_alpha_deg.is_none() {
+        eprintln!(
+            "twobot localize: warning: using the thesis experiment's sensor model for what was not \
+             given (σ_d = 1 %, σ_α = 0.3°); on real robots (MRCLAM) the measured 4.3 %, 0.79° give \
+             consistent covariances (NEES 1.9) where these give NEES 25.7: pass --sigma-d and \
+             --sigma-alpha-deg"
+        );
+    }
     eprintln!(
         "twobot localize: {} steps from {}; sigma_d = {} ({}), sigma_alpha = {} deg ({})",
         steps.len(),
@@ -97,8 +129,11 @@ pub fn run(args: &Args) -> Result<()> {
     let est = localize_with_covariance(start, &steps, &noise);
 
     let mut rows = PoseCsv::new("step");
-    for (r, e) in Robot::BOTH.iter().zip(&start) {
-        rows.push("0".into(), u32::from(r.number()), &e.pose, &e.covariance);
+    for ((r, e), g) in Robot::BOTH.iter().zip(&start).zip(&given) {
+        // Robot 2's unknown initial pose is left out (robot 1's default defines the frame).
+        if g.is_some() || *r == Robot::One {
+            rows.push("0".into(), u32::from(r.number()), &e.pose, &e.covariance);
+        }
     }
     for (k, (e, s)) in est.iter().zip(&steps).enumerate() {
         rows.push(
@@ -112,7 +147,7 @@ pub fn run(args: &Args) -> Result<()> {
     if let Some(slot) = plot_slot {
         let mut tracks = vec![
             vec![(initial[0].x, initial[0].y)],
-            vec![(initial[1].x, initial[1].y)],
+            given[1].map(|p| vec![(p.x, p.y)]).unwrap_or_default(),
         ];
         for (e, s) in est.iter().zip(&steps) {
             tracks[s.mover.index()].push((e.pose.x, e.pose.y));

@@ -1,8 +1,8 @@
 //! The poses CSV every command that estimates poses writes (`localize`, `fuse`): an index
 //! column (`step` or `t_s`), `robot`, the pose (`x_m,y_m,theta_deg`, heading counter-clockwise
 //! from +x), its standard deviations, and the six entries of its covariance in world axes
-//! (`cov_xx` m², `cov_xy` m², `cov_xtheta` m·rad, `cov_yy` m², `cov_ytheta` m·rad,
-//! `cov_thetatheta` rad²).
+//! (`cov_xx_m2` m², `cov_xy_m2` m², `cov_xtheta_m_rad` m·rad, `cov_yy_m2` m², `cov_ytheta_m_rad` m·rad,
+//! `cov_thetatheta_rad2` rad²).
 
 use twobot_geom::{Mat3, Se2};
 
@@ -15,12 +15,12 @@ pub const COLUMNS: [&str; 13] = [
     "sigma_x_m",
     "sigma_y_m",
     "sigma_theta_deg",
-    "cov_xx",
-    "cov_xy",
-    "cov_xtheta",
-    "cov_yy",
-    "cov_ytheta",
-    "cov_thetatheta",
+    "cov_xx_m2",
+    "cov_xy_m2",
+    "cov_xtheta_m_rad",
+    "cov_yy_m2",
+    "cov_ytheta_m_rad",
+    "cov_thetatheta_rad2",
 ];
 
 /// A number as the `csv` crate writes it: the shortest text that reads back to the same

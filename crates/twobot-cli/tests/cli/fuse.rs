@@ -4,7 +4,7 @@
 
 use super::*;
 
-const COLUMNS: &str = "step,robot,x_m,y_m,theta_deg,sigma_x_m,sigma_y_m,sigma_theta_deg,cov_xx,cov_xy,cov_xtheta,cov_yy,cov_ytheta,cov_thetatheta";
+const COLUMNS: &str = "step,robot,x_m,y_m,theta_deg,sigma_x_m,sigma_y_m,sigma_theta_deg,cov_xx_m2,cov_xy_m2,cov_xtheta_m_rad,cov_yy_m2,cov_ytheta_m_rad,cov_thetatheta_rad2";
 
 /// The thesis' two-robot steps as fuse rows: range and bearing from the stationary robot,
 /// bearing back.

@@ -53,7 +53,7 @@ fn path_then_localize_recovers_the_true_poses() {
     let (h, loc) = read_csv(&d.path().join("loc.csv"));
     assert_eq!(
         h.join(","),
-        "step,robot,x_m,y_m,theta_deg,sigma_x_m,sigma_y_m,sigma_theta_deg,cov_xx,cov_xy,cov_xtheta,cov_yy,cov_ytheta,cov_thetatheta"
+        "step,robot,x_m,y_m,theta_deg,sigma_x_m,sigma_y_m,sigma_theta_deg,cov_xx_m2,cov_xy_m2,cov_xtheta_m_rad,cov_yy_m2,cov_ytheta_m_rad,cov_thetatheta_rad2"
     );
     assert_eq!(loc.len(), poses.len());
     for (a, b) in loc.iter().zip(&poses) {
@@ -97,10 +97,65 @@ fn localize_reads_columns_by_name_and_ignores_extras() {
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     let rows: Vec<&str> = out.lines().collect();
-    assert_eq!(rows.len(), 5, "header, two initial poses, two steps");
+    // Robot 2 moves first, so its unknown initial pose is left out.
+    assert_eq!(rows.len(), 4, "header, robot 1's initial pose, two steps");
+    assert!(rows[1].starts_with("0,1,0.0,0.0,0.0,"), "{}", rows[1]);
     // Robot 2 at (10, 0) with θ = 0 + 0 + 180° − 180° = 0; robot 1 then 5 m ahead of it.
-    assert!(rows[3].starts_with("1,2,10.0,0.0,0.0,"), "{}", rows[3]);
-    assert!(rows[4].starts_with("2,1,15.0,0.0,0.0,"), "{}", rows[4]);
+    assert!(rows[2].starts_with("1,2,10.0,0.0,0.0,"), "{}", rows[2]);
+    assert!(rows[3].starts_with("2,1,15.0,0.0,0.0,"), "{}", rows[3]);
+    // Robot 1 moving first needs robot 2's initial pose: refused without it, used with it.
+    fs::write(
+        d.path().join("r1.csv"),
+        "mover,r_m,alpha_s_deg,alpha_t_deg\n1,5,0,180\n",
+    )
+    .expect("write");
+    let o = twobot(
+        &[
+            "localize",
+            "r1.csv",
+            "--sigma-d",
+            "0.01",
+            "--sigma-alpha-deg",
+            "0.3",
+        ],
+        d.path(),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("r1.csv") && stderr(&o).contains("--initial 2:"),
+        "{}",
+        stderr(&o)
+    );
+    let o = twobot(
+        &[
+            "localize",
+            "r1.csv",
+            "--initial",
+            "2:3,4,90",
+            "--sigma-d",
+            "0.01",
+            "--sigma-alpha-deg",
+            "0.3",
+        ],
+        d.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    let rows: Vec<&str> = out.lines().collect();
+    assert!(rows[2].starts_with("0,2,3.0,4.0,90.0,"), "{}", rows[2]);
+    // From robot 2 at (3, 4) facing +y, 5 m straight ahead: (3, 9).
+    assert!(
+        rows[3].starts_with("1,1,3.0") && rows[3].contains(",9.0,"),
+        "{}",
+        rows[3]
+    );
+    // Without σ's the thesis' defaults are used, with a warning.
+    let o = twobot(&["localize", "s.csv"], d.path());
+    assert!(
+        o.status.success() && stderr(&o).contains("warning"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -176,7 +231,9 @@ fn mixed_mover_fixture_matches_the_hand_derivation() {
     assert!(o.status.success(), "{}", stderr(&o));
     let (_, rows) = read_csv(&d.path().join("loc.csv"));
     let expect = [(2, 10.0, 0.0), (2, 0.0, 5.0), (1, 5.0, 5.0), (1, 0.0, 0.0)];
-    for (row, (robot, x, y)) in rows[2..].iter().zip(expect) {
+    // Robot 2 moves first: its initial pose is unknown and left out (one step-0 row).
+    assert_eq!(rows.iter().filter(|r| r[0] == "0").count(), 1);
+    for (row, (robot, x, y)) in rows[1..].iter().zip(expect) {
         assert_eq!(row[1], robot.to_string());
         assert!(
             (num(&row[2]) - x).abs() < 1e-9 && (num(&row[3]) - y).abs() < 1e-9,
@@ -197,7 +254,7 @@ fn mixed_mover_fixture_matches_the_hand_derivation() {
         (5.0 * a).hypot(0.05),
         5.0 * 2f64.sqrt() * a,
     ];
-    for (row, w) in rows[3..].iter().zip(want) {
+    for (row, w) in rows[2..].iter().zip(want) {
         assert!((num(&row[5]) - w).abs() < 1e-12, "{row:?}: σ_x {w}");
     }
 }
