@@ -174,15 +174,21 @@ pub fn run(a: &Args) -> Result<()> {
     options
         .validate()
         .map_err(|e| input_err(format!("--intervals: {e}")))?;
+    // Steps are bounded by max_steps: the bar shows the step being solved, done / at most,
+    // and an estimate of the time left at the pace so far (a run may end sooner).
     let bar = indicatif::ProgressBar::new(cfg.max_steps as u64);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{spinner} step {pos} {msg} [{elapsed}]")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+        indicatif::ProgressStyle::with_template(
+            "{spinner} {msg} [{pos}/{len} steps done, {elapsed}, at most {eta} left]",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
     );
+    bar.set_message("solving step 1");
     let run = explore(&cfg, a.seed, &options, |k, st| {
         bar.set_position(k as u64);
         bar.set_message(format!(
-            "robot {} -> ({:.2}, {:.2}), t_f {:.3} s, {} obstacles",
+            "solving step {} (step {k}: robot {} to ({:.2}, {:.2}) in {:.3} s, {} obstacles)",
+            k + 1,
             st.mover,
             st.scenario.target[0],
             st.scenario.target[1],

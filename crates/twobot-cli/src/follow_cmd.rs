@@ -14,6 +14,12 @@ use crate::io::{Table, csv_bytes, input_err};
 use crate::output::Outputs;
 use twobot_plot::{self as plot, Series};
 
+/// The thesis' control rate, loops per metre.
+const DEFAULT_RATE_PER_M: f64 = 1e4;
+
+/// A peak turn rate above this is reported (without --w-max-deg-s), °/s.
+const WARN_PEAK_W_DEG_S: f64 = 90.0;
+
 /// Arguments of `twobot follow`. Defaults are the thesis' Table 7.8 scenario. Headings in
 /// degrees counter-clockwise from +x (REP-103), as in every file of the workspace.
 #[derive(clap::Args)]
@@ -47,7 +53,7 @@ pub struct Args {
     #[arg(long, default_value_t = 5)]
     pub poly_order: usize,
     /// Speed, m/s.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long = "speed", visible_alias = "v", value_name = "M_S", default_value_t = 1.0)]
     pub v: f64,
     /// Damping ratio of the error dynamics (0.6 → 9.5 % overshoot, eq. 83).
     #[arg(long, default_value_t = 0.6)]
@@ -55,12 +61,17 @@ pub struct Args {
     /// Settle (5 % heading error) after this fraction of the path length (eq. 84).
     #[arg(long, default_value_t = 0.5)]
     pub settle_frac: f64,
-    /// Largest angular rate, °/s; above it the speed is lowered at constant curvature.
+    /// Largest angular rate, °/s; above it the speed is lowered at constant curvature. Default:
+    /// none, with a warning when the run's peak exceeds 90 °/s (a fast indoor robot's limit).
     #[arg(long)]
     pub w_max_deg_s: Option<f64>,
-    /// Control loops per metre (thesis: 10⁴).
-    #[arg(long, default_value_t = 1e4)]
-    pub rate: f64,
+    /// Control loops per metre of travel [default: 10000, the thesis' rate, when --rate-hz is
+    /// not given].
+    #[arg(long, value_name = "PER_M", conflicts_with = "rate_hz")]
+    pub rate: Option<f64>,
+    /// Control loops per second (the rate per metre is this over --speed).
+    #[arg(long, value_name = "HZ")]
+    pub rate_hz: Option<f64>,
     /// Measurement noise on r (fraction of range), as in `twobot simulate`; off by default.
     #[arg(long, value_name = "F")]
     pub sigma_d: Option<f64>,
@@ -162,11 +173,24 @@ pub fn run(args: &Args) -> Result<()> {
         Some(file) => input_err(format!("{}: {e}", file.display())),
         None => input_err(e.to_string()),
     };
+    let rate = match (args.rate, args.rate_hz) {
+        (Some(r), _) => r,
+        (None, Some(hz)) => hz / args.v,
+        (None, None) => DEFAULT_RATE_PER_M,
+    };
     for (flag, v, ok) in [
-        ("--v", args.v, args.v > 0.0),
+        ("--speed", args.v, args.v > 0.0),
         ("--zeta", args.zeta, args.zeta > 0.0 && args.zeta < 1.0),
         ("--settle-frac", args.settle_frac, args.settle_frac > 0.0),
-        ("--rate", args.rate, args.rate > 0.0),
+        (
+            if args.rate_hz.is_some() {
+                "--rate-hz"
+            } else {
+                "--rate"
+            },
+            rate,
+            rate > 0.0,
+        ),
     ] {
         if !(v.is_finite() && ok) {
             return Err(input_err(format!("{flag} {v}: out of range (see --help)")));
@@ -275,8 +299,8 @@ pub fn run(args: &Args) -> Result<()> {
     };
     let cfg = SimConfig {
         noise,
-        rate_per_m: args.rate,
-        record_every: ((args.rate * length) / 5000.0).ceil().max(1.0) as usize,
+        rate_per_m: rate,
+        record_every: ((rate * length) / 5000.0).ceil().max(1.0) as usize,
         ..SimConfig::default()
     };
     let start = Se2 {
@@ -308,6 +332,13 @@ pub fn run(args: &Args) -> Result<()> {
             String::new()
         }
     );
+    if args.w_max_deg_s.is_none() && s.peak_w.to_degrees() > WARN_PEAK_W_DEG_S {
+        eprintln!(
+            "twobot follow: warning: the peak turn rate {:.1} °/s exceeds {WARN_PEAK_W_DEG_S} °/s, \
+             more than most robots can turn: --w-max-deg-s W keeps ω ≤ W by slowing down",
+            s.peak_w.to_degrees()
+        );
+    }
     let rows: Vec<SeriesRow> = res
         .series
         .iter()

@@ -36,7 +36,9 @@ mod vision_cmd;
 
 use twobot_plot as plot;
 
-/// Two-robot cooperative self-localization (range + mutual bearings, alternating steps).
+/// Two-robot (and N-robot) cooperative self-localization from range and mutual bearings:
+/// localize, fuse, path, simulate, follow, plan, explore, vision, vision-steps. Files use
+/// metres and degrees counter-clockwise from +x (REP-103).
 #[derive(Parser)]
 #[command(name = "twobot", version, about, long_about = None)]
 struct Cli {

@@ -3,6 +3,7 @@
 use std::path::{Path as FsPath, PathBuf};
 
 use anyhow::Result;
+use clap::builder::TypedValueParser as _;
 use serde::Serialize;
 use twobot_mc::{Advance, Path, PathSpec, Shape, TeamPath};
 
@@ -14,11 +15,14 @@ use twobot_plot as plot;
 #[derive(clap::Args)]
 pub struct Args {
     /// Reference curve: straight (along +y), s (two semicircles along +x), square (closed loop).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(["straight", "s", "square"])
+        .try_map(|v| v.parse::<Shape>()))]
     pub shape: Shape,
     /// Advancing pattern: parallel, alternating, following (rear robot moves first) or
     /// following-lead-first.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(
+        ["parallel", "alternating", "following", "following-lead-first"])
+        .try_map(|v| v.parse::<Advance>()))]
     pub advance: Advance,
     /// Number of steps (two robots alternate, robot 2 first; more take turns from the rear).
     #[arg(long, default_value_t = 25)]
@@ -322,5 +326,26 @@ pub fn run(args: &Args) -> Result<()> {
         };
         out.set(slot, plot::render(&fig)?.into_bytes());
     }
-    out.commit()
+    out.commit()?;
+    let ranges: Vec<f64> = spec
+        .generate()
+        .map(|p| p.measurements().iter().map(|s| s.measurement.r()).collect())
+        .unwrap_or_default();
+    eprintln!(
+        "twobot path: {} path, {} advancing, {} robots, {} steps over {} m (spacing {} m){}",
+        spec.shape,
+        spec.advance,
+        args.robots,
+        spec.steps,
+        spec.length,
+        spec.spacing,
+        match (
+            ranges.iter().copied().reduce(f64::min),
+            ranges.iter().copied().reduce(f64::max)
+        ) {
+            (Some(lo), Some(hi)) if args.robots == 2 => format!(", ranges {lo:.2}-{hi:.2} m"),
+            _ => String::new(),
+        }
+    );
+    Ok(())
 }

@@ -206,8 +206,19 @@ pub fn run(a: &Args) -> Result<()> {
             a.frames.len()
         )));
     }
+    let found = rows.iter().filter(|r| r.found).count();
     out.set(slot, csv_bytes(&rows)?);
-    out.commit()
+    out.commit()?;
+    eprintln!(
+        "twobot vision: {found} of {} frames with the target found ({} backend, {} range model)",
+        rows.len(),
+        det.name(),
+        match model {
+            RangeModel::Thesis => "thesis eq. 48-49",
+            RangeModel::Pinhole => "pinhole",
+        }
+    );
+    Ok(())
 }
 
 #[derive(Serialize)]
@@ -364,6 +375,16 @@ pub fn run_steps(a: &StepsArgs) -> Result<()> {
         })
         .collect();
     let rows: Vec<StepRow> = rows.into_iter().collect::<Result<_>>()?;
+    let n = rows.len();
+    let min_conf = rows
+        .iter()
+        .map(|r| r.min_confidence)
+        .fold(f64::INFINITY, f64::min);
     out.set(slot, csv_bytes(&rows)?);
-    out.commit()
+    out.commit()?;
+    eprintln!(
+        "twobot vision-steps: {n} steps from {} (lowest detection confidence {min_conf:.2})",
+        a.frames.display()
+    );
+    Ok(())
 }

@@ -127,9 +127,7 @@ fn vision_steps_reproduce_the_experiment_and_localize() {
     let dx = num(&last[col(&ph, "x_m")]) - num(&t[col(&th, "mover_x_m")]);
     let dy = num(&last[col(&ph, "y_m")]) - num(&t[col(&th, "mover_y_m")]);
     assert!(dx.hypot(dy) < 0.01, "{dx} {dy}");
-    assert!(
-        (num(&last[col(&ph, "theta_deg")]) - num(&t[col(&th, "mover_theta_deg")])).abs() < 0.1
-    );
+    assert!((num(&last[col(&ph, "theta_deg")]) - num(&t[col(&th, "mover_theta_deg")])).abs() < 0.1);
 }
 
 #[test]
