@@ -1,12 +1,15 @@
 //! Project automation, run as `cargo xtask <command>` (alias in `.cargo/config.toml`).
 //!
 //! * `cargo xtask ci` — every check CI runs: rustfmt, clippy `-D warnings`, all tests and doc
-//!   tests, rustdoc `-D warnings`, and `reproduce-tables --check`.
+//!   tests (the OpenCV backend's too), rustdoc `-D warnings`, `cargo package`, and the
+//!   `--check` of mrclam, readme, fusion-study and reproduce-tables.
 //! * `cargo xtask reproduce-tables [--check]` — the thesis' tables regenerated as golden tests.
 //! * `cargo xtask fit-geometry` — reconstructs the paths the thesis does not specify.
 //! * `cargo xtask mrclam [DIR]` — the method on real robots' measurements (MRCLAM).
 //! * `cargo xtask vision` — regenerates the vision fixtures and the eq. 49 model-error table.
 //! * `cargo xtask fusion-study [--check]` — what more robots buy (docs/fusion-study.md).
+//! * `cargo xtask readme [--check]` — runs the README's commands and regenerates (checks) the
+//!   output it shows.
 #![forbid(unsafe_code)]
 
 use std::env;
@@ -19,6 +22,7 @@ use anyhow::{Context, Result, bail};
 mod fusion_study;
 mod geometry;
 mod mrclam;
+mod readme;
 mod reproduce;
 mod thesis;
 mod vision;
@@ -38,6 +42,10 @@ fn main() -> Result<()> {
             args.get(1).map(String::as_str).filter(|a| *a != "--check"),
             args.iter().any(|a| a == "--check"),
         ),
+        Some("readme") => {
+            let check = args.iter().skip(1).any(|a| a == "--check");
+            readme::run(&workspace_root(), check)
+        }
         Some("reproduce-tables") => {
             let check = args.iter().skip(1).any(|a| a == "--check");
             if let Some(bad) = args.iter().skip(1).find(|a| *a != "--check") {
@@ -61,12 +69,14 @@ fn print_help() {
         "cargo xtask <command>\n\n\
          commands:\n  \
          ci                        rustfmt check, clippy -D warnings, all tests and doc tests,\n                            \
-         rustdoc -D warnings, reproduce-tables --check\n  \
+         OpenCV backend, rustdoc -D warnings, cargo package, mrclam/readme/fusion-study/\n                            \
+         reproduce-tables --check\n  \
          reproduce-tables [--check] the thesis' tables as golden tests; writes docs/reproduction.*\n  \
          fit-geometry              reconstruct the 'S'/square geometries (fixtures/thesis/geometry.csv)\n  \
          mrclam [DIR] [--check]    the method on real robots (MRCLAM tables); writes docs/mrclam.md\n  \
          vision                    regenerate fixtures/vision/ and the eq. 49 model-error table\n  \
-         fusion-study [--check]    2-4 robots, mover range, odometry: writes docs/fusion-study.md"
+         fusion-study [--check]    2-4 robots, mover range, odometry: writes docs/fusion-study.md\n  \
+         readme [--check]          run the README's commands; rewrite (check) the output it shows"
     );
 }
 
@@ -165,6 +175,10 @@ fn ci() -> Result<()> {
             "note: ../shared/data/mrclam not found: the real-data checks are skipped; CI=true makes them mandatory"
         );
     }
+    let t = Instant::now();
+    eprintln!("==> readme --check");
+    readme::run(&workspace_root(), true)?;
+    eprintln!("<== readme ({:.1} s, ok)", t.elapsed().as_secs_f64());
     let t = Instant::now();
     eprintln!("==> fusion-study --check");
     fusion_study::run(&workspace_root(), true)?;

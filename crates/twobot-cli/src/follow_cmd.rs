@@ -53,7 +53,12 @@ pub struct Args {
     #[arg(long, default_value_t = 5)]
     pub poly_order: usize,
     /// Speed, m/s.
-    #[arg(long = "speed", visible_alias = "v", value_name = "M_S", default_value_t = 1.0)]
+    #[arg(
+        long = "speed",
+        visible_alias = "v",
+        value_name = "M_S",
+        default_value_t = 1.0
+    )]
     pub v: f64,
     /// Damping ratio of the error dynamics (0.6 → 9.5 % overshoot, eq. 83).
     #[arg(long, default_value_t = 0.6)]
