@@ -396,17 +396,43 @@ pub fn run(args: &Args) -> Result<()> {
                 frame.point(a, path.eval(a).0)
             })
             .collect();
-        let svg = plot::render_lines(
+        let w: Vec<(f64, f64)> = res
+            .series
+            .iter()
+            .map(|m| (m.t, frame.world_rate(m.command.w).to_degrees()))
+            .collect();
+        // One first-tick correction can dwarf the rest of the run: the axis then shows the
+        // run after its first 2 % and the caption names the peak.
+        let t_end = w.last().map_or(0.0, |p| p.0);
+        let later: Vec<f64> = w
+            .iter()
+            .filter(|p| p.0 > 0.02 * t_end)
+            .map(|p| p.1)
+            .collect();
+        let (lo, hi) = later
+            .iter()
+            .fold((0.0f64, 0.0f64), |(a, b), &v| (a.min(v), b.max(v)));
+        let span = (hi - lo).max(1.0);
+        let (peak_t, peak) =
+            w.iter().copied().fold(
+                (0.0, 0.0f64),
+                |a, p| if p.1.abs() > a.1.abs() { p } else { a },
+            );
+        let clip = peak < lo - 0.5 * span || peak > hi + 0.5 * span;
+        let target = desired.last().copied().unwrap_or((x0, y0));
+        let svg = plot::render_panels(
             &format!(
-                "twobot follow: {kind} path, v = {} m/s, ζ = {}",
-                args.v, args.zeta
+                "twobot follow: {kind} path of {length:.2} m, v = {} m/s, ζ = {}, start ({x0}, {y0}, {:.1}°)",
+                args.v,
+                args.zeta,
+                psi0.to_degrees()
             ),
             &[
-                (
-                    "path (x-y)".into(),
-                    "x [m]".into(),
-                    "y [m]".into(),
-                    vec![
+                plot::Panel {
+                    caption: "path (equal axes)".into(),
+                    x_label: "x [m]".into(),
+                    y_label: "y [m]".into(),
+                    series: vec![
                         Series {
                             name: "desired".into(),
                             points: desired,
@@ -416,11 +442,23 @@ pub fn run(args: &Args) -> Result<()> {
                             points: res.series.iter().map(|m| (m.pose.x, m.pose.y)).collect(),
                         },
                     ],
-                ),
-                (
-                    "errors over distance".into(),
-                    "s [m]".into(),
-                    "e_r [m], e_φ".into(),
+                    markers: vec![
+                        plot::Marker {
+                            name: "stationary robot".into(),
+                            at: (st[0], st[1]),
+                        },
+                        plot::Marker {
+                            name: "target".into(),
+                            at: target,
+                        },
+                    ],
+                    equal_aspect: true,
+                    ..plot::Panel::default()
+                },
+                plot::Panel::lines(
+                    "errors over distance",
+                    "s [m]",
+                    "e_r [m], e_φ [1]",
                     vec![
                         Series {
                             name: "e_r".into(),
@@ -432,19 +470,24 @@ pub fn run(args: &Args) -> Result<()> {
                         },
                     ],
                 ),
-                (
-                    "angular rate".into(),
-                    "t [s]".into(),
-                    "ω [°/s] (counter-clockwise)".into(),
-                    vec![Series {
-                        name: "ω".into(),
-                        points: res
-                            .series
-                            .iter()
-                            .map(|m| (m.t, frame.world_rate(m.command.w).to_degrees()))
-                            .collect(),
-                    }],
-                ),
+                plot::Panel {
+                    y_limits: clip.then_some((lo - 0.1 * span, hi + 0.1 * span)),
+                    ..plot::Panel::lines(
+                        &if clip {
+                            format!(
+                                "turn rate (axis clipped: peak {peak:.0} °/s at t = {peak_t:.2} s)"
+                            )
+                        } else {
+                            "turn rate".to_owned()
+                        },
+                        "t [s]",
+                        "ω [°/s] (counter-clockwise)",
+                        vec![Series {
+                            name: "ω".into(),
+                            points: w,
+                        }],
+                    )
+                },
             ],
         )?;
         out.set(slot, svg.into_bytes());

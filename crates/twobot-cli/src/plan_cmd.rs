@@ -165,18 +165,16 @@ fn circle(c: [f64; 2], r: f64) -> Vec<(f64, f64)> {
 }
 
 fn figure(s: &Scenario, p: &twobot_plan::Plan) -> Result<String> {
-    let mut geo = vec![Series {
-        name: "path".into(),
-        points: p.states.iter().map(|x| (x[0], x[1])).collect(),
-    }];
-    geo.push(Series {
-        name: "visibility ring r_max".into(),
-        points: circle(s.stationary, s.r_max),
-    });
-    geo.push(Series {
-        name: "stationary robot (ε)".into(),
-        points: circle(s.stationary, s.eps),
-    });
+    let mut geo = vec![
+        Series {
+            name: "path".into(),
+            points: p.states.iter().map(|x| (x[0], x[1])).collect(),
+        },
+        Series {
+            name: "visibility ring r_max".into(),
+            points: circle(s.stationary, s.r_max),
+        },
+    ];
     // Tunnel walls (finite ones), drawn across the ring's extent.
     let (xr, yr) = (
         [s.stationary[0] - s.r_max, s.stationary[0] + s.r_max],
@@ -194,33 +192,62 @@ fn figure(s: &Scenario, p: &twobot_plan::Plan) -> Result<String> {
             points: vec![(xr[0], *y), (xr[1], *y)],
         });
     }
-    for (i, e) in s.ellipses.iter().enumerate() {
+    // Obstacles filled, their ε margin outlined; the stationary robot's ε circle outlined.
+    let ellipse = |e: &twobot_plan::Ellipse, grow: f64| -> Vec<(f64, f64)> {
         let (sr, cr) = e.rho.sin_cos();
-        let pts = (0..=120)
+        (0..=120)
             .map(|k| {
                 let a = 2.0 * std::f64::consts::PI * f64::from(k) / 120.0;
-                let (u, w) = ((e.a + s.eps) * a.cos(), (e.b + s.eps) * a.sin());
+                let (u, w) = ((e.a + grow) * a.cos(), (e.b + grow) * a.sin());
                 (e.cx + u * cr - w * sr, e.cy + u * sr + w * cr)
             })
-            .collect();
-        geo.push(Series {
-            name: format!("ellipse {} + ε", i + 1),
-            points: pts,
+            .collect()
+    };
+    let rect = |r: &twobot_plan::Rectangle, grow: f64| {
+        let (a, b) = (r.p + grow, r.q + grow);
+        vec![
+            (r.cx - a, r.cy - b),
+            (r.cx + a, r.cy - b),
+            (r.cx + a, r.cy + b),
+            (r.cx - a, r.cy + b),
+            (r.cx - a, r.cy - b),
+        ]
+    };
+    let mut outlines = Vec::new();
+    for e in &s.ellipses {
+        outlines.push(plot::Outline {
+            name: "obstacle".into(),
+            points: ellipse(e, 0.0),
+            filled: true,
         });
     }
-    for (i, r) in s.rectangles.iter().enumerate() {
-        let (a, b) = (r.p + s.eps, r.q + s.eps);
-        geo.push(Series {
-            name: format!("rectangle {} + ε", i + 1),
-            points: vec![
-                (r.cx - a, r.cy - b),
-                (r.cx + a, r.cy - b),
-                (r.cx + a, r.cy + b),
-                (r.cx - a, r.cy + b),
-                (r.cx - a, r.cy - b),
-            ],
+    for r in &s.rectangles {
+        outlines.push(plot::Outline {
+            name: "obstacle".into(),
+            points: rect(r, 0.0),
+            filled: true,
         });
     }
+    let margin = format!("ε = {} m margin", s.eps);
+    for e in &s.ellipses {
+        outlines.push(plot::Outline {
+            name: margin.clone(),
+            points: ellipse(e, s.eps),
+            filled: false,
+        });
+    }
+    for r in &s.rectangles {
+        outlines.push(plot::Outline {
+            name: margin.clone(),
+            points: rect(r, s.eps),
+            filled: false,
+        });
+    }
+    outlines.push(plot::Outline {
+        name: margin,
+        points: circle(s.stationary, s.eps),
+        filled: false,
+    });
     let t = &p.t;
     let time = |f: &dyn Fn(usize) -> f64| {
         t.iter()
@@ -228,56 +255,63 @@ fn figure(s: &Scenario, p: &twobot_plan::Plan) -> Result<String> {
             .map(|(k, tk)| (*tk, f(k)))
             .collect::<Vec<_>>()
     };
-    plot::render_lines(
+    let series = |name: &str, points| Series {
+        name: name.into(),
+        points,
+    };
+    plot::render_panels(
         &format!(
-            "twobot plan: t_f = {:.3} s ({})",
+            "twobot plan: t_f = {:.3} s ({}), N = {}, {} obstacles",
             p.t_f,
             if p.converged {
                 "converged"
             } else {
                 "NOT converged"
-            }
+            },
+            p.t.len().saturating_sub(1),
+            s.ellipses.len() + s.rectangles.len()
         ),
         &[
-            (
-                "trajectory and constraints".into(),
-                "x [m]".into(),
-                "y [m]".into(),
-                geo,
-            ),
-            (
-                "states".into(),
-                "t [s]".into(),
-                "x, y [m]; θ [rad]".into(),
-                vec![
-                    Series {
-                        name: "x".into(),
-                        points: time(&|k| p.states[k][0]),
+            plot::Panel {
+                caption: "trajectory and constraints (equal axes)".into(),
+                x_label: "x [m]".into(),
+                y_label: "y [m]".into(),
+                series: geo,
+                markers: vec![
+                    plot::Marker {
+                        name: "start".into(),
+                        at: (s.start[0], s.start[1]),
                     },
-                    Series {
-                        name: "y".into(),
-                        points: time(&|k| p.states[k][1]),
+                    plot::Marker {
+                        name: "target".into(),
+                        at: (s.target[0], s.target[1]),
                     },
-                    Series {
-                        name: "θ (ccw from +x)".into(),
-                        points: time(&|k| p.states[k][2]),
+                    plot::Marker {
+                        name: "stationary robot".into(),
+                        at: (s.stationary[0], s.stationary[1]),
                     },
                 ],
+                outlines,
+                equal_aspect: true,
+                ..plot::Panel::default()
+            },
+            plot::Panel::lines(
+                "heading",
+                "t [s]",
+                "θ [°] (counter-clockwise from +x)",
+                vec![series("θ", time(&|k| p.states[k][2].to_degrees()))],
             ),
-            (
-                "controls".into(),
-                "t [s]".into(),
-                "v [m/s]; ω [rad/s]".into(),
-                vec![
-                    Series {
-                        name: "v".into(),
-                        points: time(&|k| p.controls[k][0]),
-                    },
-                    Series {
-                        name: "ω (ccw)".into(),
-                        points: time(&|k| p.controls[k][1]),
-                    },
-                ],
+            plot::Panel::lines(
+                "speed",
+                "t [s]",
+                "v [m/s]",
+                vec![series("v", time(&|k| p.controls[k][0]))],
+            ),
+            plot::Panel::lines(
+                "turn rate",
+                "t [s]",
+                "ω [°/s] (counter-clockwise)",
+                vec![series("ω", time(&|k| p.controls[k][1].to_degrees()))],
             ),
         ],
     )
