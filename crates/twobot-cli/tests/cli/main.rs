@@ -9,6 +9,7 @@ use std::process::{Command, Output};
 
 mod arguments;
 mod explore;
+mod figures;
 mod follow;
 mod fuse;
 mod limits;
