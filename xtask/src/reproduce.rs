@@ -435,6 +435,7 @@ fn compute(root: &FsPath) -> Result<Outcome> {
             ellipses,
             clouds,
             sigmas: None,
+            ..Default::default()
         };
         figures.push(("fig_5_4.svg".into(), plot::render(&fig)?));
         let series = vec![
@@ -543,6 +544,7 @@ fn compute(root: &FsPath) -> Result<Outcome> {
                 ellipses: Vec::new(),
                 clouds,
                 sigmas: None,
+                ..Default::default()
             });
         }
     }

@@ -837,6 +837,7 @@ pub fn run(args: &Args) -> Result<()> {
             ellipses: ellipses.into_iter().step_by(every).collect(),
             clouds: Vec::new(),
             sigmas: None,
+            ..Default::default()
         };
         out.set(slot, plot::render(&fig)?.into_bytes());
     }

@@ -169,6 +169,7 @@ pub fn run(args: &Args) -> Result<()> {
                 .collect(),
             clouds: Vec::new(),
             sigmas: None,
+            ..Default::default()
         };
         out.set(slot, plot::render(&fig)?.into_bytes());
     }

@@ -323,6 +323,7 @@ pub fn run(args: &Args) -> Result<()> {
             ellipses: Vec::new(),
             clouds: Vec::new(),
             sigmas: None,
+            ..Default::default()
         };
         out.set(slot, plot::render(&fig)?.into_bytes());
     }

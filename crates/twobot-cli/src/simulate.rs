@@ -353,47 +353,116 @@ fn pick(s: &StepResult) -> Option<&MethodResult> {
     s.exact.as_ref().or(s.first_order.as_ref())
 }
 
+/// The largest "nice" factor (1, 2, 5 × 10ᵏ) not above `x`, at least 1.
+fn nice_factor(x: f64) -> f64 {
+    if !(x.is_finite() && x > 1.0) {
+        return 1.0;
+    }
+    let p = 10f64.powf(x.log10().floor());
+    [5.0, 2.0, 1.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|&f| f <= x)
+        .unwrap_or(1.0)
+}
+
 fn figure(args: &Args, path: &twobot_mc::Path, result: &McResult) -> plot::TrackFigure {
     let mut ellipses = Vec::new();
     let mut clouds = Vec::new();
-    let mut sigmas = Vec::new();
     for s in &result.steps {
         if let Some(m) = pick(s) {
-            let e = m.stats.ellipse();
             let centre = (
                 s.truth.x + m.stats.mean_error.x,
                 s.truth.y + m.stats.mean_error.y,
             );
-            ellipses.push((centre, e));
-            clouds.push(m.cloud.clone());
-            sigmas.push(plot::SigmaPoint {
-                step: s.step,
-                total: m.stats.sigma_total(),
-                major: e.sigma_1,
-                minor: e.sigma_2,
-            });
+            ellipses.push((centre, m.stats.ellipse()));
+            clouds.push((centre, m.cloud.clone()));
         }
     }
-    let method = if args.method.exact {
-        "exact"
-    } else {
-        "first-order"
+    let tracks: Vec<Vec<(f64, f64)>> = path
+        .robot_tracks()
+        .iter()
+        .map(|t| t.iter().map(|p| (p.x, p.y)).collect())
+        .collect();
+    // Ellipses of a few decimetres on a path of hundreds of metres are invisible: magnified so
+    // the largest 2σ ellipse spans about 8 % of the path (the legend gives the factor).
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in tracks.iter().flatten() {
+        (lo[0], lo[1], hi[0], hi[1]) = (
+            lo[0].min(p.0),
+            lo[1].min(p.1),
+            hi[0].max(p.0),
+            hi[1].max(p.1),
+        );
+    }
+    let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    let largest = ellipses.iter().map(|(_, e)| e.sigma_1).fold(0.0, f64::max);
+    let scale = nice_factor(0.08 * extent / (4.0 * largest));
+    // The samples are magnified about their centroid with the ellipses.
+    let clouds = clouds
+        .into_iter()
+        .map(|(c, cloud)| {
+            cloud
+                .into_iter()
+                .map(|p| (c.0 + scale * (p.0 - c.0), c.1 + scale * (p.1 - c.1)))
+                .collect()
+        })
+        .collect();
+    // σ against step for every method run, beside the analytic one.
+    let per_step = |f: &dyn Fn(&StepResult) -> Option<f64>| -> Vec<(f64, f64)> {
+        result
+            .steps
+            .iter()
+            .filter_map(|s| f(s).map(|v| (s.step as f64, v)))
+            .collect()
+    };
+    let methods = |g: fn(&ErrorStats) -> f64| {
+        let mut v = Vec::new();
+        if args.method.exact {
+            v.push(plot::Series {
+                name: "exact MC".into(),
+                points: per_step(&|s| s.exact.as_ref().map(|m| g(&m.stats))),
+            });
+        }
+        if args.method.first_order {
+            v.push(plot::Series {
+                name: "first-order MC".into(),
+                points: per_step(&|s| s.first_order.as_ref().map(|m| g(&m.stats))),
+            });
+        }
+        v.push(plot::Series {
+            name: "analytic (eq. 36-37)".into(),
+            points: per_step(&|s| Some(g(&s.analytic))),
+        });
+        v
     };
     plot::TrackFigure {
         title: format!(
-            "{}: {} samples ({method}), σ_d = {}, σ_α = {}°",
+            "twobot simulate {}: {} samples, seed {}, σ_d = {}, σ_α = {}°",
             args.poses.display(),
             result.samples,
+            result.seed,
             args.sigma_d,
             args.sigma_alpha_deg
         ),
-        tracks: path
-            .robot_tracks()
-            .iter()
-            .map(|t| t.iter().map(|p| (p.x, p.y)).collect())
-            .collect(),
+        tracks,
         ellipses,
         clouds,
-        sigmas: Some(sigmas),
+        sigmas: None,
+        side: vec![
+            plot::Panel::lines(
+                "position σ of the mover after each step",
+                "step",
+                "σ_total [m] (eq. 38)",
+                methods(|st| st.sigma_total()),
+            ),
+            plot::Panel::lines(
+                "heading σ of the mover after each step",
+                "step",
+                "σ_θ [°]",
+                methods(|st| st.covariance[(2, 2)].max(0.0).sqrt().to_degrees()),
+            ),
+        ],
+        ellipse_scale: scale,
     }
 }

@@ -46,6 +46,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ellipses,
         clouds: vec![],
         sigmas: Some(sigmas),
+        ..Default::default()
     };
     std::fs::write(dir.join("track.svg"), render(&fig)?)?;
     let line = Series {

@@ -5,7 +5,7 @@
 use plotters::prelude::*;
 
 use crate::PlotError;
-use crate::style::{legend, line_colour, plot_err};
+use crate::style::{legend, line_colour, plot_err, title_font};
 
 /// One named line of a line chart.
 #[derive(Debug, Clone)]
@@ -124,117 +124,130 @@ pub fn render_panels(title: &str, panels: &[Panel]) -> Result<String, PlotError>
     {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err)?;
-        let root = root.titled(title, ("sans-serif", 20)).map_err(plot_err)?;
+        let root = root
+            .titled(title, ("sans-serif", title_font(title, size.0)))
+            .map_err(plot_err)?;
         let areas = root.split_evenly((1, panels.len().max(1)));
         for (area, panel) in areas.iter().zip(panels) {
-            let mut pts: Vec<(f64, f64)> = panel
-                .series
-                .iter()
-                .flat_map(|s| s.points.iter().copied())
-                .collect();
-            pts.extend(panel.markers.iter().map(|m| m.at));
-            pts.extend(panel.outlines.iter().flat_map(|o| o.points.iter().copied()));
-            // Each axis padded by its own span; zero stays in view (σ's start there; errors
-            // cross it), and no axis runs far beyond the data.
-            let (mut x0, mut x1, mut y0, mut y1) = if panel.equal_aspect {
-                map_ranges(&pts)
-            } else {
-                axis_ranges(&pts)
-            };
-            if let Some((lo, hi)) = panel.y_limits {
-                (y0, y1) = (lo, hi + 6.0 * 0.05 * (hi - lo));
-            }
-            if panel.equal_aspect {
-                let (w, h) = area.dim_in_pixel();
-                let aspect = f64::from(w.saturating_sub(100).max(1))
-                    / f64::from(h.saturating_sub(90).max(1));
-                let (sx, sy) = (x1 - x0, y1 - y0);
-                if sx / sy < aspect {
-                    let grow = 0.5 * (sy * aspect - sx);
-                    (x0, x1) = (x0 - grow, x1 + grow);
-                } else {
-                    let grow = 0.5 * (sx / aspect - sy);
-                    (y0, y1) = (y0 - grow, y1 + grow);
-                }
-            }
-            let mut chart = ChartBuilder::on(area)
-                .margin(15)
-                .caption(&panel.caption, ("sans-serif", 15))
-                .x_label_area_size(35)
-                .y_label_area_size(70)
-                .build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(plot_err)?;
-            chart
-                .configure_mesh()
-                .x_desc(panel.x_label.as_str())
-                .y_desc(panel.y_label.as_str())
-                .draw()
-                .map_err(plot_err)?;
-            let mut labelled: Vec<&str> = Vec::new();
-            for o in &panel.outlines {
-                let first = !labelled.contains(&o.name.as_str());
-                let style = if o.filled {
-                    RGBColor(120, 120, 120).mix(0.6).filled()
-                } else {
-                    RGBColor(90, 90, 90).mix(0.8).stroke_width(1)
-                };
-                let drawn = if o.filled {
-                    chart
-                        .draw_series(std::iter::once(Polygon::new(o.points.clone(), style)))
-                        .map_err(plot_err)?
-                } else {
-                    chart
-                        .draw_series(LineSeries::new(o.points.iter().copied(), style))
-                        .map_err(plot_err)?
-                };
-                if first {
-                    labelled.push(&o.name);
-                    drawn
-                        .label(o.name.clone())
-                        .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], style));
-                }
-            }
-            for (i, s) in panel.series.iter().enumerate() {
-                let colour = line_colour(i);
-                let points = decimate(&s.points, MAX_POINTS_PER_SERIES);
-                let clipped = points.iter().copied().filter(|p| p.1 >= y0 && p.1 <= y1);
-                chart
-                    .draw_series(LineSeries::new(
-                        if panel.y_limits.is_some() {
-                            clipped.collect::<Vec<_>>()
-                        } else {
-                            points.clone()
-                        },
-                        colour.stroke_width(2),
-                    ))
-                    .map_err(plot_err)?
-                    .label(s.name.clone())
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-                    });
-                if points.len() <= MARKERS_UP_TO {
-                    chart
-                        .draw_series(points.iter().map(|&p| Circle::new(p, 3, colour.filled())))
-                        .map_err(plot_err)?;
-                }
-            }
-            for (i, m) in panel.markers.iter().enumerate() {
-                let colour = marker_colour(i);
-                chart
-                    .draw_series(std::iter::once(TriangleMarker::new(
-                        m.at,
-                        8,
-                        colour.filled(),
-                    )))
-                    .map_err(plot_err)?
-                    .label(m.name.clone())
-                    .legend(move |(x, y)| TriangleMarker::new((x + 10, y), 6, colour.filled()));
-            }
-            legend(&mut chart)?;
+            draw_panel(area, panel)?;
         }
         root.present().map_err(plot_err)?;
     }
     Ok(svg)
+}
+
+/// Draws one panel into `area`.
+pub(crate) fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    panel: &Panel,
+) -> Result<(), PlotError>
+where
+    DB::ErrorType: 'static,
+{
+    let mut pts: Vec<(f64, f64)> = panel
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .collect();
+    pts.extend(panel.markers.iter().map(|m| m.at));
+    pts.extend(panel.outlines.iter().flat_map(|o| o.points.iter().copied()));
+    // Each axis padded by its own span; zero stays in view (σ's start there; errors
+    // cross it), and no axis runs far beyond the data.
+    let (mut x0, mut x1, mut y0, mut y1) = if panel.equal_aspect {
+        map_ranges(&pts)
+    } else {
+        axis_ranges(&pts)
+    };
+    if let Some((lo, hi)) = panel.y_limits {
+        (y0, y1) = (lo, hi + 6.0 * 0.05 * (hi - lo));
+    }
+    if panel.equal_aspect {
+        let (w, h) = area.dim_in_pixel();
+        let aspect =
+            f64::from(w.saturating_sub(100).max(1)) / f64::from(h.saturating_sub(90).max(1));
+        let (sx, sy) = (x1 - x0, y1 - y0);
+        if sx / sy < aspect {
+            let grow = 0.5 * (sy * aspect - sx);
+            (x0, x1) = (x0 - grow, x1 + grow);
+        } else {
+            let grow = 0.5 * (sx / aspect - sy);
+            (y0, y1) = (y0 - grow, y1 + grow);
+        }
+    }
+    let mut chart = ChartBuilder::on(area)
+        .margin(15)
+        .caption(&panel.caption, ("sans-serif", 15))
+        .x_label_area_size(35)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(plot_err)?;
+    chart
+        .configure_mesh()
+        .x_desc(panel.x_label.as_str())
+        .y_desc(panel.y_label.as_str())
+        .draw()
+        .map_err(plot_err)?;
+    let mut labelled: Vec<&str> = Vec::new();
+    for o in &panel.outlines {
+        let first = !labelled.contains(&o.name.as_str());
+        let style = if o.filled {
+            RGBColor(120, 120, 120).mix(0.6).filled()
+        } else {
+            RGBColor(90, 90, 90).mix(0.8).stroke_width(1)
+        };
+        let drawn = if o.filled {
+            chart
+                .draw_series(std::iter::once(Polygon::new(o.points.clone(), style)))
+                .map_err(plot_err)?
+        } else {
+            chart
+                .draw_series(LineSeries::new(o.points.iter().copied(), style))
+                .map_err(plot_err)?
+        };
+        if first {
+            labelled.push(&o.name);
+            drawn
+                .label(o.name.clone())
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], style));
+        }
+    }
+    for (i, s) in panel.series.iter().enumerate() {
+        let colour = line_colour(i);
+        let points = decimate(&s.points, MAX_POINTS_PER_SERIES);
+        let clipped = points.iter().copied().filter(|p| p.1 >= y0 && p.1 <= y1);
+        chart
+            .draw_series(LineSeries::new(
+                if panel.y_limits.is_some() {
+                    clipped.collect::<Vec<_>>()
+                } else {
+                    points.clone()
+                },
+                colour.stroke_width(2),
+            ))
+            .map_err(plot_err)?
+            .label(s.name.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+        if points.len() <= MARKERS_UP_TO {
+            chart
+                .draw_series(points.iter().map(|&p| Circle::new(p, 3, colour.filled())))
+                .map_err(plot_err)?;
+        }
+    }
+    for (i, m) in panel.markers.iter().enumerate() {
+        let colour = marker_colour(i);
+        chart
+            .draw_series(std::iter::once(TriangleMarker::new(
+                m.at,
+                8,
+                colour.filled(),
+            )))
+            .map_err(plot_err)?
+            .label(m.name.clone())
+            .legend(move |(x, y)| TriangleMarker::new((x + 10, y), 6, colour.filled()));
+    }
+    legend(&mut chart)
 }
 
 /// The ranges of a map: the data's, each axis padded by 5 % of the larger span, with room for

@@ -31,6 +31,13 @@ pub fn line_colour(i: usize) -> RGBColor {
     LINE_COLOURS[i % LINE_COLOURS.len()]
 }
 
+/// The title's font size: 20 px, smaller for a long title so that it fits `width_px` (a
+/// character of sans-serif is about half its size wide).
+pub(crate) fn title_font(title: &str, width_px: u32) -> f64 {
+    let chars = title.chars().count().max(1) as f64;
+    (1.9 * f64::from(width_px) / chars).clamp(11.0, 20.0)
+}
+
 pub(crate) fn plot_err<E: std::fmt::Debug>(e: E) -> PlotError {
     PlotError(format!("{e:?}"))
 }

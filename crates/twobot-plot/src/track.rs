@@ -5,9 +5,11 @@ use plotters::prelude::*;
 use twobot_mc::Ellipse;
 
 use crate::PlotError;
-use crate::style::{legend, plot_err, robot_colour};
+use crate::lines::{Panel, draw_panel};
+use crate::style::{legend, plot_err, robot_colour, title_font};
 
 /// What to draw on the track panel.
+#[derive(Debug, Clone, Default)]
 pub struct TrackFigure {
     /// Title above the figure.
     pub title: String,
@@ -19,6 +21,10 @@ pub struct TrackFigure {
     pub clouds: Vec<Vec<(f64, f64)>>,
     /// Optional σ, σ₁, σ₂ per step for a second panel.
     pub sigmas: Option<Vec<SigmaPoint>>,
+    /// More panels right of the tracks (stacked), e.g. σ against step for several methods.
+    pub side: Vec<Panel>,
+    /// The ellipses are drawn this many times their size (1: true size); the legend says so.
+    pub ellipse_scale: f64,
 }
 
 /// Standard deviations of one step, m.
@@ -34,29 +40,45 @@ pub struct SigmaPoint {
     pub minor: f64,
 }
 
+/// The ellipses' magnification (1 unless set to a positive finite factor).
+fn scale(fig: &TrackFigure) -> f64 {
+    if fig.ellipse_scale.is_finite() && fig.ellipse_scale > 0.0 {
+        fig.ellipse_scale
+    } else {
+        1.0
+    }
+}
+
 /// Renders the figure to an SVG string.
 pub fn render(fig: &TrackFigure) -> Result<String, PlotError> {
-    let size = if fig.sigmas.is_some() {
-        (1500, 700)
-    } else {
-        (900, 760)
-    };
+    let beside = fig.sigmas.is_some() || !fig.side.is_empty();
+    let size = if beside { (1500, 700) } else { (900, 760) };
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err)?;
         let root = root
-            .titled(&fig.title, ("sans-serif", 20))
+            .titled(&fig.title, ("sans-serif", title_font(&fig.title, size.0)))
             .map_err(plot_err)?;
-        let (left, right) = if fig.sigmas.is_some() {
+        let (left, right) = if beside {
             let (l, r) = root.split_horizontally(size.0 * 55 / 100);
             (l, Some(r))
         } else {
             (root.clone(), None)
         };
         draw_tracks(&left, fig, None)?;
-        if let (Some(area), Some(sigmas)) = (right, &fig.sigmas) {
-            draw_sigmas(&area, sigmas)?;
+        if let Some(area) = right {
+            let n = fig.side.len() + usize::from(fig.sigmas.is_some());
+            let parts = area.split_evenly((n.max(1), 1));
+            let mut parts = parts.iter();
+            if let Some(sigmas) = &fig.sigmas
+                && let Some(a) = parts.next()
+            {
+                draw_sigmas(a, sigmas)?;
+            }
+            for (panel, a) in fig.side.iter().zip(parts) {
+                draw_panel(a, panel)?;
+            }
         }
         root.present().map_err(plot_err)?;
     }
@@ -73,7 +95,7 @@ where
 {
     let mut pts: Vec<(f64, f64)> = fig.tracks.iter().flatten().copied().collect();
     for (c, e) in &fig.ellipses {
-        pts.extend(e.outline(*c, 2.0, 16));
+        pts.extend(e.outline(*c, 2.0 * scale(fig), 16));
     }
     pts.extend(fig.clouds.iter().flatten().copied());
     let (mut x0, mut x1, mut y0, mut y1) = bounds(&pts);
@@ -134,21 +156,24 @@ where
             .map_err(plot_err)?;
     }
     let mut labelled = false;
+    let k_scale = scale(fig);
+    let magnified = if k_scale == 1.0 {
+        String::new()
+    } else {
+        format!(" ×{k_scale}")
+    };
     for (c, e) in &fig.ellipses {
-        for (k, style) in [
-            (1.0, RED.stroke_width(2)),
-            (2.0, RED.mix(0.6).stroke_width(1)),
+        // A 2-D Gaussian puts 1 − exp(−k²/2) of its mass inside the kσ ellipse.
+        for (k, inside, style) in [
+            (1.0, "39.3 %", RED.stroke_width(2)),
+            (2.0, "86.5 %", RED.mix(0.6).stroke_width(1)),
         ] {
             let s = chart
-                .draw_series(LineSeries::new(e.outline(*c, k, 72), style))
+                .draw_series(LineSeries::new(e.outline(*c, k * k_scale, 72), style))
                 .map_err(plot_err)?;
             if !labelled {
-                s.label(if k == 1.0 {
-                    "1σ ellipse"
-                } else {
-                    "2σ ellipse"
-                })
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                s.label(format!("{k}σ ellipse{magnified} ({inside} inside)"))
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
             }
         }
         labelled = true;
@@ -233,7 +258,9 @@ pub fn render_grid(title: &str, panels: &[TrackFigure], cols: usize) -> Result<S
     {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err)?;
-        let root = root.titled(title, ("sans-serif", 20)).map_err(plot_err)?;
+        let root = root
+            .titled(title, ("sans-serif", title_font(title, size.0)))
+            .map_err(plot_err)?;
         let areas = root.split_evenly((rows, cols));
         for (area, fig) in areas.iter().zip(panels) {
             draw_tracks(area, fig, Some(&fig.title))?;

@@ -99,7 +99,13 @@ fn every_command_draws_a_figure_that_renders() {
         p,
         "sim.svg",
         "poses.csv",
-        &["robot 1", "robot 2", "σ (total)"],
+        &[
+            "robot 1",
+            "robot 2",
+            "exact MC",
+            "first-order MC",
+            "analytic (eq. 36-37)",
+        ],
     );
     run(&[
         "localize",
@@ -121,7 +127,7 @@ fn every_command_draws_a_figure_that_renders() {
         p,
         "loc.svg",
         "steps.csv",
-        &["robot 1", "robot 2", "1σ ellipse"],
+        &["robot 1", "robot 2", "1σ ellipse (39.3 % inside)"],
     );
     run(&[
         "follow",

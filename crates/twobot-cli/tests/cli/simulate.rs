@@ -118,5 +118,5 @@ fn simulate_contract_determinism_and_outputs() {
     assert!(json["exact"]["sigma_total_m"].as_f64().expect("number") > 6.0);
     assert_eq!(json["difference"].as_array().expect("array").len(), 25);
     let svg = fs::read_to_string(d.path().join("fig.svg")).expect("svg");
-    assert!(svg.contains("standard deviations per step") && svg.contains("1σ ellipse"));
+    assert!(svg.contains("position σ of the mover after each step") && svg.contains("1σ ellipse"));
 }
