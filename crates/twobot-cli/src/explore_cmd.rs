@@ -140,6 +140,15 @@ fn tunnel_svg(
             )
         }),
         robots: robots.to_vec(),
+        // The mover of the step that could not be planned, where it stood.
+        stop: (upto == run.steps.len())
+            .then_some(run.failure.as_ref())
+            .flatten()
+            .map(|why| {
+                let mover = run.steps.last().map_or(2, |st| 3 - usize::from(st.mover));
+                let step = why.split(':').next().unwrap_or("the last step").to_owned();
+                (robots[mover - 1].1, step)
+            }),
     };
     Ok(render_tunnel(&fig)?)
 }
@@ -263,12 +272,12 @@ pub fn run(a: &Args) -> Result<()> {
             &run.obstacles,
             false,
             format!(
-                "twobot explore, seed {}: {} in {} steps, {:.1} s of driving",
+                "twobot explore, seed {}: {} after {} steps, {:.1} s of driving",
                 a.seed,
                 if run.reached_end {
                     "reached the end"
                 } else {
-                    "stopped"
+                    "stopped (see summary.json)"
                 },
                 run.steps.len(),
                 run.steps.iter().map(|s| s.plan.t_f).sum::<f64>()

@@ -154,7 +154,7 @@ pub fn run(args: &Args) -> Result<()> {
         }
         let fig = plot::TrackFigure {
             title: format!(
-                "{}: localized poses with 1σ/2σ ellipses (σ_d = {sd}, σ_α = {sa}°)",
+                "twobot localize {}: poses with 1σ/2σ ellipses (σ_d = {sd}, σ_α = {sa}°)",
                 args.steps.display()
             ),
             tracks,

@@ -80,6 +80,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ],
         ring: Some(((-1.0, 8.0), 5.0)),
         robots: vec![(1, (2.0, 6.0)), (2, (-1.0, 8.0))],
+        stop: None,
     };
     std::fs::write(dir.join("tunnel.svg"), render_tunnel(&tunnel)?)?;
     println!("wrote {}/track.svg, lines.svg, tunnel.svg", dir.display());

@@ -5,7 +5,7 @@
 use plotters::prelude::*;
 
 use crate::PlotError;
-use crate::style::{legend_at, plot_err, robot_colour};
+use crate::style::{legend_at, plot_err, robot_colour, title_font};
 
 /// An ellipse obstacle: centre, semi-axes and the direction of `a_m` counter-clockwise from +x.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,6 +41,8 @@ pub struct TunnelFigure {
     pub ring: Option<((f64, f64), f64)>,
     /// Where each robot stands: robot (from 1) and position, m.
     pub robots: Vec<(usize, (f64, f64))>,
+    /// Where the run stopped, and a short label (drawn as a cross, "stopped: LABEL").
+    pub stop: Option<((f64, f64), String)>,
 }
 
 /// Points on the outline of `e` grown by `grow` metres.
@@ -74,7 +76,10 @@ pub fn render_tunnel(fig: &TunnelFigure) -> Result<String, PlotError> {
         let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err)?;
         let mut chart = ChartBuilder::on(&root)
-            .caption(&fig.title, ("sans-serif", 14))
+            .caption(
+                &fig.title,
+                ("sans-serif", title_font(&fig.title, w).min(14.0)),
+            )
             .margin(8)
             .x_label_area_size(28)
             .y_label_area_size(48)
@@ -156,6 +161,14 @@ pub fn render_tunnel(fig: &TunnelFigure) -> Result<String, PlotError> {
                     robot_colour(robot).filled(),
                 )))
                 .map_err(plot_err)?;
+        }
+        if let Some((at, why)) = &fig.stop {
+            let red = RGBColor(214, 39, 40);
+            chart
+                .draw_series(std::iter::once(Cross::new(*at, 9, red.stroke_width(3))))
+                .map_err(plot_err)?
+                .label(format!("stopped: {why}"))
+                .legend(move |(x, y)| Cross::new((x + 10, y), 5, red.stroke_width(2)));
         }
         legend_at(&mut chart, SeriesLabelPosition::UpperRight)?;
         root.present().map_err(plot_err)?;

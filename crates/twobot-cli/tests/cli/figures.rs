@@ -39,6 +39,16 @@ fn longest_line(svg: &str) -> usize {
         .unwrap_or(0)
 }
 
+/// The numbers written as text (the axes' tick labels).
+fn tick_labels(svg: &str) -> Vec<f64> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| t.split('>').nth(1))
+        .filter_map(|t| t.split('<').next())
+        .filter_map(|t| t.trim().parse::<f64>().ok())
+        .collect()
+}
+
 fn check(dir: &Path, file: &str, title: &str, legend: &[&str]) {
     let svg = fs::read_to_string(dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
     renders(&svg, file);
@@ -137,6 +147,13 @@ fn every_command_draws_a_figure_that_renders() {
         "--plot",
         "follow.svg",
     ]);
+    // Its axes stay near the data: a 15 s run of a path within ±25 m, ω clipped after the
+    // first tick's −4342 °/s (no tick beyond 100).
+    let follow = fs::read_to_string(p.join("follow.svg")).expect("follow.svg");
+    let ticks = tick_labels(&follow);
+    assert!(ticks.len() > 20, "{} tick labels", ticks.len());
+    let far = ticks.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(far <= 100.0, "follow.svg: an axis reaches {far}");
     check(
         p,
         "follow.svg",
@@ -189,6 +206,21 @@ fn every_command_draws_a_figure_that_renders() {
         "twobot explore, seed 3",
         &["robot 1", "robot 2", "obstacle"],
     );
+    // A run that stops marks where, in its legend too (it exits non-zero).
+    let o = twobot(
+        &[
+            "explore",
+            "--seed",
+            "1",
+            "--intervals",
+            "40",
+            "--out",
+            "stopped",
+        ],
+        p,
+    );
+    assert!(!o.status.success());
+    check(p, "stopped/run.svg", "stopped", &["stopped: step 4"]);
     check(
         p,
         "run/frames/frame_01.svg",
