@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Result, anyhow};
 use serde::Serialize;
-use twobot_plan::explore::{Exploration, ExploreStep, TunnelConfig, explore};
+use twobot_plan::explore::{Exploration, ExploreStep, TunnelConfig, explore, passability};
 use twobot_plan::{Ellipse, PlanOptions};
 use twobot_plot::{EllipseObstacle, TunnelFigure, render_tunnel};
 
@@ -72,6 +72,14 @@ struct StepSummary {
 #[derive(Serialize)]
 struct Summary {
     status: &'static str,
+    /// The exploration policy: the thesis' greedy one.
+    policy: &'static str,
+    /// Whether the tunnel with every obstacle placed lets a disc of radius ε through, whatever
+    /// the policy does (the way closes at `closes_at_y_m` when it does not).
+    passable: bool,
+    closes_at_y_m: Option<f64>,
+    /// Steps taken back (the thesis' policy never backtracks).
+    backtracks: usize,
     failure: Option<String>,
     seed: u64,
     steps: usize,
@@ -285,7 +293,12 @@ pub fn run(a: &Args) -> Result<()> {
         )?
         .into_bytes(),
     )?;
+    let verdict = passability(&cfg, &run.obstacles);
     let summary = Summary {
+        policy: "thesis",
+        passable: verdict.passable,
+        closes_at_y_m: (!verdict.passable).then_some(verdict.reached_y_m),
+        backtracks: 0,
         status: if run.reached_end {
             "reached_end"
         } else {
@@ -326,8 +339,17 @@ pub fn run(a: &Args) -> Result<()> {
         Ok(())
     } else {
         Err(anyhow!(
-            "exploration stopped: {}",
-            run.failure.unwrap_or_default()
+            "exploration stopped: {}; {}",
+            run.failure.unwrap_or_default(),
+            if verdict.passable {
+                "the tunnel is passable for the robots' ε: the thesis' greedy policy gave up"
+                    .to_owned()
+            } else {
+                format!(
+                    "the tunnel is impassable for the robots' ε: it closes at y ≈ {:.1} m",
+                    verdict.reached_y_m
+                )
+            }
         ))
     }
 }

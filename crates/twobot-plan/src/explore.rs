@@ -316,6 +316,40 @@ fn uniform(rng: &mut Xoshiro256PlusPlus, lo: f64, hi: f64) -> f64 {
     lo + (hi - lo) * rng.random::<f64>()
 }
 
+/// Whether a tunnel lets a robot through, independently of any exploration policy.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Passability {
+    /// A disc of radius ε gets from the tunnel's start to within ε of its end.
+    pub passable: bool,
+    /// Where the way closes: the largest y such a disc reaches from the start, m (the end's y
+    /// when passable).
+    pub reached_y_m: f64,
+}
+
+/// Whether a disc of radius ε (the robots' clearance) can get from the tunnel's start row to
+/// within ε of its end between the walls and `obstacles` (each grown by ε), on a 0.2 m grid —
+/// a verdict on the tunnel, whatever the exploration policy does in it.
+pub fn passability(cfg: &TunnelConfig, obstacles: &[Ellipse]) -> Passability {
+    let eps = cfg.visibility.eps;
+    let (x0, x1) = (cfg.tunnel.x[0] + eps, cfg.tunnel.x[1] - eps);
+    let (y0, y1) = (cfg.tunnel.y[0], cfg.tunnel.y[1]);
+    let nx = ((x1 - x0) / RES).floor() as usize + 1;
+    let ny = ((y1 - y0) / RES).floor() as usize + 1;
+    let grid = Grid::new(x0, y0, nx, ny, |p| {
+        obstacles.iter().all(|e| ellipse_margin(e, eps, p) >= 0.0)
+    });
+    let goal_row = (((y1 - eps - y0) / RES).ceil().max(0.0) as usize).min(ny - 1);
+    let reached = grid.flood(&(0..nx).collect::<Vec<_>>());
+    let top = (0..reached.len())
+        .filter(|&c| reached[c])
+        .map(|c| grid.row(c))
+        .max();
+    Passability {
+        passable: top.is_some_and(|r| r >= goal_row),
+        reached_y_m: top.map_or(y0, |r| grid.pos(r * nx)[1]),
+    }
+}
+
 /// Whether the tunnel stays passable: on a 0.2 m grid of the tunnel (ε from the x walls),
 /// every robot position connects to the tunnel's end (within ε of `y_ub`) through cells that
 /// keep ε + 0.2 m from every obstacle. (An extension: Appendix E redraws an obstacle only when

@@ -103,6 +103,24 @@ impl Grid {
         })
     }
 
+    /// The free cells a 4-connected path of free cells reaches from any of `starts` (free ones).
+    pub fn flood(&self, starts: &[usize]) -> Vec<bool> {
+        let mut seen = vec![false; self.free.len()];
+        let mut stack: Vec<usize> = starts.iter().copied().filter(|&c| self.free[c]).collect();
+        for &c in &stack {
+            seen[c] = true;
+        }
+        while let Some(c) = stack.pop() {
+            for (nc, _) in self.free_neighbours(c, false) {
+                if !seen[nc] {
+                    seen[nc] = true;
+                    stack.push(nc);
+                }
+            }
+        }
+        seen
+    }
+
     /// Whether a 4-connected path of free cells leads from `start` (free or not) to a cell
     /// where `goal` holds.
     pub fn reaches(&self, start: usize, goal: impl Fn(usize) -> bool) -> bool {

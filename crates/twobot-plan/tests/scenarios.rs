@@ -349,3 +349,29 @@ fn headings_are_counter_clockwise_from_x_and_old_keys_say_how_to_convert() {
         );
     }
 }
+
+/// The passability verdict does not depend on any policy: an empty Table 7.7 tunnel lets a
+/// disc of radius ε through; an ellipse spanning the walls at y = 12 m closes it there (the
+/// disc's centre stops ε + the semi-axis below the centre, about 12 − 0.5 − 1 = 10.5 m).
+#[test]
+fn passability_is_a_verdict_on_the_tunnel() {
+    use twobot_plan::Ellipse;
+    use twobot_plan::explore::{TunnelConfig, passability};
+    let cfg = TunnelConfig::default();
+    let open = passability(&cfg, &[]);
+    assert!(open.passable && open.reached_y_m > 28.0, "{open:?}");
+    let wall = Ellipse {
+        cx: 2.5,
+        cy: 12.0,
+        a: 8.0,
+        b: 0.5,
+        rho: 0.0,
+    };
+    let closed = passability(&cfg, &[wall]);
+    assert!(!closed.passable, "{closed:?}");
+    assert!(
+        (closed.reached_y_m - 10.5).abs() < 0.3,
+        "closes at {}",
+        closed.reached_y_m
+    );
+}

@@ -54,6 +54,9 @@ fn explore_a_short_tunnel_to_its_end() {
     let summary: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "reached_end");
+    assert_eq!(summary["policy"], "thesis");
+    assert_eq!(summary["passable"], true);
+    assert_eq!(summary["backtracks"], 0);
     let steps = summary["steps"].as_u64().unwrap() as usize;
     assert!(steps >= 2, "{summary}");
     let final_y = summary["final_y_m"].as_array().unwrap();
