@@ -330,24 +330,34 @@ pub struct Passability {
 /// within ε of its end between the walls and `obstacles` (each grown by ε), on a 0.2 m grid —
 /// a verdict on the tunnel, whatever the exploration policy does in it.
 pub fn passability(cfg: &TunnelConfig, obstacles: &[Ellipse]) -> Passability {
-    let eps = cfg.visibility.eps;
-    let (x0, x1) = (cfg.tunnel.x[0] + eps, cfg.tunnel.x[1] - eps);
-    let (y0, y1) = (cfg.tunnel.y[0], cfg.tunnel.y[1]);
-    let nx = ((x1 - x0) / RES).floor() as usize + 1;
-    let ny = ((y1 - y0) / RES).floor() as usize + 1;
-    let grid = Grid::new(x0, y0, nx, ny, |p| {
-        obstacles.iter().all(|e| ellipse_margin(e, eps, p) >= 0.0)
-    });
-    let goal_row = (((y1 - eps - y0) / RES).ceil().max(0.0) as usize).min(ny - 1);
-    let reached = grid.flood(&(0..nx).collect::<Vec<_>>());
+    let (grid, goal_row) = tunnel_grid(cfg, obstacles, 0.0);
+    let start_row: Vec<usize> = (0..grid.nx).filter(|&c| grid.free[c]).collect();
+    let reached = grid.flood(&start_row);
     let top = (0..reached.len())
         .filter(|&c| reached[c])
         .map(|c| grid.row(c))
         .max();
     Passability {
         passable: top.is_some_and(|r| r >= goal_row),
-        reached_y_m: top.map_or(y0, |r| grid.pos(r * nx)[1]),
+        reached_y_m: top.map_or(cfg.tunnel.y[0], |r| grid.pos(r * grid.nx)[1]),
     }
+}
+
+/// The tunnel's 0.2 m grid between its x walls (kept ε away), free where a point keeps
+/// `clearance_m` beyond ε from every obstacle, and the first row within ε of the tunnel's end.
+fn tunnel_grid(cfg: &TunnelConfig, obstacles: &[Ellipse], clearance_m: f64) -> (Grid, usize) {
+    let eps = cfg.visibility.eps;
+    let (x0, x1) = (cfg.tunnel.x[0] + eps, cfg.tunnel.x[1] - eps);
+    let (y0, y1) = (cfg.tunnel.y[0], cfg.tunnel.y[1]);
+    let nx = ((x1 - x0) / RES).floor() as usize + 1;
+    let ny = ((y1 - y0) / RES).floor() as usize + 1;
+    let grid = Grid::new(x0, y0, nx, ny, |p| {
+        obstacles
+            .iter()
+            .all(|e| ellipse_margin(e, eps, p) >= clearance_m)
+    });
+    let goal_row = (((y1 - eps - y0) / RES).ceil().max(0.0) as usize).min(ny - 1);
+    (grid, goal_row)
 }
 
 /// Whether the tunnel stays passable: on a 0.2 m grid of the tunnel (ε from the x walls),
@@ -355,18 +365,12 @@ pub fn passability(cfg: &TunnelConfig, obstacles: &[Ellipse]) -> Passability {
 /// keep ε + 0.2 m from every obstacle. (An extension: Appendix E redraws an obstacle only when
 /// it is too close to a robot, so its tunnel could be walled off for good.)
 pub(crate) fn tunnel_open(cfg: &TunnelConfig, from: &[[f64; 2]], obstacles: &[Ellipse]) -> bool {
-    let eps = cfg.visibility.eps;
-    let (x0, x1) = (cfg.tunnel.x[0] + eps, cfg.tunnel.x[1] - eps);
-    let (y0, y1) = (cfg.tunnel.y[0], cfg.tunnel.y[1]);
-    let nx = ((x1 - x0) / RES).floor() as usize + 1;
-    let ny = ((y1 - y0) / RES).floor() as usize + 1;
-    let grid = Grid::new(x0, y0, nx, ny, |p| {
-        obstacles.iter().all(|e| ellipse_margin(e, eps, p) >= RES)
-    });
-    let goal_row = (((y1 - eps - y0) / RES).ceil().max(0.0) as usize).min(ny - 1);
+    let (grid, goal_row) = tunnel_grid(cfg, obstacles, RES);
     // A robot's own cell may sit in an obstacle's margin band: the search starts from it anyway.
-    from.iter()
-        .all(|&p| grid.reaches(grid.cell(p), |c| grid.row(c) >= goal_row))
+    from.iter().all(|&p| {
+        let reached = grid.flood(&[grid.cell(p)]);
+        (goal_row * grid.nx..reached.len()).any(|c| reached[c])
+    })
 }
 
 /// A path the robot may drive: its RK4 re-integration clears every constraint by −1 mm and ends

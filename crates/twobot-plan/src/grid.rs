@@ -103,10 +103,11 @@ impl Grid {
         })
     }
 
-    /// The free cells a 4-connected path of free cells reaches from any of `starts` (free ones).
+    /// The cells a 4-connected path of free cells reaches from any of `starts` (which are
+    /// reached themselves, free or not).
     pub fn flood(&self, starts: &[usize]) -> Vec<bool> {
         let mut seen = vec![false; self.free.len()];
-        let mut stack: Vec<usize> = starts.iter().copied().filter(|&c| self.free[c]).collect();
+        let mut stack = starts.to_vec();
         for &c in &stack {
             seen[c] = true;
         }
@@ -119,26 +120,6 @@ impl Grid {
             }
         }
         seen
-    }
-
-    /// Whether a 4-connected path of free cells leads from `start` (free or not) to a cell
-    /// where `goal` holds.
-    pub fn reaches(&self, start: usize, goal: impl Fn(usize) -> bool) -> bool {
-        let mut seen = vec![false; self.free.len()];
-        let mut stack = vec![start];
-        seen[start] = true;
-        while let Some(c) = stack.pop() {
-            if goal(c) {
-                return true;
-            }
-            for (nc, _) in self.free_neighbours(c, false) {
-                if !seen[nc] {
-                    seen[nc] = true;
-                    stack.push(nc);
-                }
-            }
-        }
-        false
     }
 }
 
@@ -156,8 +137,8 @@ mod tests {
                 let on_wall = (p[1] - 1.0).abs() < 0.05;
                 !on_wall || (gap && (p[0] - 1.6).abs() < 0.05)
             });
-            let start = g.cell([0.0, 0.0]);
-            assert_eq!(g.reaches(start, |c| g.row(c) == n - 1), gap);
+            let reached = g.flood(&[g.cell([0.0, 0.0])]);
+            assert_eq!(((n - 1) * n..n * n).any(|c| reached[c]), gap);
         }
         let g = Grid::new(0.0, 0.0, 3, 3, |_| true);
         let mut d: Vec<f64> = g.free_neighbours(4, true).map(|(_, s)| s).collect();
