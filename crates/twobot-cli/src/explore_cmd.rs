@@ -6,7 +6,7 @@ use anyhow::{Result, anyhow};
 use serde::Serialize;
 use twobot_plan::explore::{Exploration, ExploreStep, TunnelConfig, explore, passability};
 use twobot_plan::{Ellipse, PlanOptions};
-use twobot_plot::{EllipseObstacle, TunnelFigure, render_tunnel};
+use twobot_plot::{TunnelFigure, render_tunnel};
 
 use crate::io::{csv_bytes, input_err};
 use crate::output::Outputs;
@@ -124,16 +124,7 @@ fn tunnel_svg(
         walls_x_m: cfg.tunnel.x,
         y_m: cfg.tunnel.y,
         eps_m: cfg.visibility.eps,
-        obstacles: obstacles
-            .iter()
-            .map(|e| EllipseObstacle {
-                cx_m: e.cx,
-                cy_m: e.cy,
-                a_m: e.a,
-                b_m: e.b,
-                rho_rad: e.rho,
-            })
-            .collect(),
+        obstacles: obstacles.iter().map(crate::plan_cmd::obstacle).collect(),
         paths: steps
             .iter()
             .map(|st| {

@@ -164,6 +164,17 @@ fn circle(c: [f64; 2], r: f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// A planner ellipse as the figures draw it.
+pub fn obstacle(e: &twobot_plan::Ellipse) -> twobot_plot::EllipseObstacle {
+    twobot_plot::EllipseObstacle {
+        cx_m: e.cx,
+        cy_m: e.cy,
+        a_m: e.a,
+        b_m: e.b,
+        rho_rad: e.rho,
+    }
+}
+
 fn figure(s: &Scenario, p: &twobot_plan::Plan) -> Result<String> {
     let mut geo = vec![
         Series {
@@ -193,16 +204,7 @@ fn figure(s: &Scenario, p: &twobot_plan::Plan) -> Result<String> {
         });
     }
     // Obstacles filled, their ε margin outlined; the stationary robot's ε circle outlined.
-    let ellipse = |e: &twobot_plan::Ellipse, grow: f64| -> Vec<(f64, f64)> {
-        let (sr, cr) = e.rho.sin_cos();
-        (0..=120)
-            .map(|k| {
-                let a = 2.0 * std::f64::consts::PI * f64::from(k) / 120.0;
-                let (u, w) = ((e.a + grow) * a.cos(), (e.b + grow) * a.sin());
-                (e.cx + u * cr - w * sr, e.cy + u * sr + w * cr)
-            })
-            .collect()
-    };
+    let ellipse = |e: &twobot_plan::Ellipse, grow: f64| obstacle(e).outline(grow);
     let rect = |r: &twobot_plan::Rectangle, grow: f64| {
         let (a, b) = (r.p + grow, r.q + grow);
         vec![

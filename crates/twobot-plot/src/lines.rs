@@ -5,7 +5,7 @@
 use plotters::prelude::*;
 
 use crate::PlotError;
-use crate::style::{legend, line_colour, plot_err, title_font};
+use crate::style::{equal_scales, legend, line_colour, plot_err, svg_figure};
 
 /// One named line of a line chart.
 #[derive(Debug, Clone)]
@@ -120,20 +120,16 @@ fn marker_colour(i: usize) -> RGBColor {
 pub fn render_panels(title: &str, panels: &[Panel]) -> Result<String, PlotError> {
     let n = panels.len().max(1) as u32;
     let size = (620 * n, 480);
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
-        let root = root
-            .titled(title, ("sans-serif", title_font(title, size.0)))
-            .map_err(plot_err)?;
-        let areas = root.split_evenly((1, panels.len().max(1)));
-        for (area, panel) in areas.iter().zip(panels) {
+    svg_figure(size, title, |root| {
+        for (area, panel) in root
+            .split_evenly((1, panels.len().max(1)))
+            .iter()
+            .zip(panels)
+        {
             draw_panel(area, panel)?;
         }
-        root.present().map_err(plot_err)?;
-    }
-    Ok(svg)
+        Ok(())
+    })
 }
 
 /// Draws one panel into `area`.
@@ -163,16 +159,10 @@ where
     }
     if panel.equal_aspect {
         let (w, h) = area.dim_in_pixel();
-        let aspect =
-            f64::from(w.saturating_sub(100).max(1)) / f64::from(h.saturating_sub(90).max(1));
-        let (sx, sy) = (x1 - x0, y1 - y0);
-        if sx / sy < aspect {
-            let grow = 0.5 * (sy * aspect - sx);
-            (x0, x1) = (x0 - grow, x1 + grow);
-        } else {
-            let grow = 0.5 * (sx / aspect - sy);
-            (y0, y1) = (y0 - grow, y1 + grow);
-        }
+        (x0, x1, y0, y1) = equal_scales(
+            (x0, x1, y0, y1),
+            (w.saturating_sub(100), h.saturating_sub(90)),
+        );
     }
     let mut chart = ChartBuilder::on(area)
         .margin(15)
@@ -214,14 +204,11 @@ where
     for (i, s) in panel.series.iter().enumerate() {
         let colour = line_colour(i);
         let points = decimate(&s.points, MAX_POINTS_PER_SERIES);
-        let clipped = points.iter().copied().filter(|p| p.1 >= y0 && p.1 <= y1);
+        // With a clipped y range, the points outside it are left out of the line.
+        let inside = |p: &&(f64, f64)| panel.y_limits.is_none() || (p.1 >= y0 && p.1 <= y1);
         chart
             .draw_series(LineSeries::new(
-                if panel.y_limits.is_some() {
-                    clipped.collect::<Vec<_>>()
-                } else {
-                    points.clone()
-                },
+                points.iter().filter(inside).copied(),
                 colour.stroke_width(2),
             ))
             .map_err(plot_err)?

@@ -38,6 +38,46 @@ pub(crate) fn title_font(title: &str, width_px: u32) -> f64 {
     (1.9 * f64::from(width_px) / chars).clamp(11.0, 20.0)
 }
 
+/// One SVG figure of `size` px: a white page titled `title`; `draw` fills the area below the
+/// title.
+pub(crate) fn svg_figure(
+    size: (u32, u32),
+    title: &str,
+    draw: impl for<'b> FnOnce(
+        &DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
+    ) -> Result<(), PlotError>,
+) -> Result<String, PlotError> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let root = root
+            .titled(title, ("sans-serif", title_font(title, size.0)))
+            .map_err(plot_err)?;
+        draw(&root)?;
+        root.present().map_err(plot_err)?;
+    }
+    Ok(svg)
+}
+
+/// `(x0, x1, y0, y1)` with the shorter span grown (about its centre) so that one unit is as
+/// long on both axes of a plot area of `plot_px` pixels.
+pub(crate) fn equal_scales(
+    (mut x0, mut x1, mut y0, mut y1): (f64, f64, f64, f64),
+    (w, h): (u32, u32),
+) -> (f64, f64, f64, f64) {
+    let aspect = f64::from(w.max(1)) / f64::from(h.max(1));
+    let (sx, sy) = (x1 - x0, y1 - y0);
+    if sx / sy < aspect {
+        let grow = 0.5 * (sy * aspect - sx);
+        (x0, x1) = (x0 - grow, x1 + grow);
+    } else {
+        let grow = 0.5 * (sx / aspect - sy);
+        (y0, y1) = (y0 - grow, y1 + grow);
+    }
+    (x0, x1, y0, y1)
+}
+
 pub(crate) fn plot_err<E: std::fmt::Debug>(e: E) -> PlotError {
     PlotError(format!("{e:?}"))
 }

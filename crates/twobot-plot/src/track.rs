@@ -6,7 +6,7 @@ use twobot_mc::Ellipse;
 
 use crate::PlotError;
 use crate::lines::{Panel, draw_panel};
-use crate::style::{legend, plot_err, robot_colour, title_font};
+use crate::style::{equal_scales, legend, plot_err, robot_colour, svg_figure};
 
 /// What to draw on the track panel.
 #[derive(Debug, Clone, Default)]
@@ -53,13 +53,7 @@ fn scale(fig: &TrackFigure) -> f64 {
 pub fn render(fig: &TrackFigure) -> Result<String, PlotError> {
     let beside = fig.sigmas.is_some() || !fig.side.is_empty();
     let size = if beside { (1500, 700) } else { (900, 760) };
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
-        let root = root
-            .titled(&fig.title, ("sans-serif", title_font(&fig.title, size.0)))
-            .map_err(plot_err)?;
+    svg_figure(size, &fig.title, |root| {
         let (left, right) = if beside {
             let (l, r) = root.split_horizontally(size.0 * 55 / 100);
             (l, Some(r))
@@ -80,9 +74,8 @@ pub fn render(fig: &TrackFigure) -> Result<String, PlotError> {
                 draw_panel(a, panel)?;
             }
         }
-        root.present().map_err(plot_err)?;
-    }
-    Ok(svg)
+        Ok(())
+    })
 }
 
 fn draw_tracks<DB: DrawingBackend>(
@@ -98,20 +91,9 @@ where
         pts.extend(e.outline(*c, 2.0 * scale(fig), 16));
     }
     pts.extend(fig.clouds.iter().flatten().copied());
-    let (mut x0, mut x1, mut y0, mut y1) = bounds(&pts);
-    // Equal axis scales: grow the shorter span to the panel's aspect ratio.
+    // Equal axis scales on the plot area (the panel less its label areas).
     let (w, h) = area.dim_in_pixel();
-    let aspect = f64::from(w.saturating_sub(90).max(1)) / f64::from(h.saturating_sub(70).max(1));
-    let (sx, sy) = (x1 - x0, y1 - y0);
-    if sx / sy < aspect {
-        let grow = 0.5 * (sy * aspect - sx);
-        x0 -= grow;
-        x1 += grow;
-    } else {
-        let grow = 0.5 * (sx / aspect - sy);
-        y0 -= grow;
-        y1 += grow;
-    }
+    let (x0, x1, y0, y1) = equal_scales(bounds(&pts), (w.saturating_sub(90), h.saturating_sub(70)));
     let mut builder = ChartBuilder::on(area);
     builder
         .margin(10)
@@ -254,18 +236,10 @@ pub fn render_grid(title: &str, panels: &[TrackFigure], cols: usize) -> Result<S
     let cols = cols.max(1);
     let rows = panels.len().div_ceil(cols).max(1);
     let size = (420 * cols as u32, 420 * rows as u32 + 40);
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
-        let root = root
-            .titled(title, ("sans-serif", title_font(title, size.0)))
-            .map_err(plot_err)?;
-        let areas = root.split_evenly((rows, cols));
-        for (area, fig) in areas.iter().zip(panels) {
+    svg_figure(size, title, |root| {
+        for (area, fig) in root.split_evenly((rows, cols)).iter().zip(panels) {
             draw_tracks(area, fig, Some(&fig.title))?;
         }
-        root.present().map_err(plot_err)?;
-    }
-    Ok(svg)
+        Ok(())
+    })
 }

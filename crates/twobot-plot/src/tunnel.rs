@@ -45,16 +45,18 @@ pub struct TunnelFigure {
     pub stop: Option<((f64, f64), String)>,
 }
 
-/// Points on the outline of `e` grown by `grow` metres.
-fn outline(e: &EllipseObstacle, grow: f64) -> Vec<(f64, f64)> {
-    let (sr, cr) = e.rho_rad.sin_cos();
-    (0..=144)
-        .map(|k| {
-            let a = std::f64::consts::TAU * f64::from(k) / 144.0;
-            let (u, v) = ((e.a_m + grow) * a.cos(), (e.b_m + grow) * a.sin());
-            (e.cx_m + u * cr - v * sr, e.cy_m + u * sr + v * cr)
-        })
-        .collect()
+impl EllipseObstacle {
+    /// Points on its outline grown by `grow_m` metres (145, closed).
+    pub fn outline(&self, grow_m: f64) -> Vec<(f64, f64)> {
+        let (sr, cr) = self.rho_rad.sin_cos();
+        (0..=144)
+            .map(|k| {
+                let a = std::f64::consts::TAU * f64::from(k) / 144.0;
+                let (u, v) = ((self.a_m + grow_m) * a.cos(), (self.b_m + grow_m) * a.sin());
+                (self.cx_m + u * cr - v * sr, self.cy_m + u * sr + v * cr)
+            })
+            .collect()
+    }
 }
 
 /// Room right of the tunnel for the legend, m.
@@ -109,7 +111,7 @@ pub fn render_tunnel(fig: &TunnelFigure) -> Result<String, PlotError> {
         for (i, e) in fig.obstacles.iter().enumerate() {
             let body = chart
                 .draw_series(std::iter::once(Polygon::new(
-                    outline(e, 0.0),
+                    e.outline(0.0),
                     BLACK.mix(0.75).filled(),
                 )))
                 .map_err(plot_err)?;
@@ -119,7 +121,7 @@ pub fn render_tunnel(fig: &TunnelFigure) -> Result<String, PlotError> {
                 });
             }
             let margin = chart
-                .draw_series(LineSeries::new(outline(e, fig.eps_m), BLACK.mix(0.35)))
+                .draw_series(LineSeries::new(e.outline(fig.eps_m), BLACK.mix(0.35)))
                 .map_err(plot_err)?;
             if i == 0 {
                 margin
