@@ -292,8 +292,12 @@ pub fn run(args: &Args) -> Result<()> {
         .team(args.robots)
         .map_err(|e| input_err(e.to_string()))?;
     out.set(poses_slot, csv_bytes(&team_rows(&team))?);
-    if let Some(slot) = steps_slot {
-        let path = spec.generate().map_err(|e| input_err(e.to_string()))?;
+    // The two-robot path's measurements (for --steps-out and the summary's ranges).
+    let two = (args.robots == 2)
+        .then(|| spec.generate())
+        .transpose()
+        .map_err(|e| input_err(e.to_string()))?;
+    if let (Some(slot), Some(path)) = (steps_slot, &two) {
         let rows: Vec<StepRow> = path
             .measurements()
             .iter()
@@ -328,10 +332,10 @@ pub fn run(args: &Args) -> Result<()> {
         out.set(slot, plot::render(&fig)?.into_bytes());
     }
     out.commit()?;
-    let ranges: Vec<f64> = spec
-        .generate()
-        .map(|p| p.measurements().iter().map(|s| s.measurement.r()).collect())
-        .unwrap_or_default();
+    let ranges: Vec<f64> = two
+        .iter()
+        .flat_map(|p| p.measurements().iter().map(|s| s.measurement.r()))
+        .collect();
     eprintln!(
         "twobot path: {} path, {} advancing, {} robots, {} steps over {} m (spacing {} m){}",
         spec.shape,
@@ -344,7 +348,7 @@ pub fn run(args: &Args) -> Result<()> {
             ranges.iter().copied().reduce(f64::min),
             ranges.iter().copied().reduce(f64::max)
         ) {
-            (Some(lo), Some(hi)) if args.robots == 2 => format!(", ranges {lo:.2}-{hi:.2} m"),
+            (Some(lo), Some(hi)) => format!(", ranges {lo:.2}-{hi:.2} m"),
             _ => String::new(),
         }
     );

@@ -228,6 +228,19 @@ fn eq42_heading_sigma_and_fig_5_3_exact_vs_first_order() {
     assert!(d2 / 200.0 > 5e-3 && d2 / 200.0 < 3e-2, "σ_α = 2°: {d2} m");
 }
 
+/// A 12-step 'S' path, alternating, 100 m, lanes 5 m apart.
+fn s_path() -> Path {
+    PathSpec {
+        shape: Shape::S,
+        advance: Advance::Alternating,
+        steps: 12,
+        length: 100.0,
+        spacing: 5.0,
+    }
+    .generate()
+    .expect("path")
+}
+
 #[test]
 fn exact_method_equals_chained_localization_of_perturbed_measurements() {
     // The exact method's statistics against an independent simulation: the path's true
@@ -237,15 +250,7 @@ fn exact_method_equals_chained_localization_of_perturbed_measurements() {
     // difference; the means agree within 4 standard errors.
     use rand::SeedableRng;
     use rand_distr::{Distribution, StandardNormal};
-    let path = PathSpec {
-        shape: Shape::S,
-        advance: Advance::Alternating,
-        steps: 12,
-        length: 100.0,
-        spacing: 5.0,
-    }
-    .generate()
-    .expect("path");
+    let path = s_path();
     let (sd, sa) = (0.02, 0.5f64.to_radians());
     let n = 20_000;
     let res = run(&path, &noise(0.02, 0.5), &McConfig::new(n, 1)).expect("run");
@@ -307,15 +312,7 @@ fn exact_method_equals_chained_localization_of_perturbed_measurements() {
 
 #[test]
 fn noise_free_runs_reproduce_the_truth() {
-    let path = PathSpec {
-        shape: Shape::S,
-        advance: Advance::Alternating,
-        steps: 12,
-        length: 100.0,
-        spacing: 5.0,
-    }
-    .generate()
-    .expect("path");
+    let path = s_path();
     let res = run(&path, &noise(0.0, 0.0), &McConfig::new(2, 1)).expect("run");
     for s in &res.steps {
         for m in [&s.exact, &s.first_order] {
