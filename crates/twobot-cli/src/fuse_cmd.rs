@@ -18,7 +18,7 @@ use twobot_mc::Ellipse;
 use crate::common;
 use crate::io::{Row, Table, input_err};
 use crate::output::Outputs;
-use crate::pose_csv::{PoseCsv, number};
+use crate::pose_csv::{Format, PoseCsv, PoseOutput, number};
 use twobot_plot as plot;
 
 /// Estimation mode.
@@ -82,8 +82,13 @@ pub struct Args {
     /// Poses CSV `step|t_s,robot,x_m,y_m,theta_deg,sigma_x_m,sigma_y_m,sigma_theta_deg,cov_xx_m2,
     /// cov_xy_m2,cov_xtheta_m_rad,cov_yy_m2,cov_ytheta_m_rad,cov_thetatheta_rad2` (covariance of (x, y, θ) in world
     /// axes: m², m·rad, rad²), one row per robot per step (default: standard output).
-    #[arg(long, short, value_name = "POSES.csv")]
+    /// With `--format tum`, the prefix of `PREFIX_robotN.tum` and `PREFIX_cov.csv`.
+    #[arg(long, short, value_name = "POSES.csv|PREFIX")]
     pub out: Option<PathBuf>,
+    /// Poses as one CSV or as TUM files, one per robot (timestamps: `t_s` in time form, the
+    /// step in step form).
+    #[arg(long, value_enum, default_value_t = Format::Csv)]
+    pub format: Format,
     /// Summary JSON: status, mode, iterations, step_norm, cost, chi2, dof, chi2_per_dof, gated
     /// rows, solve_ms, and (smoother) every measurement's χ² with its file and line.
     #[arg(long, value_name = "SUMMARY.json")]
@@ -617,7 +622,6 @@ pub fn run(args: &Args) -> Result<()> {
     let mut inputs = vec![args.measurements.clone()];
     inputs.extend(args.odometry.iter().cloned());
     let mut out = Outputs::new(&inputs);
-    let poses_slot = out.declare("--out", args.out.as_deref())?;
     let json_slot = out.declare_opt("--json", args.json.as_deref())?;
     let plot_slot = out.declare_opt("--plot", args.plot.as_deref())?;
     let kernel = parse_kernel(&args.robust)?;
@@ -681,6 +685,7 @@ pub fn run(args: &Args) -> Result<()> {
         }
     };
     let robots: Vec<u32> = input.log.robots.iter().map(|r| r.0).collect();
+    let poses_out = PoseOutput::declare(&mut out, args.format, args.out.as_deref(), &robots, true)?;
     let mut rows = PoseCsv::new(if times.is_some() { "t_s" } else { "step" });
     let mut tracks: BTreeMap<u32, Vec<(f64, f64)>> = BTreeMap::new();
     let mut ellipses = Vec::new();
@@ -810,7 +815,7 @@ pub fn run(args: &Args) -> Result<()> {
         summary.gated.len(),
         summary.solve_ms
     );
-    out.set(poses_slot, rows.bytes());
+    poses_out.set(&mut out, &rows);
     if let Some(slot) = json_slot {
         out.set(slot, serde_json::to_vec_pretty(&summary)?);
     }

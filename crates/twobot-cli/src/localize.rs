@@ -9,7 +9,7 @@ use twobot_mc::Ellipse;
 use crate::common;
 use crate::io::{Table, input_err};
 use crate::output::Outputs;
-use crate::pose_csv::PoseCsv;
+use crate::pose_csv::{Format, PoseCsv, PoseOutput};
 use twobot_plot as plot;
 
 /// Defaults: the thesis experiment's repeatability (sec. 6.3).
@@ -40,8 +40,14 @@ pub struct Args {
     /// sigma_y_m,sigma_theta_deg,cov_xx_m2,cov_xy_m2,cov_xtheta_m_rad,cov_yy_m2,cov_ytheta_m_rad,
     /// cov_thetatheta_rad2`, one row per robot at step 0 and one for the mover of each step;
     /// the covariance is of (x, y, θ) in world axes (first-order, eq. 35-37).
-    #[arg(long, short, value_name = "FILE")]
+    /// With `--format tum`, the prefix of `PREFIX_robotN.tum` and `PREFIX_cov.csv`.
+    #[arg(long, short, value_name = "FILE|PREFIX")]
     pub out: Option<PathBuf>,
+    /// Poses as one CSV or as TUM files, one per robot (timestamps: the steps CSV's `t_s` or
+    /// `stamp_s` column when it has one, else the step; with times, the step-0 pose of the
+    /// robot that moves first has no time and is left out).
+    #[arg(long, value_enum, default_value_t = Format::Csv)]
+    pub format: Format,
     /// Also draw the localized paths with 1σ/2σ ellipses to an SVG file.
     #[arg(long, value_name = "FIG.svg")]
     pub plot: Option<PathBuf>,
@@ -73,6 +79,30 @@ pub fn read_steps(table: &Table) -> Result<Vec<Step>> {
         .collect()
 }
 
+/// The measurement time of each step from a `t_s` or `stamp_s` column, if the table has one,
+/// indexed by step (entry 0 unused); times must increase.
+fn read_stamps(table: &Table) -> Result<Option<Vec<f64>>> {
+    let Some((col, name)) = ["t_s", "stamp_s"]
+        .into_iter()
+        .find_map(|n| table.column(n).ok().map(|c| (c, n)))
+    else {
+        return Ok(None);
+    };
+    let mut t = vec![f64::NAN];
+    for row in table.rows() {
+        let v = table.number(row, col, name)?;
+        if t.len() > 1 && v <= t[t.len() - 1] {
+            return Err(table.at(
+                row,
+                name,
+                format!("times must increase, got {v} after {}", t[t.len() - 1]),
+            ));
+        }
+        t.push(v);
+    }
+    Ok(Some(t))
+}
+
 /// Runs the subcommand.
 pub fn run(args: &Args) -> Result<()> {
     let given = common::initial_poses(&args.initial)?;
@@ -80,10 +110,11 @@ pub fn run(args: &Args) -> Result<()> {
     let sa = args.sigma_alpha_deg.unwrap_or(DEFAULT_SIGMA_ALPHA_DEG);
     let noise = common::noise(sd, sa)?;
     let mut out = Outputs::new(&[&args.steps]);
-    let csv_slot = out.declare("--out", args.out.as_deref())?;
+    let poses_out = PoseOutput::declare(&mut out, args.format, args.out.as_deref(), &[1, 2], true)?;
     let plot_slot = out.declare_opt("--plot", args.plot.as_deref())?;
     let table = Table::read(&args.steps)?;
     let steps = read_steps(&table)?;
+    let stamps = read_stamps(&table)?;
     // Robot 1 defines the frame; an unknown robot 2 must move before it is a reference.
     if given[1].is_none()
         && let Some(k) = steps.iter().position(|s| s.mover == Robot::One)
@@ -129,21 +160,34 @@ pub fn run(args: &Args) -> Result<()> {
     let est = localize_with_covariance(start, &steps, &noise);
 
     let mut rows = PoseCsv::new("step");
+    let stamp = |k: usize| match &stamps {
+        Some(t) => t[k],
+        None => k as f64,
+    };
     for ((r, e), g) in Robot::BOTH.iter().zip(&start).zip(&given) {
         // Robot 2's unknown initial pose is left out (robot 1's default defines the frame).
         if g.is_some() || *r == Robot::One {
-            rows.push("0".into(), u32::from(r.number()), &e.pose, &e.covariance);
+            // With measurement times, step 0 is stamped with step 1's time, when the robot
+            // that stands still at step 1 was still there; the first mover's is not known.
+            let t0 = match (&stamps, steps.first()) {
+                (Some(_), Some(s)) if s.mover == *r => f64::NAN,
+                (Some(t), _) => t[1],
+                (None, _) => 0.0,
+            };
+            let robot = u32::from(r.number());
+            rows.push_stamped("0".into(), t0, robot, &e.pose, Some(&e.covariance));
         }
     }
     for (k, (e, s)) in est.iter().zip(&steps).enumerate() {
-        rows.push(
+        rows.push_stamped(
             (k + 1).to_string(),
+            stamp(k + 1),
             u32::from(s.mover.number()),
             &e.pose,
-            &e.covariance,
+            Some(&e.covariance),
         );
     }
-    out.set(csv_slot, rows.bytes());
+    poses_out.set(&mut out, &rows);
     if let Some(slot) = plot_slot {
         let mut tracks = vec![
             vec![(initial[0].x, initial[0].y)],

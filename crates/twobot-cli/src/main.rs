@@ -2,6 +2,7 @@
 //!
 //! * `twobot localize STEPS.csv` — both robots' poses and covariances from step measurements.
 //! * `twobot fuse MEAS.csv` — N robots, every measurement, maximum likelihood (twobot-fuse).
+//! * `twobot evaluate --truth … --estimate …` — errors and NEES against ground truth.
 //! * `twobot path --shape … --advance …` — the thesis' path families as pose and step files.
 //! * `twobot simulate POSES.csv --sigma-d … --sigma-alpha-deg …` — Monte Carlo accuracy.
 //! * `twobot follow …` — closed-loop polar path following (twobot-follow).
@@ -20,6 +21,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod common;
+mod evaluate_cmd;
 mod explore_cmd;
 mod follow_cmd;
 mod fuse_cmd;
@@ -37,7 +39,7 @@ mod vision_cmd;
 use twobot_plot as plot;
 
 /// Two-robot (and N-robot) cooperative self-localization from range and mutual bearings:
-/// localize, fuse, path, simulate, follow, plan, explore, vision, vision-steps. Files use
+/// localize, fuse, evaluate, path, simulate, follow, plan, explore, vision, vision-steps. Files use
 /// metres and degrees counter-clockwise from +x (REP-103).
 #[derive(Parser)]
 #[command(name = "twobot", version, about, long_about = None)]
@@ -54,6 +56,9 @@ enum Command {
     /// Fuse every measurement of N robots (ranges, bearings, odometry) by maximum likelihood,
     /// with marginal covariances: smoother or fixed-lag filter.
     Fuse(fuse_cmd::Args),
+    /// Evaluate estimated poses against ground truth: position and heading errors, RPE, NEES
+    /// with χ² bounds and a consistency verdict (poses CSVs or TUM files).
+    Evaluate(evaluate_cmd::Args),
     /// Generate a thesis path family (straight, s, square × parallel, alternating, following).
     Path(path_cmd::Args),
     /// Monte Carlo simulation of the localization error along a poses CSV.
@@ -77,6 +82,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Localize(a) => localize::run(&a),
         Command::Fuse(a) => fuse_cmd::run(&a),
+        Command::Evaluate(a) => evaluate_cmd::run(&a),
         Command::Path(a) => path_cmd::run(&a),
         Command::Simulate(a) => simulate::run(&a),
         Command::Follow(a) => follow_cmd::run(&a),

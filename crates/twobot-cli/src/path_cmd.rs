@@ -9,6 +9,7 @@ use twobot_mc::{Advance, Path, PathSpec, Shape, TeamPath};
 
 use crate::io::{Table, csv_bytes, input_err};
 use crate::output::Outputs;
+use crate::pose_csv::{Format, PoseCsv, PoseOutput};
 use twobot_plot as plot;
 
 /// Arguments of `twobot path`.
@@ -37,9 +38,13 @@ pub struct Args {
     /// 2 m), m.
     #[arg(long)]
     pub spacing: Option<f64>,
-    /// Output poses CSV `step,robot,x_m,y_m,theta_deg` (default: standard output).
-    #[arg(long, short, value_name = "POSES.csv")]
+    /// Output poses CSV `step,robot,x_m,y_m,theta_deg` (default: standard output); with
+    /// `--format tum` the prefix of `PREFIX_robotN.tum` (timestamps: the step).
+    #[arg(long, short, value_name = "POSES.csv|PREFIX")]
     pub out: Option<PathBuf>,
+    /// Poses as one CSV or as TUM files (one per robot, e.g. for evo).
+    #[arg(long, value_enum, default_value_t = Format::Csv)]
+    pub format: Format,
     /// Also write the noise-free measurements as a steps CSV for `twobot localize`.
     #[arg(long, value_name = "STEPS.csv")]
     pub steps_out: Option<PathBuf>,
@@ -58,21 +63,6 @@ pub struct Args {
     pub plot: Option<PathBuf>,
 }
 
-/// A row of a poses CSV.
-#[derive(Serialize)]
-pub struct PoseRow {
-    /// 0 for the initial poses, k for the mover's pose after step k.
-    pub step: usize,
-    /// 1 or 2.
-    pub robot: u8,
-    /// m.
-    pub x_m: f64,
-    /// m.
-    pub y_m: f64,
-    /// Heading, degrees counter-clockwise from +x.
-    pub theta_deg: f64,
-}
-
 #[derive(Serialize)]
 struct StepRow {
     step: usize,
@@ -82,27 +72,18 @@ struct StepRow {
     alpha_t_deg: f64,
 }
 
-/// Poses CSV rows of a team: every robot at step 0, the mover at each step.
-pub fn team_rows(team: &TeamPath) -> Vec<PoseRow> {
-    let row = |step: usize, robot: usize, p: &twobot_geom::Se2| PoseRow {
-        step,
-        robot: robot as u8,
-        x_m: p.x,
-        y_m: p.y,
-        theta_deg: p.theta.to_degrees(),
+/// Every robot's pose at step 0 and the mover's after each step.
+pub fn team_rows(team: &TeamPath) -> PoseCsv {
+    let mut rows = PoseCsv::new("step");
+    let mut add = |step: usize, robot: usize, p: &twobot_geom::Se2| {
+        rows.push_stamped(step.to_string(), step as f64, robot as u32, p, None);
     };
-    let mut rows: Vec<PoseRow> = team
-        .initial
-        .iter()
-        .enumerate()
-        .map(|(k, p)| row(0, k + 1, p))
-        .collect();
-    rows.extend(
-        team.steps
-            .iter()
-            .enumerate()
-            .map(|(k, (m, p))| row(k + 1, *m, p)),
-    );
+    for (k, p) in team.initial.iter().enumerate() {
+        add(0, k + 1, p);
+    }
+    for (k, (m, p)) in team.steps.iter().enumerate() {
+        add(k + 1, *m, p);
+    }
     rows
 }
 
@@ -278,7 +259,9 @@ pub fn run(args: &Args) -> Result<()> {
         }),
     };
     let mut out = Outputs::new::<&FsPath>(&[]);
-    let poses_slot = out.declare("--out", args.out.as_deref())?;
+    let robots: Vec<u32> = (1..=args.robots as u32).collect();
+    let poses_out =
+        PoseOutput::declare(&mut out, args.format, args.out.as_deref(), &robots, false)?;
     let steps_slot = out.declare_opt("--steps-out", args.steps_out.as_deref())?;
     let plot_slot = out.declare_opt("--plot", args.plot.as_deref())?;
     let meas_slot = out.declare_opt("--measurements-out", args.measurements_out.as_deref())?;
@@ -291,7 +274,7 @@ pub fn run(args: &Args) -> Result<()> {
     let team = spec
         .team(args.robots)
         .map_err(|e| input_err(e.to_string()))?;
-    out.set(poses_slot, csv_bytes(&team_rows(&team))?);
+    poses_out.set(&mut out, &team_rows(&team));
     // The two-robot path's measurements (for --steps-out and the summary's ranges).
     let two = (args.robots == 2)
         .then(|| spec.generate())

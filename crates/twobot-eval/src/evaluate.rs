@@ -5,7 +5,7 @@
 
 use std::collections::BTreeMap;
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 use twobot_geom::Se2;
 
@@ -66,6 +66,9 @@ pub struct PoseError {
     pub sigma_theta_rad: Option<f64>,
     /// NEES of `(dx, dy, dθ)`.
     pub nees: Option<f64>,
+    /// The estimate's covariance (after alignment, if any).
+    #[serde(skip)]
+    pub covariance: Option<Matrix3<f64>>,
 }
 
 /// A set of poses' errors (one robot, or the team).
@@ -77,7 +80,8 @@ pub struct Summary {
     pub position_m: ErrorStats,
     /// Absolute heading error, rad.
     pub heading_rad: ErrorStats,
-    /// NEES, where every matched pose had a covariance.
+    /// NEES of the poses with a positive-definite covariance (poses known exactly, e.g. the
+    /// given initial poses, have none).
     pub nees: Option<NeesStats>,
 }
 
@@ -136,11 +140,9 @@ fn summary(errors: &[PoseError], confidence: f64) -> Result<Option<Summary>, Eva
         return Ok(None);
     };
     let heading_rad = ErrorStats::of(errors.iter().map(|e| e.dtheta_rad)).unwrap_or(position_m);
-    let values: Option<Vec<f64>> = errors.iter().map(|e| e.nees).collect();
-    let nees = match values {
-        Some(v) => NeesStats::of(&v, confidence)?,
-        None => None,
-    };
+    // Poses known exactly (a singular covariance, e.g. given initial poses) have no NEES.
+    let values: Vec<f64> = errors.iter().filter_map(|e| e.nees).collect();
+    let nees = NeesStats::of(&values, confidence)?;
     Ok(Some(Summary {
         matched: errors.len(),
         position_m,
@@ -246,6 +248,7 @@ pub fn evaluate(
                     sigma_position_m: cov.map(|c| (c[(0, 0)] + c[(1, 1)]).max(0.0).sqrt()),
                     sigma_theta_rad: cov.map(|c| c[(2, 2)].max(0.0).sqrt()),
                     nees: cov.and_then(|c| nees(&e, &c)),
+                    covariance: cov,
                 }
             })
             .collect();

@@ -46,6 +46,23 @@ pub enum Verdict {
     Conservative,
 }
 
+impl Verdict {
+    /// The verdict as a word: `consistent`, `overconfident` or `conservative`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Consistent => "consistent",
+            Self::Overconfident => "overconfident",
+            Self::Conservative => "conservative",
+        }
+    }
+}
+
+impl std::fmt::Display for Verdict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// NEES over a set of poses.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct NeesStats {
