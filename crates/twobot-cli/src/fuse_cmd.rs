@@ -422,6 +422,7 @@ pub fn read(args: &Sources<'_>, initial: &BTreeMap<u32, Se2>, d: &Defaults) -> R
             commands,
             velocity_noise,
             start_s: Some(start),
+            nodes_s: Vec::new(),
         };
         let (log, times) = time_log
             .to_steps()

@@ -193,6 +193,12 @@ fn observation_rows(
 }
 
 impl Factor {
+    /// A sensor reading (robot-to-robot or landmark), which gating acts on; odometry and
+    /// priors are never gated (without them a pose would be left undetermined).
+    pub fn is_measurement(&self) -> bool {
+        matches!(self, Factor::Robot { .. } | Factor::Landmark { .. })
+    }
+
     /// The poses this factor involves.
     pub fn poses(&self) -> [Option<usize>; 2] {
         match *self {

@@ -28,7 +28,7 @@ pub struct FilterOptions {
     /// Converged when the step norm is at most this times `1 + ‖x‖` (window coordinates), or
     /// when the step's Mahalanobis length `√(δᵀHδ)` is below 1e-2 (of a standard deviation).
     pub tolerance: f64,
-    /// Robust kernel.
+    /// Robust kernel on the sensor readings (odometry and priors stay Gaussian).
     pub kernel: Kernel,
     /// χ² gate probability for each step's new measurements.
     pub gate: Option<f64>,
@@ -65,6 +65,9 @@ struct Slot {
     fixed: bool,
     value: Se2,
     known: Known,
+    /// The pose's marginal covariance as last estimated (or predicted through odometry), for
+    /// gating new measurements; `None` while unknown.
+    cov: Option<Matrix3<f64>>,
 }
 
 #[derive(Debug, Clone)]
@@ -92,6 +95,9 @@ pub struct FilterStats {
     pub gated: Vec<u64>,
     /// Largest number of estimated poses in the window.
     pub max_window: usize,
+    /// Steps whose Gauss–Newton iterations ran out before converging; each kept its best
+    /// estimate (lowest cost) so far, as a robot online must.
+    pub unconverged_steps: usize,
 }
 
 /// A fixed-lag filter fed step by step (the same calls as [`crate::StepGraph`]).
@@ -171,6 +177,7 @@ impl Filter {
             } else {
                 Known::Nothing
             },
+            cov: fixed.map(|_| Matrix3::zeros()),
         });
         self.current.insert(key.robot, key);
         Ok(())
@@ -221,6 +228,8 @@ impl Filter {
         let (ready, waiting): (Vec<Item>, Vec<Item>) =
             pending.into_iter().partition(|i| self.ready(&i.factor));
         self.pending = waiting;
+        self.predict_covariances(&ready);
+        let ready = self.gate_innovations(ready);
         let first_new = self.items.len();
         self.items.extend(ready);
         let vars: Vec<usize> = (0..self.slots.len()).filter(|&s| self.is_var(s)).collect();
@@ -234,6 +243,7 @@ impl Filter {
             for (k, it) in std::mem::take(&mut self.items).into_iter().enumerate() {
                 let lin = it.factor.linearize_with(&x, it.w.as_ref());
                 if k >= first_new
+                    && it.factor.is_measurement()
                     && lin.e.rows(0, lin.dim).norm_squared() > chi2_quantile(lin.dim, p)
                 {
                     self.stats.gated.push(it.tag);
@@ -246,32 +256,104 @@ impl Filter {
                 break h;
             }
         };
-        let cov = h.clone().cholesky().map(|c| c.inverse());
+        // The current poses' marginal covariances: their columns of H⁻¹ only.
         let pos: HashMap<usize, usize> = vars.iter().enumerate().map(|(i, &s)| (s, i)).collect();
+        let chol = h.cholesky();
         let mut out = Vec::new();
-        for key in self.current.values() {
-            let s = self.index[key];
-            let slot = &self.slots[s];
-            if slot.known != Known::Pose {
+        let current: Vec<PoseKey> = self.current.values().copied().collect();
+        for key in current {
+            let s = self.index[&key];
+            if self.slots[s].known != Known::Pose {
                 continue;
             }
-            let covariance = match (slot.fixed, &cov, pos.get(&s)) {
+            let covariance = match (self.slots[s].fixed, &chol, pos.get(&s)) {
                 (true, _, _) => Matrix3::zeros(),
                 (false, Some(c), Some(&i)) => {
-                    let b: Matrix3<f64> = c.fixed_view::<3, 3>(3 * i, 3 * i).into_owned();
+                    let mut e = DMatrix::zeros(3 * vars.len(), 3);
+                    for k in 0..3 {
+                        e[(3 * i + k, k)] = 1.0;
+                    }
+                    let cols = c.solve(&e);
+                    let b: Matrix3<f64> = cols.fixed_view::<3, 3>(3 * i, 0).into_owned();
                     (b + b.transpose()) * 0.5
                 }
                 _ => continue,
             };
+            self.slots[s].cov = Some(covariance);
             out.push(FilterEstimate {
                 step: self.step,
-                key: *key,
-                pose: slot.value,
+                key,
+                pose: self.slots[s].value,
                 covariance,
             });
         }
         self.marginalize()?;
         Ok(out)
+    }
+
+    /// Predicts the covariance of each pose new in this step from its predecessor's through
+    /// its odometry (`P_to = J P_from Jᵀ + R Σ Rᵀ`, world axes).
+    fn predict_covariances(&mut self, ready: &[Item]) {
+        for it in ready {
+            let Factor::Odometry {
+                from,
+                to,
+                covariance,
+                ..
+            } = &it.factor
+            else {
+                continue;
+            };
+            if self.slots[*to].cov.is_some() {
+                continue;
+            }
+            let Some(pf) = self.slots[*from].cov else {
+                continue;
+            };
+            let (a, b) = (self.slots[*from].value, self.slots[*to].value);
+            let j = Matrix3::new(1.0, 0.0, a.y - b.y, 0.0, 1.0, b.x - a.x, 0.0, 0.0, 1.0);
+            let (sn, cs) = b.theta.sin_cos();
+            let r = Matrix3::new(cs, -sn, 0.0, sn, cs, 0.0, 0.0, 0.0, 1.0);
+            self.slots[*to].cov = Some(j * pf * j.transpose() + r * covariance * r.transpose());
+        }
+    }
+
+    /// With a gate, sets aside the new measurements whose innovation — the whitened residual at
+    /// the predicted poses, against `I + J P Jᵀ` with each pose's predicted covariance `P`
+    /// (cross-covariances between poses left out) — exceeds the gate's χ² quantile, before
+    /// they can pull the estimate (a range-bearing outlier can otherwise drag two robots onto
+    /// one point, where its bearing no longer constrains anything). Measurements on a pose
+    /// without a prediction are kept.
+    fn gate_innovations(&mut self, ready: Vec<Item>) -> Vec<Item> {
+        let Some(p) = self.o.gate else { return ready };
+        let x: Vec<Se2> = self.slots.iter().map(|s| s.value).collect();
+        let mut kept = Vec::with_capacity(ready.len());
+        for it in ready {
+            if !it.factor.is_measurement() {
+                kept.push(it);
+                continue;
+            }
+            let lin = it.factor.linearize_with(&x, it.w.as_ref());
+            let d = lin.dim;
+            let mut s = DMatrix::<f64>::identity(d, d);
+            let mut predicted = true;
+            for (pose, j) in lin.jac.iter().flatten() {
+                let Some(pc) = self.slots[*pose].cov else {
+                    predicted = false;
+                    break;
+                };
+                let jd = DMatrix::from_fn(d, 3, |r, c| j[(r, c)]);
+                let pd = DMatrix::from_fn(3, 3, |r, c| pc[(r, c)]);
+                s += &jd * pd * jd.transpose();
+            }
+            let e = DVector::from_fn(d, |r, _| lin.e[r]);
+            let chi2 = s.cholesky().map(|c| e.dot(&c.solve(&e)));
+            match chi2 {
+                Some(v) if predicted && v > chi2_quantile(d, p) => self.stats.gated.push(it.tag),
+                _ => kept.push(it),
+            }
+        }
+        kept
     }
 
     /// Linearizes the window's factors and the prior at the current values: `(H, g, cost)`
@@ -285,8 +367,9 @@ impl Filter {
         for it in &self.items {
             let lin: Linearized = it.factor.linearize_with(x, it.w.as_ref());
             let s = lin.e.rows(0, lin.dim).norm_squared();
-            cost += 0.5 * self.o.kernel.cost(s);
-            let w = self.o.kernel.weight(s);
+            let k = self.o.kernel.on(&it.factor);
+            cost += 0.5 * k.cost(s);
+            let w = k.weight(s);
             let js: Vec<(usize, Matrix3<f64>)> = lin
                 .jac
                 .iter()
@@ -363,7 +446,10 @@ impl Filter {
             // Gauss–Newton creeps along that flat direction at a linear rate: the step-norm
             // test alone would take hundreds of iterations to pass.)
             let mahalanobis2 = -g.dot(&delta);
-            let tiny = delta.norm() <= self.o.tolerance * (1.0 + scale) || mahalanobis2 <= 1e-4;
+            let tiny = delta.norm() <= self.o.tolerance * (1.0 + scale);
+            // A statistically small step still has to lower the cost to be taken (along a
+            // nearly flat direction it can be long), but it ends the iteration either way.
+            let negligible = mahalanobis2 <= 1e-4;
             let mut t = 1.0;
             let mut accepted = false;
             for _ in 0..30 {
@@ -383,17 +469,20 @@ impl Filter {
                 t *= 0.5;
             }
             step_norm = t * delta.norm();
-            if tiny || !accepted || step_norm <= self.o.tolerance * (1.0 + scale) {
+            if tiny || negligible || !accepted || step_norm <= self.o.tolerance * (1.0 + scale) {
                 for (s, v) in self.slots.iter_mut().zip(&x) {
                     s.value = *v;
                 }
                 return Ok(self.system(vars, &x).0);
             }
         }
-        Err(FuseError::NotConverged {
-            iterations: self.o.max_iterations,
-            step_norm,
-        })
+        // Out of iterations: keep the best point found (each accepted step lowered the cost).
+        let _ = step_norm;
+        self.stats.unconverged_steps += 1;
+        for (s, v) in self.slots.iter_mut().zip(&x) {
+            s.value = *v;
+        }
+        Ok(self.system(vars, &x).0)
     }
 
     /// The first window pose whose leading block makes `h` singular.

@@ -153,6 +153,34 @@ impl StepLog {
         Ok(Smoothed { graph, solution })
     }
 
+    /// The smoother started from a filter run's estimates (each pose's last, i.e. most
+    /// smoothed, estimate; poses without one start from the incremental initial values),
+    /// without the measurements the filter's gate set aside (`gated` tags): on long real logs
+    /// the filter's start is near the optimum where dead reckoning is not, and an outlier left
+    /// in can drag the batch solution into a wrong minimum before a gate sees it.
+    pub fn smooth_from_filter(
+        &self,
+        estimates: &[FilterEstimate],
+        gated: &[u64],
+        o: &SolveOptions,
+    ) -> Result<Smoothed, FuseError> {
+        let gated: std::collections::HashSet<u64> = gated.iter().copied().collect();
+        let mut kept = self.clone();
+        for s in &mut kept.steps {
+            s.observations.retain(|m| !gated.contains(&m.tag));
+            s.landmarks.retain(|m| !gated.contains(&m.tag));
+        }
+        let graph = kept.graph()?;
+        let mut x = crate::init::initial_values(&graph);
+        for e in estimates {
+            if let Ok(p) = graph.pose(e.key) {
+                x[p] = e.pose;
+            }
+        }
+        let solution = crate::solve_from(&graph, x, o)?;
+        Ok(Smoothed { graph, solution })
+    }
+
     /// The filter: after each step, every robot's current pose from the measurements so far.
     pub fn filter(
         &self,

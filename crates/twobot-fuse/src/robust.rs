@@ -40,6 +40,13 @@ impl Kernel {
         }
     }
 
+    /// The kernel for `f`: itself on a sensor reading, none on odometry and priors (whose
+    /// errors are Gaussian by construction; down-weighting them would let an outlier move a
+    /// robot freely).
+    pub(crate) fn on(self, f: &crate::Factor) -> Kernel {
+        if f.is_measurement() { self } else { Kernel::None }
+    }
+
     /// The IRLS weight `ρ'(s)` (1 for plain least squares).
     pub fn weight(&self, s: f64) -> f64 {
         match *self {

@@ -18,7 +18,8 @@ pub struct SolveOptions {
     /// Converged when the step norm is at most this times `1 + ‖x‖` (all estimated
     /// coordinates).
     pub tolerance: f64,
-    /// Robust kernel applied to every measurement.
+    /// Robust kernel applied to every sensor reading (robot-to-robot and landmark; odometry
+    /// and priors keep their Gaussian cost).
     pub kernel: Kernel,
     /// χ² gating: a measurement whose whitened squared residual at the optimum exceeds the
     /// χ²(dim) quantile of this probability is set aside and the solve repeated (reported in
@@ -191,8 +192,9 @@ fn linearize(
         .map(|(i, (e, _))| {
             let lin = e.factor.linearize_with(x, e.w.as_ref());
             let s = lin.e.rows(0, lin.dim).norm_squared();
-            cost += 0.5 * kernel.cost(s);
-            (i, lin, kernel.weight(s))
+            let k = kernel.on(&e.factor);
+            cost += 0.5 * k.cost(s);
+            (i, lin, k.weight(s))
         })
         .collect();
     (lins, cost)
@@ -204,7 +206,7 @@ fn cost_at(graph: &Graph, active: &[bool], x: &[Se2], kernel: Kernel) -> f64 {
         .iter()
         .zip(active)
         .filter(|(_, a)| **a)
-        .map(|(e, _)| 0.5 * kernel.cost(e.factor.squared_error(x, e.w.as_ref())))
+        .map(|(e, _)| 0.5 * kernel.on(&e.factor).cost(e.factor.squared_error(x, e.w.as_ref())))
         .sum()
 }
 
@@ -343,7 +345,7 @@ pub fn solve_from(graph: &Graph, mut x: Vec<Se2>, o: &SolveOptions) -> Result<So
         let Some(p) = o.gate else { break };
         let mut gated_any = false;
         for (e, a) in graph.entries.iter().zip(active.iter_mut()) {
-            if !*a {
+            if !*a || !e.factor.is_measurement() {
                 continue;
             }
             let lin = e.factor.linearize_with(&x, e.w.as_ref());

@@ -61,11 +61,29 @@ pub struct TimeLog {
     pub velocity_noise: Option<VelocityNoise>,
     /// Start time, s (the robots' first poses); `None`: the earliest time in the log.
     pub start_s: Option<f64>,
+    /// More times at which every robot gets a pose (e.g. a regular grid for evaluation, or
+    /// the poses of dead reckoning when there are no measurements), s.
+    pub nodes_s: Vec<f64>,
 }
 
-/// Increments shorter than this get a floor on their covariance (a robot standing still still
-/// has an odometry factor, which must stay invertible), m² and rad².
+/// Smallest variance of an increment in any direction, m² and rad² (a robot standing still
+/// for no time still has an odometry factor, which must stay invertible).
 const MIN_VARIANCE: f64 = 1e-12;
+
+/// Times closer than this, s, are the same step.
+const SAME_TIME_S: f64 = 1e-6;
+
+/// Sideways slip's white-noise density as a fraction of the speed's: the velocity model alone
+/// makes an increment's covariance singular sideways (the lateral error follows the heading's
+/// exactly), which is both untrue of wheels and an ill-conditioned factor.
+const LATERAL_FRACTION: f64 = 0.1;
+
+/// `c` with every eigenvalue raised to at least [`MIN_VARIANCE`].
+fn floored(c: &nalgebra::Matrix3<f64>) -> nalgebra::Matrix3<f64> {
+    let e = ((c + c.transpose()) * 0.5).symmetric_eigen();
+    let d = e.eigenvalues.map(|v| v.max(MIN_VARIANCE));
+    e.eigenvectors * nalgebra::Matrix3::from_diagonal(&d) * e.eigenvectors.transpose()
+}
 
 impl TimeLog {
     /// The log as steps (step `k` at `times[k]`; step 0 is the start time) and the times.
@@ -75,6 +93,7 @@ impl TimeLog {
             .iter()
             .map(|o| o.t_s)
             .chain(self.landmarks.iter().map(|o| o.t_s))
+            .chain(self.nodes_s.iter().copied())
             .chain(
                 self.commands
                     .values()
@@ -94,15 +113,18 @@ impl TimeLog {
             .iter()
             .map(|o| o.t_s)
             .chain(self.landmarks.iter().map(|o| o.t_s))
+            .chain(self.nodes_s.iter().copied())
             .filter(|&t| t > start)
             .collect();
         times.sort_by(f64::total_cmp);
-        times.dedup();
+        // Times closer than this are one step (a node time computed in floating point next
+        // to a logged time).
+        times.dedup_by(|b, a| *b - *a < SAME_TIME_S);
         let step_of = |t: f64| -> usize {
             if t <= start {
                 0
             } else {
-                times.partition_point(|&x| x < t) + 1
+                times.partition_point(|&x| x < t - SAME_TIME_S) + 1
             }
         };
         let mut steps: Vec<LoggedStep> = (1..=times.len())
@@ -115,6 +137,10 @@ impl TimeLog {
             })
             .collect();
         let mut movers: Vec<BTreeSet<u32>> = vec![BTreeSet::new(); times.len() + 1];
+        for &t in &self.nodes_s {
+            let k = step_of(t);
+            movers[k].extend(self.robots.iter().map(|r| r.0));
+        }
         for o in &self.observations {
             let k = step_of(o.t_s);
             movers[k].insert(o.observer);
@@ -169,9 +195,12 @@ impl TimeLog {
                     };
                     let t0 = last_t.get(&m).copied().unwrap_or(start);
                     let (delta, mut covariance) = integrate(cmds, t0, t, noise)?;
-                    for i in 0..3 {
-                        covariance[(i, i)] = covariance[(i, i)].max(MIN_VARIANCE);
-                    }
+                    // Sideways slip, which the velocity model leaves out: a tenth of the
+                    // speed noise, in every horizontal direction.
+                    let slip = (LATERAL_FRACTION * noise.sigma_v).powi(2) * (t - t0);
+                    covariance[(0, 0)] += slip;
+                    covariance[(1, 1)] += slip;
+                    let covariance = floored(&covariance);
                     step.odometry.push(LoggedOdometry {
                         robot: m,
                         delta,

@@ -3,3 +3,4 @@
 mod equivalence;
 mod filter;
 mod gtsam;
+mod realdata;
