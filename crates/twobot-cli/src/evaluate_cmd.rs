@@ -180,7 +180,13 @@ pub fn load_csv(path: &Path) -> Result<Loaded> {
         let robot = u32::try_from(robot)
             .ok()
             .filter(|r| *r > 0)
-            .ok_or_else(|| t.at(row, "robot", format!("must be a positive integer, got {robot}")))?;
+            .ok_or_else(|| {
+                t.at(
+                    row,
+                    "robot",
+                    format!("must be a positive integer, got {robot}"),
+                )
+            })?;
         let x = t.number(row, cols[0], "x_m")?;
         let y = t.number(row, cols[1], "y_m")?;
         let th = t.number(row, cols[2], "theta_deg")?.to_radians();
@@ -461,7 +467,12 @@ pub fn figure(title: &str, index: Index, e: &Evaluation) -> Result<String> {
         p.y_limits = Some((0.0, 3.0 * hi));
         panels.push(p);
     }
-    let mut m = plot::Panel::lines("paths, true and estimated, with 2σ ellipses", "x (m)", "y (m)", map);
+    let mut m = plot::Panel::lines(
+        "paths, true and estimated, with 2σ ellipses",
+        "x (m)",
+        "y (m)",
+        map,
+    );
     m.equal_aspect = true;
     m.outlines = e
         .errors
@@ -518,15 +529,24 @@ pub fn run(args: &Args) -> Result<()> {
         _ => Index::Stamp,
     };
     // Steps match exactly; times within the tolerance.
-    let max_dt = if index == Index::Step { 0.0 } else { args.max_dt_s };
+    let max_dt = if index == Index::Step {
+        0.0
+    } else {
+        args.max_dt_s
+    };
     let o = Options {
         max_dt,
         rpe_window_m: args.rpe_window_m,
         align: args.align == Align::Se2,
         confidence: args.confidence,
     };
-    let e = twobot_eval::evaluate(&truth.trajectories, &est.trajectories, &o)
-        .map_err(|e| input_err(format!("{} against {}: {e}", args.estimate.display(), args.truth.display())))?;
+    let e = twobot_eval::evaluate(&truth.trajectories, &est.trajectories, &o).map_err(|e| {
+        input_err(format!(
+            "{} against {}: {e}",
+            args.estimate.display(),
+            args.truth.display()
+        ))
+    })?;
     for r in &e.robots {
         let p = &r.summary.position_m;
         eprintln!(
@@ -571,7 +591,9 @@ pub fn run(args: &Args) -> Result<()> {
             .unwrap_or_else(|| "; no covariances, no NEES".into())
     );
     out.set_opt(errors_slot, || Ok(errors_csv(index, &e)))?;
-    out.set_opt(json_slot, || Ok(serde_json::to_vec_pretty(&report(args, index, max_dt, &e))?))?;
+    out.set_opt(json_slot, || {
+        Ok(serde_json::to_vec_pretty(&report(args, index, max_dt, &e))?)
+    })?;
     out.set_opt(plot_slot, || {
         let title = format!(
             "twobot evaluate: {} against {}",

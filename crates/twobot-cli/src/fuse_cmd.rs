@@ -138,7 +138,7 @@ struct Summary {
     residuals: Vec<ResidualRow>,
 }
 
-fn parse_kernel(s: &str) -> Result<Kernel> {
+pub fn parse_kernel(s: &str) -> Result<Kernel> {
     let bad = || {
         input_err(format!(
             "--robust '{s}': expected none, huber:K or cauchy:K with K > 0 (e.g. huber:1.345)"

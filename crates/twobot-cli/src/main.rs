@@ -3,6 +3,7 @@
 //! * `twobot localize STEPS.csv` — both robots' poses and covariances from step measurements.
 //! * `twobot fuse MEAS.csv` — N robots, every measurement, maximum likelihood (twobot-fuse).
 //! * `twobot evaluate --truth … --estimate …` — errors and NEES against ground truth.
+//! * `twobot mrclam DATASET_DIR` — real robots: MRCLAM logs fused and evaluated.
 //! * `twobot path --shape … --advance …` — the thesis' path families as pose and step files.
 //! * `twobot simulate POSES.csv --sigma-d … --sigma-alpha-deg …` — Monte Carlo accuracy.
 //! * `twobot follow …` — closed-loop polar path following (twobot-follow).
@@ -28,6 +29,7 @@ mod fuse_cmd;
 mod io;
 mod limits;
 mod localize;
+mod mrclam_cmd;
 mod output;
 mod path_cmd;
 mod plan_cmd;
@@ -39,7 +41,7 @@ mod vision_cmd;
 use twobot_plot as plot;
 
 /// Two-robot (and N-robot) cooperative self-localization from range and mutual bearings:
-/// localize, fuse, evaluate, path, simulate, follow, plan, explore, vision, vision-steps. Files use
+/// localize, fuse, evaluate, mrclam, path, simulate, follow, plan, explore, vision, vision-steps. Files use
 /// metres and degrees counter-clockwise from +x (REP-103).
 #[derive(Parser)]
 #[command(name = "twobot", version, about, long_about = None)]
@@ -59,6 +61,9 @@ enum Command {
     /// Evaluate estimated poses against ground truth: position and heading errors, RPE, NEES
     /// with χ² bounds and a consistency verdict (poses CSVs or TUM files).
     Evaluate(evaluate_cmd::Args),
+    /// A UTIAS MRCLAM dataset's raw logs fused in the configurations a user compares, each
+    /// evaluated against the Vicon truth, plus the thesis' single steps: a report folder.
+    Mrclam(mrclam_cmd::Args),
     /// Generate a thesis path family (straight, s, square × parallel, alternating, following).
     Path(path_cmd::Args),
     /// Monte Carlo simulation of the localization error along a poses CSV.
@@ -83,6 +88,7 @@ fn main() -> ExitCode {
         Command::Localize(a) => localize::run(&a),
         Command::Fuse(a) => fuse_cmd::run(&a),
         Command::Evaluate(a) => evaluate_cmd::run(&a),
+        Command::Mrclam(a) => mrclam_cmd::run(&a),
         Command::Path(a) => path_cmd::run(&a),
         Command::Simulate(a) => simulate::run(&a),
         Command::Follow(a) => follow_cmd::run(&a),

@@ -157,7 +157,11 @@ impl PoseCsv {
             if let Some(c) = &r.covariance {
                 let t = tum::line(r.stamp, &r.pose);
                 let stamp = t.split(' ').next().unwrap_or_default();
-                out.push_str(&format!("{stamp},{},{}\n", r.robot, cov_fields(c).join(",")));
+                out.push_str(&format!(
+                    "{stamp},{},{}\n",
+                    r.robot,
+                    cov_fields(c).join(",")
+                ));
             }
         }
         out.into_bytes()

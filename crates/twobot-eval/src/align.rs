@@ -39,5 +39,9 @@ pub fn align_se2(pairs: &[([f64; 2], [f64; 2])]) -> Result<Se2, EvalError> {
     }
     let theta = cross.atan2(dot);
     let (s, c) = theta.sin_cos();
-    Ok(Se2::new(qx - (c * px - s * py), qy - (s * px + c * py), theta))
+    Ok(Se2::new(
+        qx - (c * px - s * py),
+        qy - (s * px + c * py),
+        theta,
+    ))
 }

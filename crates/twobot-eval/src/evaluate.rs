@@ -216,7 +216,12 @@ pub fn evaluate(
         let pts: Vec<([f64; 2], [f64; 2])> = matched
             .iter()
             .flat_map(|m| m.1.iter())
-            .map(|m| ([m.estimate.pose.x, m.estimate.pose.y], [m.truth.x, m.truth.y]))
+            .map(|m| {
+                (
+                    [m.estimate.pose.x, m.estimate.pose.y],
+                    [m.truth.x, m.truth.y],
+                )
+            })
             .collect();
         Some(align_se2(&pts)?)
     } else {

@@ -52,7 +52,10 @@ pub fn read(text: &str) -> Result<Vec<(f64, Se2)>, EvalError> {
         if l.is_empty() || l.starts_with('#') {
             continue;
         }
-        let parts: Vec<&str> = l.split([' ', '\t', ',']).filter(|s| !s.is_empty()).collect();
+        let parts: Vec<&str> = l
+            .split([' ', '\t', ','])
+            .filter(|s| !s.is_empty())
+            .collect();
         if parts.len() != 8 {
             return Err(EvalError::Parse {
                 line,

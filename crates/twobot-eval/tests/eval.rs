@@ -7,13 +7,15 @@ use std::path::PathBuf;
 use proptest::prelude::*;
 use twobot_eval::nalgebra::{Matrix3, Vector3};
 use twobot_eval::{
-    ErrorStats, EvalError, NeesStats, Options, Sample, Trajectory, Verdict, align_se2,
-    chi2_bounds, evaluate, nees, tum,
+    ErrorStats, EvalError, NeesStats, Options, Sample, Trajectory, Verdict, align_se2, chi2_bounds,
+    evaluate, nees, tum,
 };
 use twobot_geom::Se2;
 
 fn fixture(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/eval").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/eval")
+        .join(name)
 }
 
 fn read_tum(robot: u32, name: &str) -> (String, Trajectory) {
@@ -55,10 +57,22 @@ fn ape_and_rpe_equal_evo() {
     };
     let e = evaluate(&[truth.clone()], &[est.clone()], &o).expect("evaluate");
     let r = &e.robots[0];
-    assert_stats(&r.summary.position_m, &evo["ape_translation_m"], "APE translation");
-    assert_stats(&r.summary.heading_rad, &evo["ape_rotation_rad"], "APE rotation");
+    assert_stats(
+        &r.summary.position_m,
+        &evo["ape_translation_m"],
+        "APE translation",
+    );
+    assert_stats(
+        &r.summary.heading_rad,
+        &evo["ape_rotation_rad"],
+        "APE rotation",
+    );
     let rpe = r.rpe.expect("rpe");
-    assert_stats(&rpe.translation_m, &evo["rpe_translation_m"], "RPE translation");
+    assert_stats(
+        &rpe.translation_m,
+        &evo["rpe_translation_m"],
+        "RPE translation",
+    );
     assert_stats(&rpe.rotation_rad, &evo["rpe_rotation_rad"], "RPE rotation");
     let length = evo["path_length_m"].as_f64().expect("length");
     assert!((truth.length() - length).abs() < 1e-9, "path length");
@@ -101,7 +115,10 @@ fn the_writer_reproduces_the_files_evo_read() {
             let (x, y) = (parse(a), parse(b));
             assert_eq!(x.len(), 8);
             assert_eq!(x[..6], y[..6], "{name}: {a} / {b}");
-            assert!((x[6] - y[6]).abs() < 1e-15 && (x[7] - y[7]).abs() < 1e-15, "{a} / {b}");
+            assert!(
+                (x[6] - y[6]).abs() < 1e-15 && (x[7] - y[7]).abs() < 1e-15,
+                "{a} / {b}"
+            );
         }
     }
 }
@@ -110,11 +127,17 @@ fn the_writer_reproduces_the_files_evo_read() {
 fn chi2_bounds_match_the_tables() {
     // χ²(3) 2.5 % and 97.5 % points: 0.2158 and 9.348 (e.g. Abramowitz & Stegun, table 26.8).
     let (lo, hi) = chi2_bounds(3, 0.95, 1.0).expect("bounds");
-    assert!((lo - 0.2158).abs() < 5e-5 && (hi - 9.348).abs() < 5e-4, "{lo} {hi}");
+    assert!(
+        (lo - 0.2158).abs() < 5e-5 && (hi - 9.348).abs() < 5e-4,
+        "{lo} {hi}"
+    );
     // Average NEES of 50 three-dimensional errors: χ²(150)/50, 2.5 % and 97.5 % points
     // 117.98 and 185.80 (Bar-Shalom et al. 2001, sec. 5.4.2's 95 % region [2.36, 3.72]).
     let (lo, hi) = chi2_bounds(150, 0.95, 50.0).expect("bounds");
-    assert!((lo - 2.3596).abs() < 1e-3 && (hi - 3.7160).abs() < 1e-3, "{lo} {hi}");
+    assert!(
+        (lo - 2.3596).abs() < 1e-3 && (hi - 3.7160).abs() < 1e-3,
+        "{lo} {hi}"
+    );
     assert!(matches!(
         chi2_bounds(3, 1.0, 1.0),
         Err(EvalError::Invalid { .. })
@@ -162,7 +185,11 @@ fn truth_is_interpolated_only_between_close_samples() {
     // Halfway between headings 3 and −3 rad is ±π (the shorter arc), not 0.
     let (p, d) = truth.at(0.01, 0.02).expect("inside");
     assert!((p.x - 0.01).abs() < 1e-12 && (d - 0.01).abs() < 1e-12);
-    assert!((p.theta.abs() - std::f64::consts::PI).abs() < 1e-9, "{}", p.theta);
+    assert!(
+        (p.theta.abs() - std::f64::consts::PI).abs() < 1e-9,
+        "{}",
+        p.theta
+    );
     // A gap longer than max_dt on either side: no truth.
     assert!(truth.at(0.5, 0.02).is_none());
     assert!(truth.at(-0.001, 1.0).is_none());
@@ -182,10 +209,23 @@ fn bad_input_is_named() {
         }
     );
     let err = tum::read("1 2 3 0 0 0\n").expect_err("short");
-    assert!(matches!(err, EvalError::Parse { line: 1, field: "qz", .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            EvalError::Parse {
+                line: 1,
+                field: "qz",
+                ..
+            }
+        ),
+        "{err}"
+    );
     let err = tum::read("1 2 3 0 0 0 0 0\n").expect_err("zero quaternion");
     assert!(err.to_string().contains("zero"), "{err}");
-    let twice = vec![Sample::new(1.0, Se2::identity()), Sample::new(1.0, Se2::identity())];
+    let twice = vec![
+        Sample::new(1.0, Se2::identity()),
+        Sample::new(1.0, Se2::identity()),
+    ];
     assert!(Trajectory::new(1, twice).is_err());
     let one = Trajectory::new(1, vec![Sample::new(0.0, Se2::identity())]).expect("one");
     let other = Trajectory::new(3, vec![Sample::new(0.0, Se2::identity())]).expect("one");

@@ -44,7 +44,11 @@ impl Kernel {
     /// errors are Gaussian by construction; down-weighting them would let an outlier move a
     /// robot freely).
     pub(crate) fn on(self, f: &crate::Factor) -> Kernel {
-        if f.is_measurement() { self } else { Kernel::None }
+        if f.is_measurement() {
+            self
+        } else {
+            Kernel::None
+        }
     }
 
     /// The IRLS weight `ρ'(s)` (1 for plain least squares).

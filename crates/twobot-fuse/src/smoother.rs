@@ -18,6 +18,10 @@ pub struct SolveOptions {
     /// Converged when the step norm is at most this times `1 + ‖x‖` (all estimated
     /// coordinates).
     pub tolerance: f64,
+    /// Also converged when an accepted step lowered the cost by at most this times
+    /// `1 + cost` (0: off). On long real logs with a robust kernel the step norm shrinks only
+    /// linearly while the cost has long stopped changing.
+    pub cost_tolerance: f64,
     /// Robust kernel applied to every sensor reading (robot-to-robot and landmark; odometry
     /// and priors keep their Gaussian cost).
     pub kernel: Kernel,
@@ -32,6 +36,7 @@ impl Default for SolveOptions {
         Self {
             max_iterations: 100,
             tolerance: 1e-10,
+            cost_tolerance: 0.0,
             kernel: Kernel::None,
             gate: None,
         }
@@ -48,6 +53,12 @@ impl SolveOptions {
             return Err(FuseError::Invalid {
                 what: "gate",
                 why: format!("a probability in (0, 1), got {p}"),
+            });
+        }
+        if !(self.cost_tolerance >= 0.0 && self.cost_tolerance.is_finite()) {
+            return Err(FuseError::Invalid {
+                what: "cost tolerance",
+                why: format!("finite and ≥ 0, got {}", self.cost_tolerance),
             });
         }
         if !(self.tolerance > 0.0 && self.tolerance.is_finite()) || self.max_iterations == 0 {
@@ -206,7 +217,11 @@ fn cost_at(graph: &Graph, active: &[bool], x: &[Se2], kernel: Kernel) -> f64 {
         .iter()
         .zip(active)
         .filter(|(_, a)| **a)
-        .map(|(e, _)| 0.5 * kernel.on(&e.factor).cost(e.factor.squared_error(x, e.w.as_ref())))
+        .map(|(e, _)| {
+            0.5 * kernel
+                .on(&e.factor)
+                .cost(e.factor.squared_error(x, e.w.as_ref()))
+        })
         .sum()
 }
 
@@ -241,6 +256,7 @@ fn optimize(
     // The undamped factorization at the last accepted point: at convergence it gives the
     // covariance without factoring again (the last step is below the tolerance).
     let mut last: Option<Numeric> = None;
+    let mut decrease = f64::INFINITY;
     for it in 1..=o.max_iterations {
         let (lins, cost) = linearize(graph, active, x, o.kernel);
         let (h, g) = structure.assemble(&lins);
@@ -275,10 +291,12 @@ fn optimize(
             // Near the optimum (the model's predicted decrease below 1e-10 of the cost) the
             // cost cannot tell a good step from rounding either.
             let predicted: f64 = -0.5 * g.iter().zip(&delta).map(|(a, b)| a * b).sum::<f64>();
+            let trial_cost = cost_at(graph, active, &trial, o.kernel);
             if norm <= o.tolerance * (1.0 + scale_of(x, structure))
                 || (lambda == 0.0 && predicted <= 1e-10 * (1.0 + cost))
-                || cost_at(graph, active, &trial, o.kernel) <= cost * (1.0 + 1e-12) + 1e-300
+                || trial_cost <= cost * (1.0 + 1e-12) + 1e-300
             {
+                decrease = cost - trial_cost;
                 x.copy_from_slice(&trial);
                 step_norm = norm;
                 lambda = if lambda > 1e-9 { lambda / 10.0 } else { 0.0 };
@@ -300,7 +318,10 @@ fn optimize(
                 break;
             }
         }
-        if step_norm <= o.tolerance * (1.0 + scale_of(x, structure)) {
+        if step_norm <= o.tolerance * (1.0 + scale_of(x, structure))
+            || (last.is_some()
+                && decrease.abs() <= o.cost_tolerance * (1.0 + cost_at(graph, active, x, o.kernel)))
+        {
             return Ok((it, step_norm, last));
         }
     }

@@ -58,7 +58,10 @@ fn log(outlier: bool) -> TimeLog {
         });
     }
     TimeLog {
-        robots: vec![(1, Some(Se2::new(0.0, 0.0, 0.0))), (2, Some(Se2::new(0.0, 1.0, 0.0)))],
+        robots: vec![
+            (1, Some(Se2::new(0.0, 0.0, 0.0))),
+            (2, Some(Se2::new(0.0, 1.0, 0.0))),
+        ],
         observations,
         landmarks: Vec::new(),
         commands,
@@ -125,7 +128,10 @@ fn nodes_give_every_robot_a_pose_and_near_times_are_one_step() {
     // Dead reckoning: the smoother on odometry alone puts the robots where they drove.
     let s = steps.smooth(&SolveOptions::default()).expect("smoother");
     let (_, p, c) = s.at(2, 3).expect("pose");
-    assert!((p.x - 0.3).abs() < 1e-9 && (p.y - 1.0).abs() < 1e-9, "{p:?}");
+    assert!(
+        (p.x - 0.3).abs() < 1e-9 && (p.y - 1.0).abs() < 1e-9,
+        "{p:?}"
+    );
     // σ_v² t along the track after 1.5 s, plus the slip term (a tenth of σ_v, both axes).
     let expected = 0.02f64.powi(2) * 1.5 * (1.0 + 0.1f64.powi(2));
     assert!((c[(0, 0)] - expected).abs() < 1e-12, "{c}");

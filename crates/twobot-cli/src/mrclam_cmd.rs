@@ -1,0 +1,535 @@
+//! `twobot mrclam DATASET_DIR`: a UTIAS MRCLAM dataset's raw logs fused (twobot-fuse) in the
+//! configurations a user compares, each evaluated against the Vicon truth (twobot-eval), and
+//! the thesis' single steps on the mutual pairs; a report folder.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Result;
+use serde::Serialize;
+use twobot_eval::Trajectory;
+use twobot_fuse::odometry::VelocityNoise;
+use twobot_mrclam::{
+    BuildOptions, ConfigResult, Dataset, MrclamError, Report, RunOptions, Sensors,
+};
+
+use crate::common;
+use crate::evaluate_cmd::SummaryOut;
+use crate::io::input_err;
+use crate::output::Outputs;
+use crate::pose_csv::{PoseCsv, number};
+use twobot_plot as plot;
+
+/// Arguments of `twobot mrclam`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The dataset folder as downloaded (Barcodes.dat, Landmark_Groundtruth.dat,
+    /// RobotN_Odometry.dat, RobotN_Measurement.dat, RobotN_Groundtruth.dat).
+    pub dataset: PathBuf,
+    /// Report folder: report.md, report.json, team_error.svg, nees.svg, path_robotN.svg,
+    /// truth.csv and one poses CSV per configuration (for `twobot evaluate`).
+    #[arg(long, short, value_name = "DIR", default_value = "mrclam-report")]
+    pub out: PathBuf,
+    /// Write into a non-empty --out folder, replacing the files an earlier run wrote there.
+    #[arg(long)]
+    pub force: bool,
+    /// Also the configurations with the landmark readings.
+    #[arg(long)]
+    pub landmarks: bool,
+    /// Window start, s after the first time every robot has ground truth.
+    #[arg(long, default_value_t = 0.0, value_name = "S")]
+    pub start: f64,
+    /// Window length, s (default: to the end of the log).
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// Range error as a fraction of range (measured on MRCLAM: 0.043).
+    #[arg(long, default_value_t = 0.043, value_name = "F")]
+    pub sigma_d: f64,
+    /// Bearing error, degrees (measured on MRCLAM: 0.79).
+    #[arg(long, default_value_t = 0.79, value_name = "DEG")]
+    pub sigma_alpha_deg: f64,
+    /// Velocity-command noise, `V_M_PER_SQRT_S,W_DEG_PER_SQRT_S`.
+    #[arg(long, default_value = "0.02,2", value_name = "V,W_DEG")]
+    pub velocity_sigma: String,
+    /// Camera time-stamp lag, s (a reading stamped t was taken at t − lag); the report
+    /// measures it against the truth.
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        value_name = "S",
+        allow_hyphen_values = true
+    )]
+    pub lag: f64,
+    /// Robust kernel on the readings: none, huber:K or cauchy:K.
+    #[arg(long, default_value = "huber:1.345", value_name = "KERNEL")]
+    pub robust: String,
+    /// χ² gate probability for the readings (`none` to keep them all).
+    #[arg(long, default_value = "0.999", value_name = "P")]
+    pub gate: String,
+    /// Every robot gets an estimated pose this often (the evaluation points), s.
+    #[arg(long, default_value_t = 0.5, value_name = "S")]
+    pub node_period: f64,
+    /// The filter keeps this many steps in its window.
+    #[arg(long, default_value_t = 5, value_name = "STEPS")]
+    pub lag_steps: usize,
+    /// Mutual pairs: B's reading of A within this many seconds of A's reading of B.
+    #[arg(long, default_value_t = 0.05, value_name = "S")]
+    pub pair_dt: f64,
+    /// The robot whose path is drawn (default: the first).
+    #[arg(long, value_name = "N")]
+    pub plot_robot: Option<u32>,
+}
+
+/// The files `twobot mrclam` writes in its folder.
+fn owned(rel: &Path) -> bool {
+    let Some(name) = rel.to_str() else {
+        return false;
+    };
+    matches!(
+        name,
+        "report.md" | "report.json" | "team_error.svg" | "nees.svg" | "truth.csv"
+    ) || (name.starts_with("path_robot") && name.ends_with(".svg"))
+        || (name.starts_with("poses_") && name.ends_with(".csv"))
+}
+
+fn mrclam_err(e: MrclamError) -> anyhow::Error {
+    match e {
+        MrclamError::Fuse(f) => anyhow::anyhow!("fusion failed: {f}"),
+        other => input_err(other.to_string()),
+    }
+}
+
+#[derive(Serialize)]
+struct ConfigOut {
+    configuration: &'static str,
+    sources: &'static str,
+    mode: &'static str,
+    readings: usize,
+    gated: usize,
+    unconverged_filter_steps: usize,
+    iterations: usize,
+    team: SummaryOut,
+    robots: Vec<(u32, SummaryOut)>,
+    seconds: f64,
+}
+
+#[derive(Serialize)]
+struct PairsOut {
+    pairs: usize,
+    pair_dt_s: f64,
+    rows: Vec<SingleOut>,
+}
+
+#[derive(Serialize)]
+struct SingleOut {
+    averaged_range: bool,
+    model: String,
+    sigma_d: f64,
+    sigma_alpha_deg: f64,
+    n: usize,
+    position_mean_m: f64,
+    position_median_m: f64,
+    position_rms_m: f64,
+    position_p95_m: f64,
+    heading_std_deg: f64,
+    nees_position: f64,
+    inside_68: f64,
+    inside_95: f64,
+}
+
+#[derive(Serialize)]
+struct ReportOut {
+    dataset: String,
+    robots: Vec<u32>,
+    window_s: [f64; 2],
+    unknown_barcodes: usize,
+    warnings: Vec<String>,
+    configurations: Vec<ConfigOut>,
+    single_steps: PairsOut,
+    lag_estimate_s: Option<f64>,
+    load_s: f64,
+}
+
+/// Poses at the nodes as a poses CSV (`t_s` relative to nothing: Unix seconds).
+fn poses_csv(estimates: &[Trajectory]) -> Vec<u8> {
+    let mut rows = PoseCsv::new("t_s");
+    let mut all: Vec<(f64, u32, &twobot_eval::Sample)> = estimates
+        .iter()
+        .flat_map(|t| t.samples().iter().map(move |s| (s.t, t.robot(), s)))
+        .collect();
+    all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    for (t, r, s) in all {
+        rows.push_stamped(number(t), t, r, &s.pose, s.covariance.as_ref());
+    }
+    rows.bytes()
+}
+
+fn figures(
+    results: &[ConfigResult],
+    t0: f64,
+    robot: u32,
+    truth: &Trajectory,
+) -> Result<(String, String, String)> {
+    let mut err = Vec::new();
+    let mut nees = Vec::new();
+    let mut bound: f64 = 0.0;
+    for c in results {
+        // Team error at each node: the RMS over the robots matched there.
+        let mut at: std::collections::BTreeMap<u64, (f64, f64, usize, f64, usize)> =
+            std::collections::BTreeMap::new();
+        for e in &c.evaluation.errors {
+            let k = at.entry(e.t.to_bits()).or_insert((e.t, 0.0, 0, 0.0, 0));
+            k.1 += e.position_m * e.position_m;
+            k.2 += 1;
+            if let Some(v) = e.nees {
+                k.3 += v;
+                k.4 += 1;
+            }
+        }
+        let mut pts: Vec<(f64, f64, f64)> = at
+            .values()
+            .map(|(t, s, n, v, m)| {
+                (
+                    t - t0,
+                    (s / *n as f64).sqrt(),
+                    if *m > 0 { v / *m as f64 } else { f64::NAN },
+                )
+            })
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        err.push(plot::Series {
+            name: c.label(),
+            points: pts.iter().map(|p| (p.0, p.1)).collect(),
+        });
+        nees.push(plot::Series {
+            name: c.label(),
+            points: pts
+                .iter()
+                .filter(|p| p.2.is_finite())
+                .map(|p| (p.0, p.2))
+                .collect(),
+        });
+        if let Some(n) = c.evaluation.team.nees {
+            bound = bound.max(n.pose_bounds.1);
+        }
+    }
+    let x1 = nees
+        .iter()
+        .flat_map(|s| s.points.last().map(|p| p.0))
+        .fold(0.0, f64::max);
+    let team = plot::render_panels(
+        "twobot mrclam: team position error against time",
+        &[plot::Panel::lines(
+            "RMS over the robots at each node",
+            "time since the window's start (s)",
+            "team position error (m)",
+            err,
+        )],
+    )?;
+    nees.push(plot::Series {
+        name: "95 % upper bound of one pose's NEES (χ²(3))".into(),
+        points: vec![(0.0, bound), (x1, bound)],
+    });
+    nees.push(plot::Series {
+        name: "ideal mean (3)".into(),
+        points: vec![(0.0, 3.0), (x1, 3.0)],
+    });
+    let mut panel = plot::Panel::lines(
+        "mean NEES over the robots at each node (clipped at 60)",
+        "time since the window's start (s)",
+        "NEES",
+        nees,
+    );
+    panel.y_limits = Some((0.0, 60.0));
+    let nees_svg = plot::render_panels(
+        "twobot mrclam: NEES of the team's poses against time",
+        &[panel],
+    )?;
+    let mut map = vec![plot::Series {
+        name: format!("robot {robot}: truth (Vicon)"),
+        points: truth
+            .samples()
+            .iter()
+            .map(|s| (s.pose.x, s.pose.y))
+            .collect(),
+    }];
+    for c in results {
+        if let Some(t) = c.estimates.iter().find(|t| t.robot() == robot) {
+            map.push(plot::Series {
+                name: c.label(),
+                points: t.samples().iter().map(|s| (s.pose.x, s.pose.y)).collect(),
+            });
+        }
+    }
+    let mut m = plot::Panel::lines(
+        &format!("robot {robot}: true and estimated paths"),
+        "x (m)",
+        "y (m)",
+        map,
+    );
+    m.equal_aspect = true;
+    let path = plot::render_panels(&format!("twobot mrclam: robot {robot}'s path"), &[m])?;
+    Ok((team, nees_svg, path))
+}
+
+/// Runs the subcommand.
+pub fn run(args: &Args) -> Result<()> {
+    let mut out = Outputs::new::<&Path>(&[]);
+    let dir = out.declare_dir("--out", &args.out, args.force, owned)?;
+    let kernel = crate::fuse_cmd::parse_kernel(&args.robust)?;
+    let gate = match args.gate.as_str() {
+        "none" => None,
+        g => Some(
+            g.parse::<f64>()
+                .ok()
+                .filter(|p| *p > 0.0 && *p < 1.0)
+                .ok_or_else(|| {
+                    input_err(format!(
+                        "--gate {g}: a probability between 0 and 1 (e.g. 0.999) or none"
+                    ))
+                })?,
+        ),
+    };
+    let v = common::positive_numbers("--velocity-sigma", &args.velocity_sigma, 2)?;
+    for (flag, x) in [
+        ("--sigma-d", args.sigma_d),
+        ("--sigma-alpha-deg", args.sigma_alpha_deg),
+        ("--node-period", args.node_period),
+    ] {
+        if !(x.is_finite() && x > 0.0) {
+            return Err(input_err(format!("{flag} {x}: must be positive")));
+        }
+    }
+    let t = Instant::now();
+    let ds = Dataset::load(&args.dataset).map_err(mrclam_err)?;
+    let load_s = t.elapsed().as_secs_f64();
+    for w in &ds.warnings {
+        eprintln!("twobot mrclam: warning: {w}");
+    }
+    let unknown: usize = ds.unknown_barcodes.values().sum();
+    if unknown > 0 {
+        eprintln!(
+            "twobot mrclam: {unknown} readings of barcodes not in Barcodes.dat ({}) set aside",
+            ds.unknown_barcodes
+                .iter()
+                .map(|(b, n)| format!("{b}: {n}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let o = RunOptions {
+        build: BuildOptions {
+            robot_to_robot: true,
+            landmarks: args.landmarks,
+            start_s: args.start,
+            duration_s: args.duration,
+            node_period_s: args.node_period,
+            sensors: Sensors {
+                range_fraction: args.sigma_d,
+                range_floor_m: 0.02,
+                bearing_rad: args.sigma_alpha_deg.to_radians(),
+                velocity: VelocityNoise {
+                    sigma_v: v[0],
+                    sigma_w: v[1].to_radians(),
+                },
+            },
+            reading_lag_s: args.lag,
+        },
+        landmarks: args.landmarks,
+        kernel,
+        gate,
+        lag_steps: args.lag_steps,
+        tolerance: 1e-6,
+        truth_max_dt_s: 0.05,
+    };
+    let window = twobot_mrclam::build(&ds, &o.build)
+        .map_err(mrclam_err)?
+        .window;
+    let n_configs = if args.landmarks { 5 } else { 3 };
+    let bar = indicatif::ProgressBar::new(n_configs);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} {msg} [{pos}/{len} configurations, {elapsed}]",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+    );
+    bar.set_message("fusing");
+    let results = twobot_mrclam::run(&ds, &o, |label| {
+        bar.inc(1);
+        bar.set_message(format!("{label} done"));
+    })
+    .map_err(mrclam_err)?;
+    bar.finish_and_clear();
+    let pairs = twobot_mrclam::mutual_pairs(&ds, args.pair_dt, 0.05).map_err(mrclam_err)?;
+    let single = if pairs.is_empty() {
+        Vec::new()
+    } else {
+        twobot_mrclam::single_step_table(
+            &pairs,
+            &[
+                ("thesis experiment", 0.01, 0.3f64.to_radians()),
+                (
+                    "given (flags)",
+                    args.sigma_d,
+                    args.sigma_alpha_deg.to_radians(),
+                ),
+            ],
+        )
+        .map_err(mrclam_err)?
+    };
+    let calibration = twobot_mrclam::calibrate(&ds);
+    let report = Report {
+        dataset: &ds,
+        options: &o,
+        window_s: (window.0 - ds.span().0, window.1 - window.0),
+        results: &results,
+        pairs: (pairs.len(), args.pair_dt),
+        single: &single,
+        calibration,
+    };
+    let mut md = format!(
+        "# twobot mrclam {}\n\nLeung, Halpern, Barfoot, Liu, \"The UTIAS multi-robot cooperative localization and mapping dataset\", IJRR 30(8), 2011. Load {load_s:.2} s.\n\n",
+        args.dataset.display()
+    );
+    md.push_str(&twobot_mrclam::markdown(&report, true));
+    for c in &results {
+        let t = &c.evaluation.team;
+        eprintln!(
+            "twobot mrclam: {:<40} {:<8} team RMSE {:.3} m, max {:.3} m, heading {:.2}°, NEES {} ({}), {} gated, {:.2} s",
+            c.sources.describe(),
+            c.mode.name(),
+            t.position_m.rmse,
+            t.position_m.max,
+            t.heading_rad.rmse.to_degrees(),
+            t.nees.map_or("—".into(), |n| format!("{:.2}", n.mean)),
+            t.nees.map_or("—".into(), |n| n.verdict.to_string()),
+            c.gated,
+            c.timings.build_s + c.timings.filter_s + c.timings.smoother_s + c.timings.evaluate_s,
+        );
+    }
+    if let Some(s) = single
+        .iter()
+        .find(|r| !r.averaged_range && r.model.starts_with("given"))
+    {
+        eprintln!(
+            "twobot mrclam: thesis single steps on {} mutual pairs: mean position error {:.3} m, NEES {:.2}",
+            s.stats.n, s.stats.position_mean_m, s.stats.nees_position
+        );
+    }
+    let json = ReportOut {
+        dataset: args.dataset.display().to_string(),
+        robots: ds.robots.iter().map(|r| r.id).collect(),
+        window_s: [report.window_s.0, report.window_s.0 + report.window_s.1],
+        unknown_barcodes: unknown,
+        warnings: ds.warnings.clone(),
+        configurations: results
+            .iter()
+            .map(|c| ConfigOut {
+                configuration: c.sources.describe(),
+                sources: c.sources.name(),
+                mode: c.mode.name(),
+                readings: c.readings,
+                gated: c.gated,
+                unconverged_filter_steps: c.unconverged_steps,
+                iterations: c.iterations,
+                team: SummaryOut::of(&c.evaluation.team),
+                robots: c
+                    .evaluation
+                    .robots
+                    .iter()
+                    .map(|r| (r.robot, SummaryOut::of(&r.summary)))
+                    .collect(),
+                seconds: c.timings.build_s
+                    + c.timings.filter_s
+                    + c.timings.smoother_s
+                    + c.timings.evaluate_s,
+            })
+            .collect(),
+        single_steps: PairsOut {
+            pairs: pairs.len(),
+            pair_dt_s: args.pair_dt,
+            rows: single
+                .iter()
+                .map(|r| SingleOut {
+                    averaged_range: r.averaged_range,
+                    model: r.model.clone(),
+                    sigma_d: r.sigma_d,
+                    sigma_alpha_deg: r.sigma_alpha_rad.to_degrees(),
+                    n: r.stats.n,
+                    position_mean_m: r.stats.position_mean_m,
+                    position_median_m: r.stats.position_median_m,
+                    position_rms_m: r.stats.position_rms_m,
+                    position_p95_m: r.stats.position_p95_m,
+                    heading_std_deg: r.stats.heading_std_rad.to_degrees(),
+                    nees_position: r.stats.nees_position,
+                    inside_68: r.stats.inside_68,
+                    inside_95: r.stats.inside_95,
+                })
+                .collect(),
+        },
+        lag_estimate_s: calibration.map(|c| c.lag_s),
+        load_s,
+    };
+    let robot = args
+        .plot_robot
+        .unwrap_or_else(|| ds.robots.first().map_or(1, |r| r.id));
+    let truth = ds.robot(robot).ok_or_else(|| {
+        input_err(format!(
+            "--plot-robot {robot}: no such robot in the dataset"
+        ))
+    })?;
+    // The truth over the window only, for the path figure.
+    let window_truth = Trajectory::new(
+        robot,
+        truth
+            .truth
+            .samples()
+            .iter()
+            .filter(|s| s.t >= window.0 && s.t <= window.1)
+            .copied()
+            .collect(),
+    )
+    .map_err(|e| input_err(e.to_string()))?;
+    let (team_svg, nees_svg, path_svg) = figures(&results, window.0, robot, &window_truth)?;
+    out.add_in_dir(&dir, Path::new("report.md"), md.into_bytes())?;
+    out.add_in_dir(
+        &dir,
+        Path::new("report.json"),
+        serde_json::to_vec_pretty(&json)?,
+    )?;
+    out.add_in_dir(&dir, Path::new("team_error.svg"), team_svg.into_bytes())?;
+    out.add_in_dir(&dir, Path::new("nees.svg"), nees_svg.into_bytes())?;
+    out.add_in_dir(
+        &dir,
+        Path::new(&format!("path_robot{robot}.svg")),
+        path_svg.into_bytes(),
+    )?;
+    // Truth at the nodes, and each configuration's poses there, for `twobot evaluate`.
+    if let Some(first) = results.first() {
+        let truth_at: Vec<Trajectory> = first
+            .evaluation
+            .robots
+            .iter()
+            .filter_map(|r| {
+                let samples: Vec<twobot_eval::Sample> = first
+                    .evaluation
+                    .errors
+                    .iter()
+                    .filter(|e| e.robot == r.robot)
+                    .map(|e| twobot_eval::Sample::new(e.t, e.truth))
+                    .collect();
+                Trajectory::new(r.robot, samples).ok()
+            })
+            .collect();
+        out.add_in_dir(&dir, Path::new("truth.csv"), poses_csv(&truth_at))?;
+    }
+    for c in &results {
+        out.add_in_dir(
+            &dir,
+            Path::new(&format!("poses_{}_{}.csv", c.sources.name(), c.mode.name())),
+            poses_csv(&c.estimates),
+        )?;
+    }
+    out.clear_stale(&dir);
+    out.commit()
+}

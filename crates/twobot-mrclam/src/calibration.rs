@@ -1,0 +1,152 @@
+//! The sensors measured against the truth: each reading's range and bearing error (the truth
+//! interpolated at the reading's time), their bias and spread, and the camera's time-stamp lag
+//! as the shift that makes the bearing errors tightest. This uses the truth, so it is a
+//! calibration of the sensor model, reported beside the results and never used by them unless
+//! a user passes its figures as flags.
+
+use statrs::statistics::{Data, OrderStatistics};
+use twobot_geom::wrap_angle;
+
+use crate::{Dataset, Subject};
+
+/// Errors of one kind of reading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorStats {
+    /// Readings with truth.
+    pub n: usize,
+    /// Median of `measured/true − 1`.
+    pub range_bias: f64,
+    /// Standard deviation of the relative range error without gross errors (beyond 5 robust
+    /// σ of the median).
+    pub range_sigma: f64,
+    /// Its robust σ (1.4826 × median absolute deviation).
+    pub range_mad: f64,
+    /// Median bearing error, rad.
+    pub bearing_bias_rad: f64,
+    /// Standard deviation of the bearing error without gross errors, rad.
+    pub bearing_sigma_rad: f64,
+    /// Its robust σ, rad.
+    pub bearing_mad_rad: f64,
+    /// Fraction of readings whose range or bearing error is gross.
+    pub gross: f64,
+}
+
+/// Both kinds of reading, and the lag.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Calibration {
+    /// The time-stamp lag that minimises the robot-to-robot bearing errors' robust σ, s
+    /// (searched from −0.2 to 0.2 s in 5 ms steps).
+    pub lag_s: f64,
+    /// Robot-to-robot readings at that lag.
+    pub robots: SensorStats,
+    /// Landmark readings at that lag.
+    pub landmarks: SensorStats,
+}
+
+fn median(v: &[f64]) -> f64 {
+    Data::new(v.to_vec()).median()
+}
+
+fn robust_sigma(v: &[f64]) -> (f64, f64) {
+    let m = median(v);
+    let dev: Vec<f64> = v.iter().map(|x| (x - m).abs()).collect();
+    (m, 1.4826 * median(&dev))
+}
+
+/// Range (relative) and bearing errors of the readings of one kind at `lag`.
+fn errors(ds: &Dataset, lag: f64, landmarks: bool) -> (Vec<f64>, Vec<f64>) {
+    let (mut er, mut eb) = (Vec::new(), Vec::new());
+    for r in &ds.robots {
+        for m in &r.readings {
+            let t = m.t_s - lag;
+            let target = match ds.subject(m.barcode) {
+                Some(Subject::Robot(s)) if !landmarks && s != r.id => ds
+                    .robot(s)
+                    .and_then(|o| o.truth.at(t, 0.1))
+                    .map(|(p, _)| [p.x, p.y]),
+                Some(Subject::Landmark(l)) if landmarks => ds.landmarks.get(&l).copied(),
+                _ => None,
+            };
+            let (Some(q), Some((p, _))) = (target, r.truth.at(t, 0.1)) else {
+                continue;
+            };
+            let (dx, dy) = (q[0] - p.x, q[1] - p.y);
+            let range = dx.hypot(dy);
+            if range < 1e-6 {
+                continue;
+            }
+            er.push(m.range_m / range - 1.0);
+            eb.push(wrap_angle(m.bearing_rad - (dy.atan2(dx) - p.theta)));
+        }
+    }
+    (er, eb)
+}
+
+fn stats(er: &[f64], eb: &[f64]) -> Option<SensorStats> {
+    if er.is_empty() {
+        return None;
+    }
+    let (rm, rs) = robust_sigma(er);
+    let (bm, bs) = robust_sigma(eb);
+    let ok: Vec<bool> = er
+        .iter()
+        .zip(eb)
+        .map(|(r, b)| (r - rm).abs() <= 5.0 * rs && (b - bm).abs() <= 5.0 * bs)
+        .collect();
+    let sd = |v: &[f64]| {
+        let kept: Vec<f64> = v
+            .iter()
+            .zip(&ok)
+            .filter(|(_, k)| **k)
+            .map(|(x, _)| *x)
+            .collect();
+        let n = kept.len().max(2) as f64;
+        let mean = kept.iter().sum::<f64>() / n;
+        (kept.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+    };
+    Some(SensorStats {
+        n: er.len(),
+        range_bias: rm,
+        range_sigma: sd(er),
+        range_mad: rs,
+        bearing_bias_rad: bm,
+        bearing_sigma_rad: sd(eb),
+        bearing_mad_rad: bs,
+        gross: ok.iter().filter(|k| !**k).count() as f64 / er.len() as f64,
+    })
+}
+
+/// Measures the sensors of `ds` against its truth; `None` without robot-to-robot readings.
+pub fn calibrate(ds: &Dataset) -> Option<Calibration> {
+    let mut best: Option<(f64, f64)> = None;
+    for k in -40..=40 {
+        let lag = 0.005 * f64::from(k);
+        let (_, eb) = errors(ds, lag, false);
+        if eb.is_empty() {
+            return None;
+        }
+        let (_, s) = robust_sigma(&eb);
+        if best.is_none_or(|(_, b)| s < b) {
+            best = Some((lag, s));
+        }
+    }
+    let (lag_s, _) = best?;
+    let (er, eb) = errors(ds, lag_s, false);
+    let robots = stats(&er, &eb)?;
+    let (er, eb) = errors(ds, lag_s, true);
+    let landmarks = stats(&er, &eb).unwrap_or(SensorStats {
+        n: 0,
+        range_bias: f64::NAN,
+        range_sigma: f64::NAN,
+        range_mad: f64::NAN,
+        bearing_bias_rad: f64::NAN,
+        bearing_sigma_rad: f64::NAN,
+        bearing_mad_rad: f64::NAN,
+        gross: f64::NAN,
+    });
+    Some(Calibration {
+        lag_s,
+        robots,
+        landmarks,
+    })
+}

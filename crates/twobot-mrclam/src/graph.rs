@@ -1,0 +1,269 @@
+//! The dataset as a time-stamped measurement log for twobot-fuse: every robot's velocity
+//! commands as odometry, its camera's readings of other robots and (optionally) of landmarks,
+//! the robots' poses at the window's start from the first ground truth (the only use of
+//! truth before evaluation), and a regular grid of extra poses for evaluation.
+
+use twobot_fuse::odometry::VelocityNoise;
+use twobot_fuse::{Observation, ObservationNoise, TimeLog, TimedLandmark, TimedObservation};
+use twobot_geom::Se2;
+
+use crate::{Dataset, MrclamError, Reading, Subject};
+
+/// Noise of the sensors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sensors {
+    /// Range error as a fraction of the range.
+    pub range_fraction: f64,
+    /// Smallest range error, m (a floor for close readings).
+    pub range_floor_m: f64,
+    /// Bearing error, rad.
+    pub bearing_rad: f64,
+    /// White-noise densities of the velocity commands.
+    pub velocity: VelocityNoise,
+}
+
+impl Sensors {
+    /// The robot-to-robot errors measured on MRCLAM datasets 6-7 (σ_d 4.3 % of range, σ_α
+    /// 0.79°: docs/mrclam.md) and velocity-command noise of 0.02 m/√s and 2°/√s.
+    pub fn measured() -> Self {
+        Self {
+            range_fraction: 0.043,
+            range_floor_m: 0.02,
+            bearing_rad: 0.79f64.to_radians(),
+            velocity: VelocityNoise {
+                sigma_v: 0.02,
+                sigma_w: 2f64.to_radians(),
+            },
+        }
+    }
+}
+
+/// What goes into the log.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BuildOptions {
+    /// Robot-to-robot range and bearing.
+    pub robot_to_robot: bool,
+    /// Range and bearing to the known landmarks.
+    pub landmarks: bool,
+    /// Window start, s after the first time every robot has ground truth.
+    pub start_s: f64,
+    /// Window length, s (`None`: to the end of the ground truth).
+    pub duration_s: Option<f64>,
+    /// Every robot gets a pose this often (evaluation points; dead reckoning's poses), s.
+    pub node_period_s: f64,
+    /// Sensor noise.
+    pub sensors: Sensors,
+    /// The camera's time-stamp lag, s: a reading stamped `t` was taken at `t − lag`.
+    pub reading_lag_s: f64,
+}
+
+/// How many of each thing went into a log.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Counts {
+    /// Robot-to-robot readings used.
+    pub robot_to_robot: usize,
+    /// Landmark readings used.
+    pub landmarks: usize,
+    /// Velocity commands inside the window.
+    pub commands: usize,
+    /// Readings of barcodes not in `Barcodes.dat` (whole dataset).
+    pub unknown_barcodes: usize,
+    /// Readings of a robot's own barcode or of a landmark without ground truth.
+    pub unusable: usize,
+}
+
+/// A log ready for twobot-fuse.
+#[derive(Debug, Clone)]
+pub struct Built {
+    /// The log.
+    pub log: TimeLog,
+    /// Window start and end, Unix s.
+    pub window: (f64, f64),
+    /// The node grid's times.
+    pub nodes: Vec<f64>,
+    /// Every robot's pose at the start (from ground truth).
+    pub initial: Vec<(u32, Se2)>,
+    /// What went in.
+    pub counts: Counts,
+}
+
+fn check(o: &BuildOptions) -> Result<(), MrclamError> {
+    let positive = |v: f64| v.is_finite() && v > 0.0;
+    if !(o.start_s.is_finite() && o.start_s >= 0.0) {
+        return Err(MrclamError::invalid(
+            "start",
+            format!("must be ≥ 0 s, got {}", o.start_s),
+        ));
+    }
+    if o.duration_s.is_some_and(|d| !positive(d)) {
+        return Err(MrclamError::invalid(
+            "duration",
+            format!("must be positive, got {:?}", o.duration_s),
+        ));
+    }
+    if !(o.reading_lag_s.is_finite() && o.reading_lag_s.abs() < 1.0) {
+        return Err(MrclamError::invalid(
+            "reading lag",
+            format!("must be under 1 s either way, got {}", o.reading_lag_s),
+        ));
+    }
+    if !positive(o.node_period_s) {
+        return Err(MrclamError::invalid(
+            "node period",
+            format!("must be positive, got {}", o.node_period_s),
+        ));
+    }
+    let s = &o.sensors;
+    for (what, v) in [
+        ("range fraction", s.range_fraction),
+        ("bearing σ", s.bearing_rad),
+        ("velocity σ", s.velocity.sigma_v),
+        ("turn-rate σ", s.velocity.sigma_w),
+    ] {
+        if !positive(v) {
+            return Err(MrclamError::invalid(
+                what,
+                format!("must be positive, got {v}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Most poses a log may ask for (nodes × robots), to refuse a grid no machine can solve.
+pub const MAX_NODES: usize = 2_000_000;
+
+/// Builds the log of `ds` for `o`.
+pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
+    check(o)?;
+    let (first, last) = ds.span();
+    let start = first + o.start_s;
+    let end = o.duration_s.map_or(last, |d| (start + d).min(last));
+    if !(end > start) {
+        return Err(MrclamError::invalid(
+            "window",
+            format!(
+                "starts {:.1} s into the log, which has ground truth for {:.1} s",
+                o.start_s,
+                last - first
+            ),
+        ));
+    }
+    let n_nodes = ((end - start) / o.node_period_s).floor() as usize;
+    if n_nodes.saturating_mul(ds.robots.len()) > MAX_NODES {
+        return Err(MrclamError::invalid(
+            "node period",
+            format!(
+                "{} s over {:.0} s gives {} poses per robot; at most {} in all",
+                o.node_period_s,
+                end - start,
+                n_nodes,
+                MAX_NODES
+            ),
+        ));
+    }
+    // On the logs' millisecond grid, so that a node falls on a reading's time or ≥ 1 ms from it.
+    let nodes: Vec<f64> = (1..=n_nodes)
+        .map(|k| ((start + k as f64 * o.node_period_s) * 1e3).round() / 1e3)
+        .filter(|t| *t < end)
+        .collect();
+    let mut initial = Vec::new();
+    for r in &ds.robots {
+        let (p, _) = r.truth.at(start, 1.0).ok_or_else(|| {
+            MrclamError::invalid(
+                "window",
+                format!("robot {} has no ground truth within 1 s of the start", r.id),
+            )
+        })?;
+        initial.push((r.id, p));
+    }
+    let s = &o.sensors;
+    let noise = |range: f64| ObservationNoise {
+        sigma_range: (s.range_fraction * range).max(s.range_floor_m),
+        sigma_bearing: s.bearing_rad,
+    };
+    let mut counts = Counts {
+        unknown_barcodes: ds.unknown_barcodes.values().sum(),
+        ..Counts::default()
+    };
+    let mut observations = Vec::new();
+    let mut landmarks = Vec::new();
+    let inside = |t: f64| t > start && t < end;
+    for r in &ds.robots {
+        for m in r
+            .readings
+            .iter()
+            .map(|m| Reading {
+                t_s: m.t_s - o.reading_lag_s,
+                ..*m
+            })
+            .filter(|m| inside(m.t_s))
+        {
+            let observation = Observation::RangeBearing {
+                range: m.range_m,
+                bearing: m.bearing_rad,
+            };
+            let tag = (u64::from(r.id) << 32) | m.line as u64;
+            match ds.subject(m.barcode) {
+                Some(Subject::Robot(target)) if target != r.id && ds.robot(target).is_some() => {
+                    if o.robot_to_robot {
+                        counts.robot_to_robot += 1;
+                        observations.push(TimedObservation {
+                            t_s: m.t_s,
+                            observer: r.id,
+                            target,
+                            observation,
+                            noise: noise(m.range_m),
+                            tag,
+                        });
+                    }
+                }
+                Some(Subject::Landmark(l)) if ds.landmarks.contains_key(&l) => {
+                    if o.landmarks {
+                        counts.landmarks += 1;
+                        landmarks.push(TimedLandmark {
+                            t_s: m.t_s,
+                            observer: r.id,
+                            point: ds.landmarks[&l],
+                            observation,
+                            noise: noise(m.range_m),
+                            tag,
+                        });
+                    }
+                }
+                _ => counts.unusable += 1,
+            }
+        }
+    }
+    let commands = ds
+        .robots
+        .iter()
+        .map(|r| {
+            // The command in force at the start, and every later one up to the end.
+            let from = r
+                .odometry
+                .partition_point(|c| c.t_s <= start)
+                .saturating_sub(1);
+            let to = r.odometry.partition_point(|c| c.t_s < end);
+            let cmds = r.odometry[from..to.max(from)].to_vec();
+            counts.commands += cmds.len();
+            (r.id, cmds)
+        })
+        .collect();
+    let log = TimeLog {
+        robots: initial.iter().map(|(r, p)| (*r, Some(*p))).collect(),
+        observations,
+        landmarks,
+        commands,
+        velocity_noise: Some(s.velocity),
+        start_s: Some(start),
+        nodes_s: nodes.clone(),
+    };
+    Ok(Built {
+        log,
+        window: (start, end),
+        nodes,
+        initial,
+        counts,
+    })
+}

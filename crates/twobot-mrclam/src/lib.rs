@@ -1,0 +1,20 @@
+#![doc = include_str!("../README.md")]
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+mod calibration;
+mod dat;
+mod dataset;
+mod error;
+mod experiment;
+mod graph;
+mod pairs;
+mod report;
+
+pub use calibration::{Calibration, SensorStats, calibrate};
+pub use dataset::{Dataset, Reading, RobotLog, Subject};
+pub use error::MrclamError;
+pub use experiment::{ConfigResult, Mode, RunOptions, Sources, Timings, run};
+pub use graph::{BuildOptions, Built, Counts, MAX_NODES, Sensors, build};
+pub use pairs::{MutualPair, SingleStepStats, mutual_pairs, single_steps};
+pub use report::{Report, SingleStepRow, markdown, single_step_table};

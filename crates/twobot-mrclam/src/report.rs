@@ -1,0 +1,294 @@
+//! The report of a dataset's run, as Markdown: the configurations against the truth, per
+//! robot, the thesis' single steps on the mutual pairs, and the sensors measured against the
+//! truth.
+
+use std::fmt::Write as _;
+
+use twobot_geom::MeasurementNoise;
+
+use crate::{
+    Calibration, ConfigResult, Dataset, MrclamError, MutualPair, RunOptions, SingleStepStats,
+    single_steps,
+};
+
+/// One row of the single-step table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SingleStepRow {
+    /// Whether the range is the observer's or both robots' mean.
+    pub averaged_range: bool,
+    /// The sensor model's name.
+    pub model: String,
+    /// σ_d used (fraction of range; σ_d/√2 when averaged).
+    pub sigma_d: f64,
+    /// σ_α used, rad.
+    pub sigma_alpha_rad: f64,
+    /// The errors.
+    pub stats: SingleStepStats,
+}
+
+/// The single steps for each sensor model `(name, σ_d, σ_α rad)`, with the observer's range
+/// and with both robots' mean range (whose error has σ_d/√2).
+pub fn single_step_table(
+    pairs: &[MutualPair],
+    models: &[(&str, f64, f64)],
+) -> Result<Vec<SingleStepRow>, MrclamError> {
+    let mut rows = Vec::new();
+    for averaged_range in [false, true] {
+        for &(name, sd, sa) in models {
+            let sigma_d = if averaged_range { sd / 2f64.sqrt() } else { sd };
+            let noise = MeasurementNoise::new(sigma_d, sa)
+                .map_err(|e| MrclamError::invalid("sensor model", e.to_string()))?;
+            rows.push(SingleStepRow {
+                averaged_range,
+                model: name.to_owned(),
+                sigma_d,
+                sigma_alpha_rad: sa,
+                stats: single_steps(pairs, &noise, averaged_range)?,
+            });
+        }
+    }
+    Ok(rows)
+}
+
+/// Everything a report shows.
+pub struct Report<'a> {
+    /// The dataset.
+    pub dataset: &'a Dataset,
+    /// How it was run.
+    pub options: &'a RunOptions,
+    /// Window start and length, s from the log's start.
+    pub window_s: (f64, f64),
+    /// The configurations.
+    pub results: &'a [ConfigResult],
+    /// Mutual pairs found, and the time tolerance.
+    pub pairs: (usize, f64),
+    /// The single-step table.
+    pub single: &'a [SingleStepRow],
+    /// The sensors against the truth.
+    pub calibration: Option<Calibration>,
+}
+
+fn f(v: f64, d: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.d$}")
+    } else {
+        "—".into()
+    }
+}
+
+/// The report as Markdown; with `timings`, the seconds each configuration took.
+pub fn markdown(r: &Report<'_>, timings: bool) -> String {
+    let ds = r.dataset;
+    let o = r.options;
+    let s = &o.build.sensors;
+    let mut md = String::new();
+    let name = ds
+        .dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let readings = r.results.iter().map(|c| c.readings).max().unwrap_or(0);
+    let _ = writeln!(
+        md,
+        "Dataset `{name}`: robots {}, window {:.1}-{:.1} s of the log ({:.1} s), {} readings used at most; {} readings of unknown barcodes set aside. Sensor model: range σ {:.2} % of range (at least {} m), bearing σ {:.2}°, velocity noise {} m/√s and {:.2}°/√s, time-stamp lag {} s; readings {}, gate {}; the filter keeps {} steps; the truth is Vicon, interpolated at the {} s nodes where it has samples within {} s.\n",
+        ds.robots
+            .iter()
+            .map(|x| x.id.to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        r.window_s.0,
+        r.window_s.0 + r.window_s.1,
+        r.window_s.1,
+        readings,
+        ds.unknown_barcodes.values().sum::<usize>(),
+        100.0 * s.range_fraction,
+        s.range_floor_m,
+        s.bearing_rad.to_degrees(),
+        s.velocity.sigma_v,
+        s.velocity.sigma_w.to_degrees(),
+        o.build.reading_lag_s,
+        match o.kernel {
+            twobot_fuse::Kernel::None => "without robust kernel".to_owned(),
+            twobot_fuse::Kernel::Huber(k) => format!("Huber k = {k}"),
+            twobot_fuse::Kernel::Cauchy(k) => format!("Cauchy k = {k}"),
+        },
+        o.gate.map_or("none".to_owned(), |p| format!("χ² {p}")),
+        o.lag_steps,
+        o.build.node_period_s,
+        o.truth_max_dt_s,
+    );
+    for w in &ds.warnings {
+        let _ = writeln!(md, "**Warning:** {w}\n");
+    }
+    let _ = writeln!(md, "### Configurations against the truth (team)\n");
+    let _ = write!(
+        md,
+        "| configuration | mode | readings | gated | poses | position RMSE (m) | mean | median | max | heading RMSE (°) | NEES mean (ideal 3) | its 95 % bounds | poses inside χ²(3) 95 % | verdict |"
+    );
+    if timings {
+        let _ = write!(md, " time (s) |");
+    }
+    let _ = writeln!(md);
+    let _ = writeln!(
+        md,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|{}",
+        if timings { "---|" } else { "" }
+    );
+    for c in r.results {
+        let t = &c.evaluation.team;
+        let p = &t.position_m;
+        let (nees, bounds, inside, verdict) = match &t.nees {
+            Some(n) => (
+                f(n.mean, 2),
+                format!("{:.2}-{:.2}", n.mean_bounds.0, n.mean_bounds.1),
+                format!("{:.0} %", 100.0 * n.fraction_inside),
+                n.verdict.to_string(),
+            ),
+            None => ("—".into(), "—".into(), "—".into(), "—".into()),
+        };
+        let _ = write!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {nees} | {bounds} | {inside} | {verdict} |",
+            c.sources.describe(),
+            c.mode.name(),
+            c.readings,
+            c.gated,
+            t.matched,
+            f(p.rmse, 3),
+            f(p.mean, 3),
+            f(p.median, 3),
+            f(p.max, 3),
+            f(t.heading_rad.rmse.to_degrees(), 2),
+        );
+        if timings {
+            let tm = &c.timings;
+            let _ = write!(
+                md,
+                " {:.2} |",
+                tm.build_s + tm.filter_s + tm.smoother_s + tm.evaluate_s
+            );
+        }
+        let _ = writeln!(md);
+    }
+    let robots: Vec<u32> = ds.robots.iter().map(|x| x.id).collect();
+    let _ = writeln!(md, "\n### Position RMSE per robot (m)\n");
+    let _ = writeln!(
+        md,
+        "| configuration | mode | {} |",
+        robots
+            .iter()
+            .map(|r| format!("robot {r}"))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    );
+    let _ = writeln!(md, "|---|---|{}", "---|".repeat(robots.len()));
+    for c in r.results {
+        let cells: Vec<String> = robots
+            .iter()
+            .map(|id| {
+                c.evaluation
+                    .robots
+                    .iter()
+                    .find(|x| x.robot == *id)
+                    .map_or("—".into(), |x| f(x.summary.position_m.rmse, 3))
+            })
+            .collect();
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} |",
+            c.sources.describe(),
+            c.mode.name(),
+            cells.join(" | ")
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n### The thesis' method: mutual pairs as single steps\n\n{} ordered pairs (robot A read B and B read A within {} s): A stands at its true pose, `(r, α_s, α_t)` = (A's range, A's bearing to B, B's bearing to A) gives B's pose by eq. 23-24 with the covariance of eq. 35, against B's true pose at A's reading. NEES over position (2-D, ideal 2); ellipse fractions at χ²₂ 2.279 (68.27 %) and 6.180 (95.45 %); median and p95 are R type-8 quantiles.\n",
+        r.pairs.0, r.pairs.1
+    );
+    let _ = writeln!(
+        md,
+        "| range | sensor model | σ_d | σ_α (°) | n | mean pos. error (m) | median | RMS | p95 | σ heading (°) | NEES (ideal 2) | in 68 % ellipse | in 95 % ellipse | \\|e_θ\\| ≤ 1σ | ≤ 2σ |"
+    );
+    let _ = writeln!(
+        md,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for row in r.single {
+        let st = &row.stats;
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.2} % | {:.3} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            if row.averaged_range {
+                "both robots' mean"
+            } else {
+                "observer's"
+            },
+            row.model,
+            100.0 * row.sigma_d,
+            row.sigma_alpha_rad.to_degrees(),
+            st.n,
+            st.position_mean_m,
+            st.position_median_m,
+            st.position_rms_m,
+            st.position_p95_m,
+            st.heading_std_rad.to_degrees(),
+            st.nees_position,
+            st.inside_68,
+            st.inside_95,
+            st.heading_1sigma,
+            st.heading_2sigma,
+        );
+    }
+    if let Some(c) = &r.calibration {
+        let _ = writeln!(
+            md,
+            "\n### The sensors measured against the truth\n\nEach reading against the truth interpolated at its time, shifted by the time-stamp lag that makes the robot-to-robot bearing errors tightest ({:.3} s, searched ±0.2 s in 5 ms steps). Gross: beyond 5 robust σ of the median in range or bearing. This calibration uses the truth; the runs above use only the flags' sensor model.\n",
+            c.lag_s
+        );
+        let _ = writeln!(
+            md,
+            "| readings | n | range bias | range σ (no gross) | range robust σ | bearing bias (°) | bearing σ (no gross, °) | bearing robust σ (°) | gross |"
+        );
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+        for (name, st) in [("robot-to-robot", &c.robots), ("landmark", &c.landmarks)] {
+            let _ = writeln!(
+                md,
+                "| {name} | {} | {} % | {} % | {} % | {} | {} | {} | {} % |",
+                st.n,
+                f(100.0 * st.range_bias, 2),
+                f(100.0 * st.range_sigma, 2),
+                f(100.0 * st.range_mad, 2),
+                f(st.bearing_bias_rad.to_degrees(), 3),
+                f(st.bearing_sigma_rad.to_degrees(), 3),
+                f(st.bearing_mad_rad.to_degrees(), 3),
+                f(100.0 * st.gross, 1),
+            );
+        }
+    }
+    if timings {
+        let _ = writeln!(
+            md,
+            "\n### Where the time goes (s)\n\n| configuration | mode | build (odometry integration) | filter | smoother | evaluation | smoother iterations |\n|---|---|---|---|---|---|---|"
+        );
+        for c in r.results {
+            let t = &c.timings;
+            let _ = writeln!(
+                md,
+                "| {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {} |",
+                c.sources.describe(),
+                c.mode.name(),
+                t.build_s,
+                t.filter_s,
+                t.smoother_s,
+                t.evaluate_s,
+                if c.mode == crate::Mode::Smoother {
+                    c.iterations.to_string()
+                } else {
+                    "—".into()
+                }
+            );
+        }
+    }
+    md
+}
