@@ -5,7 +5,7 @@
 //!   `--check` of mrclam, readme, fusion-study and reproduce-tables.
 //! * `cargo xtask reproduce-tables [--check]` — the thesis' tables regenerated as golden tests.
 //! * `cargo xtask fit-geometry` — reconstructs the paths the thesis does not specify.
-//! * `cargo xtask mrclam [DIR]` — the method on real robots' measurements (MRCLAM).
+//! * `cargo xtask mrclam [DIR]` — real robots: raw MRCLAM dataset 6 fused and evaluated.
 //! * `cargo xtask vision` — regenerates the vision fixtures and the eq. 49 model-error table.
 //! * `cargo xtask fusion-study [--check]` — what more robots buy (docs/fusion-study.md).
 //! * `cargo xtask readme [--check]` — runs the README's commands and regenerates (checks) the
@@ -73,7 +73,7 @@ fn print_help() {
          reproduce-tables --check\n  \
          reproduce-tables [--check] the thesis' tables as golden tests; writes docs/reproduction.*\n  \
          fit-geometry              reconstruct the 'S'/square geometries (fixtures/thesis/geometry.csv)\n  \
-         mrclam [DIR] [--check]    the method on real robots (MRCLAM tables); writes docs/mrclam.md\n  \
+         mrclam [DIR] [--check]    real robots: raw MRCLAM dataset 6 fused and evaluated; writes docs/mrclam.md\n  \
          vision                    regenerate fixtures/vision/ and the eq. 49 model-error table\n  \
          fusion-study [--check]    2-4 robots, mover range, odometry: writes docs/fusion-study.md\n  \
          readme [--check]          run the README's commands; rewrite (check) the output it shows"
@@ -164,7 +164,7 @@ fn ci() -> Result<()> {
     )?;
     // The tests on the real data beside the project: mandatory under CI=true, run whenever the
     // folder exists, skipped with a note otherwise.
-    let shared = workspace_root().join("../shared/data/mrclam");
+    let shared = workspace_root().join("../shared/data/mrclam/MRCLAM_Dataset6");
     if on_ci || shared.is_dir() {
         let t = Instant::now();
         eprintln!("==> mrclam --check");

@@ -9,16 +9,13 @@ use anyhow::Result;
 use serde::Serialize;
 use twobot_eval::Trajectory;
 use twobot_fuse::odometry::VelocityNoise;
-use twobot_mrclam::{
-    BuildOptions, ConfigResult, Dataset, MrclamError, Report, RunOptions, Sensors,
-};
+use twobot_mrclam::{BuildOptions, Dataset, MrclamError, Report, RunOptions, Sensors};
 
 use crate::common;
 use crate::evaluate_cmd::SummaryOut;
 use crate::io::input_err;
 use crate::output::Outputs;
 use crate::pose_csv::{PoseCsv, number};
-use twobot_plot as plot;
 
 /// Arguments of `twobot mrclam`.
 #[derive(clap::Args)]
@@ -164,114 +161,6 @@ fn poses_csv(estimates: &[Trajectory]) -> Vec<u8> {
     rows.bytes()
 }
 
-fn figures(
-    results: &[ConfigResult],
-    t0: f64,
-    robot: u32,
-    truth: &Trajectory,
-) -> Result<(String, String, String)> {
-    let mut err = Vec::new();
-    let mut nees = Vec::new();
-    let mut bound: f64 = 0.0;
-    for c in results {
-        // Team error at each node: the RMS over the robots matched there.
-        let mut at: std::collections::BTreeMap<u64, (f64, f64, usize, f64, usize)> =
-            std::collections::BTreeMap::new();
-        for e in &c.evaluation.errors {
-            let k = at.entry(e.t.to_bits()).or_insert((e.t, 0.0, 0, 0.0, 0));
-            k.1 += e.position_m * e.position_m;
-            k.2 += 1;
-            if let Some(v) = e.nees {
-                k.3 += v;
-                k.4 += 1;
-            }
-        }
-        let mut pts: Vec<(f64, f64, f64)> = at
-            .values()
-            .map(|(t, s, n, v, m)| {
-                (
-                    t - t0,
-                    (s / *n as f64).sqrt(),
-                    if *m > 0 { v / *m as f64 } else { f64::NAN },
-                )
-            })
-            .collect();
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        err.push(plot::Series {
-            name: c.label(),
-            points: pts.iter().map(|p| (p.0, p.1)).collect(),
-        });
-        nees.push(plot::Series {
-            name: c.label(),
-            points: pts
-                .iter()
-                .filter(|p| p.2.is_finite())
-                .map(|p| (p.0, p.2))
-                .collect(),
-        });
-        if let Some(n) = c.evaluation.team.nees {
-            bound = bound.max(n.pose_bounds.1);
-        }
-    }
-    let x1 = nees
-        .iter()
-        .flat_map(|s| s.points.last().map(|p| p.0))
-        .fold(0.0, f64::max);
-    let team = plot::render_panels(
-        "twobot mrclam: team position error against time",
-        &[plot::Panel::lines(
-            "RMS over the robots at each node",
-            "time since the window's start (s)",
-            "team position error (m)",
-            err,
-        )],
-    )?;
-    nees.push(plot::Series {
-        name: "95 % upper bound of one pose's NEES (χ²(3))".into(),
-        points: vec![(0.0, bound), (x1, bound)],
-    });
-    nees.push(plot::Series {
-        name: "ideal mean (3)".into(),
-        points: vec![(0.0, 3.0), (x1, 3.0)],
-    });
-    let mut panel = plot::Panel::lines(
-        "mean NEES over the robots at each node (clipped at 60)",
-        "time since the window's start (s)",
-        "NEES",
-        nees,
-    );
-    panel.y_limits = Some((0.0, 60.0));
-    let nees_svg = plot::render_panels(
-        "twobot mrclam: NEES of the team's poses against time",
-        &[panel],
-    )?;
-    let mut map = vec![plot::Series {
-        name: format!("robot {robot}: truth (Vicon)"),
-        points: truth
-            .samples()
-            .iter()
-            .map(|s| (s.pose.x, s.pose.y))
-            .collect(),
-    }];
-    for c in results {
-        if let Some(t) = c.estimates.iter().find(|t| t.robot() == robot) {
-            map.push(plot::Series {
-                name: c.label(),
-                points: t.samples().iter().map(|s| (s.pose.x, s.pose.y)).collect(),
-            });
-        }
-    }
-    let mut m = plot::Panel::lines(
-        &format!("robot {robot}: true and estimated paths"),
-        "x (m)",
-        "y (m)",
-        map,
-    );
-    m.equal_aspect = true;
-    let path = plot::render_panels(&format!("twobot mrclam: robot {robot}'s path"), &[m])?;
-    Ok((team, nees_svg, path))
-}
-
 /// Runs the subcommand.
 pub fn run(args: &Args) -> Result<()> {
     let mut out = Outputs::new::<&Path>(&[]);
@@ -317,30 +206,30 @@ pub fn run(args: &Args) -> Result<()> {
                 .join(", ")
         );
     }
+    let rec = RunOptions::recommended();
     let o = RunOptions {
         build: BuildOptions {
-            robot_to_robot: true,
             landmarks: args.landmarks,
             start_s: args.start,
             duration_s: args.duration,
             node_period_s: args.node_period,
             sensors: Sensors {
                 range_fraction: args.sigma_d,
-                range_floor_m: 0.02,
                 bearing_rad: args.sigma_alpha_deg.to_radians(),
                 velocity: VelocityNoise {
                     sigma_v: v[0],
                     sigma_w: v[1].to_radians(),
                 },
+                ..rec.build.sensors
             },
             reading_lag_s: args.lag,
+            ..rec.build
         },
         landmarks: args.landmarks,
         kernel,
         gate,
         lag_steps: args.lag_steps,
-        tolerance: 1e-6,
-        truth_max_dt_s: 0.05,
+        ..rec
     };
     let window = twobot_mrclam::build(&ds, &o.build)
         .map_err(mrclam_err)?
@@ -490,7 +379,8 @@ pub fn run(args: &Args) -> Result<()> {
             .collect(),
     )
     .map_err(|e| input_err(e.to_string()))?;
-    let (team_svg, nees_svg, path_svg) = figures(&results, window.0, robot, &window_truth)?;
+    let (team_svg, nees_svg, path_svg) =
+        twobot_mrclam::figures(&results, window.0, robot, &window_truth)?;
     out.add_in_dir(&dir, Path::new("report.md"), md.into_bytes())?;
     out.add_in_dir(
         &dir,

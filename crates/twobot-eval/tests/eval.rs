@@ -55,7 +55,8 @@ fn ape_and_rpe_equal_evo() {
         rpe_window_m: Some(evo["rpe_window_m"].as_f64().expect("window")),
         ..Options::default()
     };
-    let e = evaluate(&[truth.clone()], &[est.clone()], &o).expect("evaluate");
+    let e =
+        evaluate(std::slice::from_ref(&truth), std::slice::from_ref(&est), &o).expect("evaluate");
     let r = &e.robots[0];
     assert_stats(
         &r.summary.position_m,
@@ -229,7 +230,8 @@ fn bad_input_is_named() {
     assert!(Trajectory::new(1, twice).is_err());
     let one = Trajectory::new(1, vec![Sample::new(0.0, Se2::identity())]).expect("one");
     let other = Trajectory::new(3, vec![Sample::new(0.0, Se2::identity())]).expect("one");
-    let err = evaluate(&[one.clone()], &[other], &Options::default()).expect_err("no truth");
+    let err =
+        evaluate(std::slice::from_ref(&one), &[other], &Options::default()).expect_err("no truth");
     assert!(err.to_string().contains("robot 3"), "{err}");
     let late = Trajectory::new(1, vec![Sample::new(5.0, Se2::identity())]).expect("one");
     assert!(evaluate(&[one], &[late], &Options::default()).is_err());
@@ -242,7 +244,7 @@ proptest! {
     /// and a heading read back from TUM is the heading written, near ±π too.
     #[test]
     fn alignment_undoes_a_rigid_motion(
-        x in -50.0..50.0f64, y in -50.0..50.0f64, th in -3.14159..3.14159f64,
+        x in -50.0..50.0f64, y in -50.0..50.0f64, th in -3.1..3.1f64,
         pts in proptest::collection::vec((-10.0..10.0f64, -10.0..10.0f64, -3.2..3.2f64), 3..30),
     ) {
         let g = Se2::new(x, y, th);

@@ -81,6 +81,32 @@ pub struct RunOptions {
     pub truth_max_dt_s: f64,
 }
 
+impl RunOptions {
+    /// The settings the report uses by default: the whole log, the measured sensor model
+    /// ([`Sensors::measured`]), no lag, nodes every 0.5 s, landmarks, Huber (k = 1.345) on
+    /// the readings, a 0.999 gate, a 5-step filter window, the smoother stopped when a step
+    /// lowers the cost by under 1e-6 of it, truth within 0.05 s of a node.
+    pub fn recommended() -> Self {
+        Self {
+            build: BuildOptions {
+                robot_to_robot: true,
+                landmarks: true,
+                start_s: 0.0,
+                duration_s: None,
+                node_period_s: 0.5,
+                sensors: crate::Sensors::measured(),
+                reading_lag_s: 0.0,
+            },
+            landmarks: true,
+            kernel: Kernel::Huber(1.345),
+            gate: Some(0.999),
+            lag_steps: 5,
+            tolerance: 1e-6,
+            truth_max_dt_s: 0.05,
+        }
+    }
+}
+
 /// Seconds spent in each stage of a configuration.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Timings {
@@ -247,7 +273,6 @@ pub fn run(
                 tolerance: 1e-10,
                 cost_tolerance: o.tolerance,
                 max_iterations: 500,
-                ..SolveOptions::default()
             },
         )?;
         let smoother_s = t.elapsed().as_secs_f64();

@@ -139,7 +139,7 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
     let (first, last) = ds.span();
     let start = first + o.start_s;
     let end = o.duration_s.map_or(last, |d| (start + d).min(last));
-    if !(end > start) {
+    if end <= start || end.is_nan() {
         return Err(MrclamError::invalid(
             "window",
             format!(
@@ -150,6 +150,16 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
         ));
     }
     let n_nodes = ((end - start) / o.node_period_s).floor() as usize;
+    if n_nodes == 0 {
+        return Err(MrclamError::invalid(
+            "window",
+            format!(
+                "{:.3} s long, shorter than the node period ({} s): no pose to estimate",
+                end - start,
+                o.node_period_s
+            ),
+        ));
+    }
     if n_nodes.saturating_mul(ds.robots.len()) > MAX_NODES {
         return Err(MrclamError::invalid(
             "node period",

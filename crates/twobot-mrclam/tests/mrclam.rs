@@ -1,0 +1,288 @@
+//! twobot-mrclam on the committed one-minute excerpt of dataset 6 (always), on the whole raw
+//! dataset beside the project (when `../shared/data/mrclam` exists; mandatory under
+//! `CI=true`) against the derived tables made independently from datasets 6-7 and an
+//! independent GTSAM smoother's figures, and on broken copies of the files.
+
+use std::path::{Path, PathBuf};
+
+use twobot_geom::MeasurementNoise;
+use twobot_mrclam::{
+    BuildOptions, Dataset, Mode, MrclamError, RunOptions, Sources, build, mutual_pairs, run,
+    single_steps,
+};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn excerpt() -> PathBuf {
+    root().join("fixtures/mrclam/excerpt")
+}
+
+/// The raw dataset beside the project, if there (a note when not; a failure under CI=true).
+fn shared() -> Option<PathBuf> {
+    let dir = root().join("../shared/data/mrclam");
+    if dir.join("MRCLAM_Dataset6").is_dir() {
+        return Some(dir);
+    }
+    assert!(
+        std::env::var("CI").as_deref() != Ok("true"),
+        "CI=true: {} is required",
+        dir.display()
+    );
+    eprintln!(
+        "note: {} not found: the real-data test is skipped",
+        dir.display()
+    );
+    None
+}
+
+fn rmse(results: &[twobot_mrclam::ConfigResult], s: Sources, m: Mode) -> f64 {
+    results
+        .iter()
+        .find(|c| c.sources == s && c.mode == m)
+        .map(|c| c.evaluation.team.position_m.rmse)
+        .expect("configuration")
+}
+
+#[test]
+fn the_excerpt_runs_every_configuration() {
+    let ds = Dataset::load(&excerpt()).expect("excerpt");
+    assert_eq!(ds.robots.len(), 5);
+    // The excerpt's truth is thinned to 20 Hz (gaps just over 0.05 s): interpolate across them.
+    let o = RunOptions {
+        truth_max_dt_s: 0.15,
+        ..RunOptions::recommended()
+    };
+    let results = run(&ds, &o, |_| {}).expect("run");
+    assert_eq!(results.len(), 5);
+    let dr = rmse(&results, Sources::Odometry, Mode::Smoother);
+    let rr = rmse(&results, Sources::RobotToRobot, Mode::Smoother);
+    let lm = rmse(&results, Sources::Landmarks, Mode::Smoother);
+    // Each source of information helps (a minute: dead reckoning drifts tens of cm).
+    assert!(
+        rr < dr && lm < rr,
+        "dead reckoning {dr} m, + robots {rr} m, + landmarks {lm} m"
+    );
+    for c in &results {
+        let n = c.evaluation.team.nees.expect("covariances");
+        assert!(n.mean.is_finite() && n.mean > 0.0, "{}: {n:?}", c.label());
+        // Every robot estimated at every node (120 in a minute at 0.5 s).
+        assert!(
+            c.evaluation.team.matched >= 5 * 118,
+            "{}",
+            c.evaluation.team.matched
+        );
+    }
+}
+
+#[test]
+fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
+    let Some(dir) = shared() else { return };
+    let ds = Dataset::load(&dir.join("MRCLAM_Dataset6")).expect("dataset 6");
+    // The derived tables' clean pairs (|dt| ≤ 0.05 s) of dataset 6, computed independently.
+    let mut rdr = csv::Reader::from_path(dir.join("steps_single.csv")).expect("steps_single.csv");
+    let heads = rdr.headers().expect("header").clone();
+    let col = |n: &str| heads.iter().position(|h| h == n).expect(n);
+    let (c_ds, c_main, c_t, c_s, c_tg, c_r, c_as, c_at, c_ix) = (
+        col("dataset"),
+        col("main"),
+        col("t_s"),
+        col("robot_s"),
+        col("robot_t"),
+        col("r_m"),
+        col("alpha_s_deg"),
+        col("alpha_t_deg"),
+        col("init_x_m"),
+    );
+    let mut table: Vec<(f64, u32, u32, f64, f64, f64, f64)> = Vec::new();
+    for rec in rdr.records() {
+        let r = rec.expect("row");
+        if &r[c_ds] == "6" && &r[c_main] == "1" {
+            let f = |c: usize| r[c].parse::<f64>().expect("number");
+            table.push((
+                f(c_t),
+                f(c_s) as u32,
+                f(c_tg) as u32,
+                f(c_r),
+                f(c_as),
+                f(c_at),
+                f(c_ix),
+            ));
+        }
+    }
+    table.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let pairs = mutual_pairs(&ds, 0.05, 0.05).expect("pairs");
+    assert_eq!(
+        pairs.len(),
+        table.len(),
+        "the derived table has {} clean dataset-6 pairs",
+        table.len()
+    );
+    assert_eq!(pairs.len(), 132);
+    for (p, t) in pairs.iter().zip(&table) {
+        assert!(
+            (p.from_a.t_s - t.0).abs() < 1e-6 && p.a == t.1 && p.b == t.2,
+            "{p:?} / {t:?}"
+        );
+        assert!((p.from_a.range_m - t.3).abs() < 1e-9);
+        assert!((p.from_a.bearing_rad.to_degrees() - t.4).abs() < 1e-3);
+        assert!((p.from_b.bearing_rad.to_degrees() - t.5).abs() < 1e-3);
+        // The truth interpolated at A's reading: to the tables' 10 µm rounding and a few mm
+        // where the two interpolations differ in the Vicon samples they use.
+        assert!(
+            (p.truth_a.x - t.6).abs() < 5e-3,
+            "{} vs {}",
+            p.truth_a.x,
+            t.6
+        );
+    }
+    // GTSAM on the same pairs: 8.8 cm mean error, NEES 1.71 (σ_d 4.3 %, σ_α 0.79°).
+    let noise = MeasurementNoise::new(0.043, 0.79f64.to_radians()).expect("noise");
+    let s = single_steps(&pairs, &noise, false).expect("single steps");
+    assert!((s.position_mean_m - 0.088).abs() < 0.0005, "{s:?}");
+    assert!((s.nees_position - 1.71).abs() < 0.005, "{s:?}");
+    // GTSAM's dead reckoning over the whole dataset: 2.83 m team position RMSE.
+    let o = RunOptions {
+        landmarks: false,
+        ..RunOptions::recommended()
+    };
+    let b = build(
+        &ds,
+        &BuildOptions {
+            robot_to_robot: false,
+            landmarks: false,
+            ..o.build
+        },
+    )
+    .expect("build");
+    assert!(
+        (b.window.1 - b.window.0 - 900.0).abs() < 0.1,
+        "{:?}",
+        b.window
+    );
+    let (log, times) = b.log.to_steps().expect("steps");
+    let sm = log
+        .smooth(&twobot_fuse::SolveOptions::default())
+        .expect("dead reckoning");
+    let mut sq = 0.0;
+    let mut n = 0;
+    for (k, &t) in times.iter().enumerate().skip(1) {
+        for r in &ds.robots {
+            let (Some((key, p, _)), Some((truth, _))) = (sm.at(r.id, k), r.truth.at(t, 0.05))
+            else {
+                continue;
+            };
+            if key.index == k && b.nodes.binary_search_by(|x| x.total_cmp(&t)).is_ok() {
+                sq += (p.x - truth.x).powi(2) + (p.y - truth.y).powi(2);
+                n += 1;
+            }
+        }
+    }
+    let dr = (sq / n as f64).sqrt();
+    assert!(
+        (dr - 2.83).abs() < 0.01,
+        "dead reckoning team RMSE {dr} m over {n} poses"
+    );
+}
+
+fn copy_excerpt(to: &Path) {
+    for e in std::fs::read_dir(excerpt()).expect("excerpt") {
+        let e = e.expect("entry");
+        std::fs::copy(e.path(), to.join(e.file_name())).expect("copy");
+    }
+}
+
+#[test]
+fn broken_datasets_are_named() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    // No robot files at all.
+    let err = Dataset::load(tmp.path()).expect_err("empty");
+    assert!(matches!(err, MrclamError::NoRobots { .. }), "{err}");
+    assert!(err.to_string().contains("Robot1_Odometry.dat"), "{err}");
+    // A missing file names it.
+    copy_excerpt(tmp.path());
+    std::fs::remove_file(tmp.path().join("Robot3_Measurement.dat")).expect("rm");
+    let err = Dataset::load(tmp.path()).expect_err("missing");
+    assert!(err.to_string().contains("Robot3_Measurement.dat"), "{err}");
+    // A truncated row names the file, line and field.
+    copy_excerpt(tmp.path());
+    let p = tmp.path().join("Robot2_Odometry.dat");
+    let mut text = std::fs::read_to_string(&p).expect("read");
+    text.push_str("1248444400.000 \t 0.1\n");
+    std::fs::write(&p, &text).expect("write");
+    let lines = text.lines().count();
+    match Dataset::load(tmp.path()).expect_err("truncated") {
+        MrclamError::Parse {
+            path, line, field, ..
+        } => {
+            assert!(path.ends_with("Robot2_Odometry.dat") && line == lines && field == "w_rad_s");
+        }
+        other => panic!("{other}"),
+    }
+    // A non-numeric one too.
+    copy_excerpt(tmp.path());
+    let p = tmp.path().join("Robot4_Groundtruth.dat");
+    let mut text = std::fs::read_to_string(&p).expect("read");
+    text.push_str("1248445000.0 1.0 abc 0.5\n");
+    std::fs::write(&p, &text).expect("write");
+    let err = Dataset::load(tmp.path()).expect_err("non-numeric");
+    assert!(
+        err.to_string().contains("'y_m'") && err.to_string().contains("abc"),
+        "{err}"
+    );
+}
+
+#[test]
+fn windows_the_data_cannot_serve_are_refused() {
+    let ds = Dataset::load(&excerpt()).expect("excerpt");
+    let o = RunOptions::recommended();
+    // Past the end of the log.
+    let late = BuildOptions {
+        start_s: 1e4,
+        ..o.build
+    };
+    let err = build(&ds, &late).expect_err("late");
+    assert!(err.to_string().contains("window"), "{err}");
+    // Shorter than one node period.
+    let short = BuildOptions {
+        duration_s: Some(0.1),
+        ..o.build
+    };
+    let err = build(&ds, &short).expect_err("short");
+    assert!(err.to_string().contains("node period"), "{err}");
+    // No readings at all: the measurement files emptied to their headers.
+    let tmp = tempfile::tempdir().expect("tmp");
+    copy_excerpt(tmp.path());
+    for r in 1..=5 {
+        let p = tmp.path().join(format!("Robot{r}_Measurement.dat"));
+        let text = std::fs::read_to_string(&p).expect("read");
+        let head: String = text
+            .lines()
+            .filter(|l| l.starts_with('#'))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        std::fs::write(&p, head).expect("write");
+    }
+    let silent = Dataset::load(tmp.path()).expect("silent");
+    let err = run(
+        &silent,
+        &RunOptions {
+            truth_max_dt_s: 0.15,
+            ..o
+        },
+        |_| {},
+    )
+    .expect_err("silent");
+    assert!(
+        err.to_string().contains("no robot-to-robot readings"),
+        "{err}"
+    );
+    // A node grid no machine can solve.
+    let fine = BuildOptions {
+        node_period_s: 1e-6,
+        ..o.build
+    };
+    let err = build(&ds, &fine).expect_err("fine");
+    assert!(err.to_string().contains("at most"), "{err}");
+}
