@@ -72,7 +72,7 @@ pub fn figures(
         )],
     )?;
     nees.push(plot::Series {
-        name: "95 % upper bound of one pose's NEES (χ²(3))".into(),
+        name: "NEES bound for one pose (χ²(3), 97.5 %)".into(),
         points: vec![(0.0, bound), (x1, bound)],
     });
     let mut panel = plot::Panel::lines(

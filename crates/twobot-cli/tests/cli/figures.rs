@@ -264,4 +264,52 @@ fn every_command_draws_a_figure_that_renders() {
         "fused.svg",
     ]);
     check(p, "fused.svg", "fuse", &["robot 1", "robot 2", "robot 3"]);
+    run(&[
+        "evaluate",
+        "--truth",
+        "team.csv",
+        "--estimate",
+        "fused.csv",
+        "--plot",
+        "evaluated.svg",
+    ]);
+    check(
+        p,
+        "evaluated.svg",
+        "twobot evaluate",
+        &[
+            "robot 1 error",
+            "robot 1 3σ",
+            "robot 2 truth",
+            "robot 3 estimate",
+            "2σ ellipse",
+        ],
+    );
+    let excerpt = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/mrclam/excerpt");
+    run(&["mrclam", excerpt.to_str().expect("path"), "--out", "mr"]);
+    check(
+        p,
+        "mr/team_error.svg",
+        "team position error",
+        &[
+            "odometry / smoother",
+            "robots / filter",
+            "robots / smoother",
+        ],
+    );
+    check(
+        p,
+        "mr/nees.svg",
+        "NEES",
+        &[
+            "robots / smoother",
+            "NEES bound for one pose (χ²(3), 97.5 %)",
+        ],
+    );
+    check(
+        p,
+        "mr/path_robot1.svg",
+        "robot 1",
+        &["robot 1: truth (Vicon)", "robots / smoother"],
+    );
 }

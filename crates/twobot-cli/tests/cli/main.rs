@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 mod arguments;
+mod evaluate;
 mod explore;
 mod figures;
 mod follow;
