@@ -5,7 +5,8 @@ Reads ../shared/data/mrclam/MRCLAM_Dataset6 (the raw download) and writes
 fixtures/mrclam/excerpt/ with the same file names and layout: every reading and velocity
 command from START to START + LENGTH seconds after the first ground-truth time, the
 odometry rows that repeat the previous command dropped (a command is held until the next,
-so integration is unchanged), and the ground truth thinned to 20 Hz.
+so integration is unchanged), and the ground truth thinned to
+about 20 Hz (no gap over 50 ms).
 
     python3 xtask/scripts/mrclam_excerpt.py
 """
@@ -33,11 +34,14 @@ def main():
     t0, t1 = t_first + START, t_first + START + LENGTH
     for r in range(1, 6):
         head, data = rows(f"Robot{r}_Groundtruth.dat")
+        # A second before the window too (the start pose is interpolated there); a sample is
+        # kept when leaving it out would open a gap over 50 ms (what the evaluation bridges).
+        inside = [l for l in data if t0 - 1.0 <= float(l.split()[0]) <= t1]
         kept, last = [], None
-        for line in data:
+        for i, line in enumerate(inside):
             t = float(line.split()[0])
-            # A second before the window too: the start pose is interpolated there.
-            if t0 - 1.0 <= t <= t1 and (last is None or t - last >= 0.05):
+            nxt = float(inside[i + 1].split()[0]) if i + 1 < len(inside) else None
+            if last is None or nxt is None or nxt - last > 0.05:
                 kept.append(line)
                 last = t
         open(os.path.join(OUT, f"Robot{r}_Groundtruth.dat"), "w").writelines(head + kept)

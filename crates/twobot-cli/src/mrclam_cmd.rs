@@ -284,7 +284,7 @@ pub fn run(args: &Args) -> Result<()> {
     for c in &results {
         let t = &c.evaluation.team;
         eprintln!(
-            "twobot mrclam: {:<40} {:<8} team RMSE {:.3} m, max {:.3} m, heading {:.2}°, NEES {} ({}), {} gated, {:.2} s",
+            "twobot mrclam: {:<40} {:<8} team RMSE {:.3} m, max {:.3} m, heading {:.2}°, NEES {} ({}), {} gated, {:.0} ms",
             c.sources.describe(),
             c.mode.name(),
             t.position_m.rmse,
@@ -293,7 +293,10 @@ pub fn run(args: &Args) -> Result<()> {
             t.nees.map_or("—".into(), |n| format!("{:.2}", n.mean)),
             t.nees.map_or("—".into(), |n| n.verdict.to_string()),
             c.gated,
-            c.timings.build_s + c.timings.filter_s + c.timings.smoother_s + c.timings.evaluate_s,
+            1e3 * (c.timings.build_s
+                + c.timings.filter_s
+                + c.timings.smoother_s
+                + c.timings.evaluate_s),
         );
     }
     if let Some(s) = single

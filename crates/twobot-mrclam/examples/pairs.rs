@@ -15,8 +15,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         PathBuf::from,
     );
     let ds = Dataset::load(&dir)?;
-    // Truth within 0.1 s of a reading (the excerpt's is thinned to 20 Hz).
-    let pairs = mutual_pairs(&ds, 0.05, 0.1)?;
+    let pairs = mutual_pairs(&ds, 0.05, 0.05)?;
     println!(
         "{}: {} robots, {} mutual pairs within 50 ms",
         dir.display(),

@@ -49,12 +49,7 @@ fn rmse(results: &[twobot_mrclam::ConfigResult], s: Sources, m: Mode) -> f64 {
 fn the_excerpt_runs_every_configuration() {
     let ds = Dataset::load(&excerpt()).expect("excerpt");
     assert_eq!(ds.robots.len(), 5);
-    // The excerpt's truth is thinned to 20 Hz (gaps just over 0.05 s): interpolate across them.
-    let o = RunOptions {
-        truth_max_dt_s: 0.15,
-        ..RunOptions::recommended()
-    };
-    let results = run(&ds, &o, |_| {}).expect("run");
+    let results = run(&ds, &RunOptions::recommended(), |_| {}).expect("run");
     assert_eq!(results.len(), 5);
     let dr = rmse(&results, Sources::Odometry, Mode::Smoother);
     let rr = rmse(&results, Sources::RobotToRobot, Mode::Smoother);
@@ -265,15 +260,7 @@ fn windows_the_data_cannot_serve_are_refused() {
         std::fs::write(&p, head).expect("write");
     }
     let silent = Dataset::load(tmp.path()).expect("silent");
-    let err = run(
-        &silent,
-        &RunOptions {
-            truth_max_dt_s: 0.15,
-            ..o
-        },
-        |_| {},
-    )
-    .expect_err("silent");
+    let err = run(&silent, &o, |_| {}).expect_err("silent");
     assert!(
         err.to_string().contains("no robot-to-robot readings"),
         "{err}"
