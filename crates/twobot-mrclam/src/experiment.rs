@@ -83,7 +83,7 @@ pub struct RunOptions {
 
 impl RunOptions {
     /// The settings the report uses by default: the whole log, the measured sensor model
-    /// ([`Sensors::measured`]), no lag, nodes every 0.5 s, landmarks, Huber (k = 1.345) on
+    /// ([`crate::Sensors::measured`]), no lag, nodes every 0.5 s, landmarks, Huber (k = 1.345) on
     /// the readings, a 0.999 gate, a 5-step filter window, the smoother stopped when a step
     /// lowers the cost by under 1e-6 of it, truth within 0.05 s of a node.
     pub fn recommended() -> Self {

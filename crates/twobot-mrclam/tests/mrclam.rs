@@ -215,6 +215,16 @@ fn broken_datasets_are_named() {
         }
         other => panic!("{other}"),
     }
+    // Dataset 9's doubtful truth is flagged by the folder's name.
+    let nine = tmp.path().join("MRCLAM_Dataset9");
+    std::fs::create_dir(&nine).expect("dir");
+    copy_excerpt(&nine);
+    let ds = Dataset::load(&nine).expect("dataset 9");
+    assert!(
+        ds.warnings.iter().any(|w| w.contains("dataset 9")),
+        "{:?}",
+        ds.warnings
+    );
     // A non-numeric one too.
     copy_excerpt(tmp.path());
     let p = tmp.path().join("Robot4_Groundtruth.dat");

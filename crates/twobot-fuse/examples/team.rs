@@ -6,7 +6,7 @@
 //! reference the heading error of a 600 km leapfrog grows past any linearization: the filter
 //! then reports the pose as undetermined).
 //!
-//! `cargo run --release -p twobot-fuse --example leapfrog`
+//! `cargo run --release -p twobot-fuse --example team`
 
 use std::time::Instant;
 
