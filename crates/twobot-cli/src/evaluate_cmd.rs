@@ -15,7 +15,7 @@ use twobot_mc::Ellipse;
 
 use crate::io::{Table, input_err};
 use crate::output::Outputs;
-use crate::pose_csv::number;
+use crate::pose_csv::{COV_COLUMNS, number};
 use twobot_plot as plot;
 
 /// Alignment before evaluation.
@@ -148,14 +148,8 @@ pub fn load_tum(path: &Path, robot: u32) -> Result<Loaded> {
     })
 }
 
-const COV: [&str; 6] = [
-    "cov_xx_m2",
-    "cov_xy_m2",
-    "cov_xtheta_m_rad",
-    "cov_yy_m2",
-    "cov_ytheta_m_rad",
-    "cov_thetatheta_rad2",
-];
+/// The six covariance entries of a poses CSV (after its three standard deviations).
+const COV: &[&str] = COV_COLUMNS.split_at(3).1;
 
 /// Reads a poses CSV: every robot's trajectory, covariances where the `cov_*` columns are.
 pub fn load_csv(path: &Path) -> Result<Loaded> {
@@ -193,7 +187,7 @@ pub fn load_csv(path: &Path) -> Result<Loaded> {
         let covariance = match &cov_cols {
             Some(c) if !t.text(row, c[0]).is_empty() => {
                 let mut v = [0.0; 6];
-                for (k, (&col, n)) in c.iter().zip(COV).enumerate() {
+                for (k, (&col, n)) in c.iter().zip(COV.iter().copied()).enumerate() {
                     v[k] = t.number(row, col, n)?;
                 }
                 Some(Mat3::new(

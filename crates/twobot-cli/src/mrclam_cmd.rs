@@ -57,6 +57,15 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     pub lag: f64,
+    /// Turn-rate offset added to every moving command, °/s (the report measures the commands
+    /// against the truth).
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        value_name = "DEG_S",
+        allow_hyphen_values = true
+    )]
+    pub turn_offset_deg_s: f64,
     /// Robust kernel on the readings: none, huber:K or cauchy:K.
     #[arg(long, default_value = "huber:1.345", value_name = "KERNEL")]
     pub robust: String,
@@ -223,6 +232,7 @@ pub fn run(args: &Args) -> Result<()> {
                 ..rec.build.sensors
             },
             reading_lag_s: args.lag,
+            turn_offset_rad_s: args.turn_offset_deg_s.to_radians(),
             ..rec.build
         },
         landmarks: args.landmarks,

@@ -31,7 +31,23 @@ pub struct SensorStats {
     pub gross: f64,
 }
 
-/// Both kinds of reading, and the lag.
+/// The velocity commands against the truth over 1 s windows: the motion they integrate to
+/// against the motion Vicon saw.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OdometryStats {
+    /// Windows (all robots).
+    pub n: usize,
+    /// Mean forward error (true − commanded distance along the start heading), m per s.
+    pub forward_bias_m_s: f64,
+    /// Its standard deviation over a 1 s window, m/√s.
+    pub forward_sigma_m_sqrt_s: f64,
+    /// Mean turn error (true − commanded heading change), rad per s.
+    pub turn_bias_rad_s: f64,
+    /// Its standard deviation over a 1 s window, rad/√s.
+    pub turn_sigma_rad_sqrt_s: f64,
+}
+
+/// Both kinds of reading, the lag, and the odometry.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Calibration {
     /// The time-stamp lag that minimises the robot-to-robot bearing errors' robust σ, s
@@ -41,6 +57,8 @@ pub struct Calibration {
     pub robots: SensorStats,
     /// Landmark readings at that lag.
     pub landmarks: SensorStats,
+    /// The velocity commands.
+    pub odometry: OdometryStats,
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -116,6 +134,51 @@ fn stats(er: &[f64], eb: &[f64]) -> Option<SensorStats> {
     })
 }
 
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(2) as f64;
+    let m = v.iter().sum::<f64>() / v.len().max(1) as f64;
+    (
+        m,
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt(),
+    )
+}
+
+/// The commands integrated over consecutive 1 s windows against the truth.
+fn odometry(ds: &Dataset) -> OdometryStats {
+    let noise = twobot_fuse::odometry::VelocityNoise {
+        sigma_v: 1.0,
+        sigma_w: 1.0,
+    };
+    let (mut fwd, mut turn) = (Vec::new(), Vec::new());
+    for r in &ds.robots {
+        let (Some(first), Some(last)) = (r.odometry.first(), r.truth.samples().last()) else {
+            continue;
+        };
+        let mut t = first.t_s.max(r.truth.samples()[0].t) + 1.0;
+        while t + 1.0 <= last.t.min(r.odometry.last().map_or(t, |c| c.t_s)) {
+            if let (Some((a, _)), Some((b, _)), Ok((d, _))) = (
+                r.truth.at(t, 0.1),
+                r.truth.at(t + 1.0, 0.1),
+                twobot_fuse::odometry::integrate(&r.odometry, t, t + 1.0, &noise),
+            ) {
+                let m = a.between(&b);
+                fwd.push(m.x - d.x);
+                turn.push(wrap_angle(m.theta - d.theta));
+            }
+            t += 1.0;
+        }
+    }
+    let (fb, fs) = mean_sd(&fwd);
+    let (tb, ts) = mean_sd(&turn);
+    OdometryStats {
+        n: fwd.len(),
+        forward_bias_m_s: fb,
+        forward_sigma_m_sqrt_s: fs,
+        turn_bias_rad_s: tb,
+        turn_sigma_rad_sqrt_s: ts,
+    }
+}
+
 /// Measures the sensors of `ds` against its truth; `None` without robot-to-robot readings.
 pub fn calibrate(ds: &Dataset) -> Option<Calibration> {
     let mut best: Option<(f64, f64)> = None;
@@ -148,5 +211,6 @@ pub fn calibrate(ds: &Dataset) -> Option<Calibration> {
         lag_s,
         robots,
         landmarks,
+        odometry: odometry(ds),
     })
 }

@@ -96,6 +96,7 @@ impl RunOptions {
                 node_period_s: 0.5,
                 sensors: crate::Sensors::measured(),
                 reading_lag_s: 0.0,
+                turn_offset_rad_s: 0.0,
             },
             landmarks: true,
             kernel: Kernel::Huber(1.345),

@@ -55,6 +55,9 @@ pub struct BuildOptions {
     pub sensors: Sensors,
     /// The camera's time-stamp lag, s: a reading stamped `t` was taken at `t − lag`.
     pub reading_lag_s: f64,
+    /// A turn-rate offset added to every command that moves the robot, rad/s (the truth turns
+    /// by `ω + offset` where `ω` is commanded; [`crate::calibrate`] measures it).
+    pub turn_offset_rad_s: f64,
 }
 
 /// How many of each thing went into a log.
@@ -105,6 +108,15 @@ fn check(o: &BuildOptions) -> Result<(), MrclamError> {
         return Err(MrclamError::invalid(
             "reading lag",
             format!("must be under 1 s either way, got {}", o.reading_lag_s),
+        ));
+    }
+    if !(o.turn_offset_rad_s.is_finite() && o.turn_offset_rad_s.abs() < 1.0) {
+        return Err(MrclamError::invalid(
+            "turn offset",
+            format!(
+                "must be under 1 rad/s either way, got {}",
+                o.turn_offset_rad_s
+            ),
         ));
     }
     if !positive(o.node_period_s) {
@@ -255,7 +267,16 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
                 .partition_point(|c| c.t_s <= start)
                 .saturating_sub(1);
             let to = r.odometry.partition_point(|c| c.t_s < end);
-            let cmds = r.odometry[from..to.max(from)].to_vec();
+            let cmds: Vec<_> = r.odometry[from..to.max(from)]
+                .iter()
+                .map(|c| {
+                    let moving = c.v_m_s != 0.0 || c.w_rad_s != 0.0;
+                    twobot_fuse::odometry::Command {
+                        w_rad_s: c.w_rad_s + if moving { o.turn_offset_rad_s } else { 0.0 },
+                        ..*c
+                    }
+                })
+                .collect();
             counts.commands += cmds.len();
             (r.id, cmds)
         })

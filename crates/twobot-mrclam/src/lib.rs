@@ -12,7 +12,7 @@ mod graph;
 mod pairs;
 mod report;
 
-pub use calibration::{Calibration, SensorStats, calibrate};
+pub use calibration::{Calibration, OdometryStats, SensorStats, calibrate};
 pub use dataset::{Dataset, Reading, RobotLog, Subject};
 pub use error::MrclamError;
 pub use experiment::{ConfigResult, Mode, RunOptions, Sources, Timings, run};

@@ -266,6 +266,20 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
             );
         }
     }
+    if let Some(c) = &r.calibration {
+        let od = &c.odometry;
+        let _ = writeln!(
+            md,
+            "\nThe velocity commands over {} one-second windows (all robots), integrated and set against the motion the truth shows: forward error (true − commanded) {:+.4} m/s on average, σ {:.4} m/√s; turn error {:+.3}°/s on average, σ {:.2}°/√s (the run's white-noise model: {} m/√s, {:.2}°/√s, without bias).",
+            od.n,
+            od.forward_bias_m_s,
+            od.forward_sigma_m_sqrt_s,
+            od.turn_bias_rad_s.to_degrees(),
+            od.turn_sigma_rad_sqrt_s.to_degrees(),
+            s.velocity.sigma_v,
+            s.velocity.sigma_w.to_degrees(),
+        );
+    }
     if timings {
         let _ = writeln!(
             md,
