@@ -529,7 +529,7 @@ pub fn run(args: &Args) -> Result<()> {
         args.max_dt_s
     };
     let o = Options {
-        max_dt,
+        max_dt_s: max_dt,
         rpe_window_m: args.rpe_window_m,
         align: args.align == Align::Se2,
         confidence: args.confidence,

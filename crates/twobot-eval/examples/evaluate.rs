@@ -23,7 +23,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let truth = args.next().unwrap_or_else(|| fixtures.join("truth.tum"));
     let estimate = args.next().unwrap_or_else(|| fixtures.join("estimate.tum"));
     let o = Options {
-        max_dt: 0.01,
+        max_dt_s: 0.01,
         rpe_window_m: Some(1.0),
         ..Options::default()
     };

@@ -16,7 +16,7 @@ use crate::{ErrorStats, EvalError, NeesStats, Rpe, Sample, Trajectory, align_se2
 pub struct Options {
     /// A true pose is interpolated at an estimate's time from the true samples around it when
     /// both are at most this far from it, s (0: times must coincide, e.g. step indices).
-    pub max_dt: f64,
+    pub max_dt_s: f64,
     /// Window of the relative pose error, m travelled (`None`: no RPE).
     pub rpe_window_m: Option<f64>,
     /// Map the estimates onto the truth by the best rigid SE(2) transform first (off by
@@ -29,7 +29,7 @@ pub struct Options {
 impl Default for Options {
     fn default() -> Self {
         Self {
-            max_dt: 0.0,
+            max_dt_s: 0.0,
             rpe_window_m: None,
             align: false,
             confidence: 0.95,
@@ -93,7 +93,7 @@ pub struct RobotReport {
     /// Its errors.
     #[serde(flatten)]
     pub summary: Summary,
-    /// Estimated poses without a true pose within `max_dt`.
+    /// Estimated poses without a true pose within `max_dt_s`.
     pub unmatched: usize,
     /// Distance travelled between the first and last matched poses (true path), m.
     pub distance_m: f64,
@@ -152,10 +152,10 @@ fn summary(errors: &[PoseError], confidence: f64) -> Result<Option<Summary>, Eva
 }
 
 fn check(o: &Options) -> Result<(), EvalError> {
-    if !(o.max_dt.is_finite() && o.max_dt >= 0.0) {
+    if !(o.max_dt_s.is_finite() && o.max_dt_s >= 0.0) {
         return Err(EvalError::invalid(
-            "max_dt",
-            format!("must be finite and ≥ 0, got {}", o.max_dt),
+            "max_dt_s",
+            format!("must be finite and ≥ 0, got {}", o.max_dt_s),
         ));
     }
     if let Some(w) = o.rpe_window_m
@@ -192,7 +192,7 @@ pub fn evaluate(
         let mut pairs = Vec::new();
         let mut unmatched = 0;
         for s in est.samples() {
-            match tr.at(s.t, o.max_dt) {
+            match tr.at(s.t, o.max_dt_s) {
                 Some((truth, distance_m)) => pairs.push(Matched {
                     truth,
                     distance_m,
@@ -208,7 +208,7 @@ pub fn evaluate(
             "estimate",
             format!(
                 "no estimated pose has a true pose at its time (within {} s)",
-                o.max_dt
+                o.max_dt_s
             ),
         ));
     }

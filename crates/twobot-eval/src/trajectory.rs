@@ -120,13 +120,13 @@ impl Trajectory {
 
     /// The pose and distance travelled at time `t`: a sample's own at its time, else linearly
     /// interpolated (heading along the shorter arc) between the samples around `t` when both
-    /// are within `max_dt` of it; `None` otherwise.
-    pub fn at(&self, t: f64, max_dt: f64) -> Option<(Se2, f64)> {
+    /// are within `max_dt_s` of it; `None` otherwise.
+    pub fn at(&self, t: f64, max_dt_s: f64) -> Option<(Se2, f64)> {
         match self.locate(t) {
             Ok(i) => Some((self.samples[i].pose, self.distance[i])),
             Err(i) if i > 0 && i < self.samples.len() => {
                 let (a, b) = (&self.samples[i - 1], &self.samples[i]);
-                if t - a.t > max_dt || b.t - t > max_dt {
+                if t - a.t > max_dt_s || b.t - t > max_dt_s {
                     return None;
                 }
                 let u = (t - a.t) / (b.t - a.t);

@@ -191,7 +191,7 @@ fn truth_is_interpolated_only_between_close_samples() {
         "{}",
         p.theta
     );
-    // A gap longer than max_dt on either side: no truth.
+    // A gap longer than max_dt_s on either side: no truth.
     assert!(truth.at(0.5, 0.02).is_none());
     assert!(truth.at(-0.001, 1.0).is_none());
     // Exact times always match.

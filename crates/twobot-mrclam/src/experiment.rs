@@ -168,7 +168,7 @@ pub fn run(
 ) -> Result<Vec<ConfigResult>, MrclamError> {
     let truth: Vec<Trajectory> = ds.robots.iter().map(|r| r.truth.clone()).collect();
     let eval_options = Options {
-        max_dt: o.truth_max_dt_s,
+        max_dt_s: o.truth_max_dt_s,
         ..Options::default()
     };
     let mut sources = vec![Sources::Odometry, Sources::RobotToRobot];
