@@ -291,11 +291,15 @@ fn optimize(
             // Near the optimum (the model's predicted decrease below 1e-10 of the cost) the
             // cost cannot tell a good step from rounding either.
             let predicted: f64 = -0.5 * g.iter().zip(&delta).map(|(a, b)| a * b).sum::<f64>();
-            let trial_cost = cost_at(graph, active, &trial, o.kernel);
-            if norm <= o.tolerance * (1.0 + scale_of(x, structure))
-                || (lambda == 0.0 && predicted <= 1e-10 * (1.0 + cost))
-                || trial_cost <= cost * (1.0 + 1e-12) + 1e-300
-            {
+            let small = norm <= o.tolerance * (1.0 + scale_of(x, structure))
+                || (lambda == 0.0 && predicted <= 1e-10 * (1.0 + cost));
+            // The trial's cost only where it decides something.
+            let trial_cost = if small && o.cost_tolerance == 0.0 {
+                f64::NAN
+            } else {
+                cost_at(graph, active, &trial, o.kernel)
+            };
+            if small || trial_cost <= cost * (1.0 + 1e-12) + 1e-300 {
                 decrease = cost - trial_cost;
                 x.copy_from_slice(&trial);
                 step_norm = norm;
@@ -319,7 +323,8 @@ fn optimize(
             }
         }
         if step_norm <= o.tolerance * (1.0 + scale_of(x, structure))
-            || (last.is_some()
+            || (o.cost_tolerance > 0.0
+                && last.is_some()
                 && decrease.abs() <= o.cost_tolerance * (1.0 + cost_at(graph, active, x, o.kernel)))
         {
             return Ok((it, step_norm, last));
