@@ -189,22 +189,48 @@ fn model_error(root: &Path) -> Result<String> {
     Ok(md)
 }
 
+/// The development set's table (rust backend), or `None` when the set is absent.
+fn development_set(root: &Path) -> Result<Option<String>> {
+    let dir = root.join("../shared/data/vision-dev");
+    if !dir.join("truth.csv").exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(root.join("fixtures/vision/dev_camera.toml"))?;
+    let config = twobot_vision::VisionConfig::from_toml(&text)?;
+    let det = twobot_vision::RustDetector::new(&config)?;
+    let classes = twobot_vision::labelled::evaluate(&det, &config, RangeModel::Pinhole, &dir)?;
+    Ok(Some(twobot_vision::labelled::markdown(&classes)))
+}
+
+/// Replaces the text between `<!-- NAME:begin (cargo xtask vision) -->` and
+/// `<!-- NAME:end -->` (appended when absent).
+fn splice(text: &str, name: &str, md: &str) -> String {
+    let begin = format!("<!-- {name}:begin (cargo xtask vision) -->");
+    let end = format!("<!-- {name}:end -->");
+    match (text.find(&begin), text.find(&end)) {
+        (Some(a), Some(b)) if b > a => format!("{}{begin}\n{md}{}", &text[..a], &text[b..]),
+        _ => format!("{text}\n{begin}\n{md}{end}\n"),
+    }
+}
+
 /// Runs `cargo xtask vision`.
 pub fn run(root: &Path) -> Result<()> {
     frames(root)?;
     experiment(root)?;
     let md = model_error(root)?;
     let doc = root.join("docs/vision.md");
-    let text = std::fs::read_to_string(&doc).unwrap_or_default();
-    const BEGIN: &str = "<!-- model-error:begin (cargo xtask vision) -->";
-    const END: &str = "<!-- model-error:end -->";
-    let new = match (text.find(BEGIN), text.find(END)) {
-        (Some(a), Some(b)) if b > a => format!("{}{BEGIN}\n{md}{}", &text[..a], &text[b..]),
-        _ => format!("{text}\n{BEGIN}\n{md}{END}\n"),
-    };
-    write(&doc, new.as_bytes())?;
+    let mut text = splice(
+        &std::fs::read_to_string(&doc).unwrap_or_default(),
+        "model-error",
+        &md,
+    );
+    match development_set(root)? {
+        Some(dev) => text = splice(&text, "dev-set", &dev),
+        None => eprintln!("note: ../shared/data/vision-dev absent: its table is left as it was"),
+    }
+    write(&doc, text.as_bytes())?;
     eprintln!(
-        "wrote fixtures/vision/, docs/figures/vision_model_error.svg and the table in docs/vision.md"
+        "wrote fixtures/vision/, docs/figures/vision_model_error.svg and the tables in docs/vision.md"
     );
     Ok(())
 }

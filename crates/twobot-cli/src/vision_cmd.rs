@@ -8,7 +8,7 @@ use anyhow::{Result, anyhow};
 use rayon::prelude::*;
 use serde::Serialize;
 use twobot_geom::Robot;
-use twobot_vision::steps::{find_frame, frame_stem, step_measurement};
+use twobot_vision::steps::{find_frame, frame_stem, step_measurement, step_range_sigma};
 use twobot_vision::{
     Detector, FrameMeasurement, RangeModel, RustDetector, VisionConfig, VisionError, decode,
     measure,
@@ -67,7 +67,7 @@ pub struct Args {
     #[command(flatten)]
     pub common: Common,
     /// Results CSV `file,found,ball_x_px,ball_y_px,ball_radius_px,feature_px,alpha_image_deg,
-    /// range_m,confidence` (default: standard output).
+    /// range_m,confidence,sigma_alpha_image_deg,sigma_range_m` (default: standard output).
     #[arg(long, short, value_name = "FILE")]
     pub out: Option<PathBuf>,
 }
@@ -126,6 +126,8 @@ struct FrameRow {
     alpha_image_deg: Option<f64>,
     range_m: Option<f64>,
     confidence: Option<f64>,
+    sigma_alpha_image_deg: Option<f64>,
+    sigma_range_m: Option<f64>,
 }
 
 /// A frame read and measured, or why not: `Err` = could not read/decode (reported, exit 1).
@@ -181,6 +183,8 @@ pub fn run(a: &Args) -> Result<()> {
                     alpha_image_deg: None,
                     range_m: None,
                     confidence: None,
+                    sigma_alpha_image_deg: None,
+                    sigma_range_m: None,
                 });
             }
             Ok(Ok(m)) => {
@@ -195,6 +199,8 @@ pub fn run(a: &Args) -> Result<()> {
                     alpha_image_deg: Some(m.alpha_image.to_degrees()),
                     range_m: Some(m.range_m),
                     confidence: Some(m.detection.confidence),
+                    sigma_alpha_image_deg: Some(m.sigma_alpha_image.to_degrees()),
+                    sigma_range_m: Some(m.sigma_range_m),
                 });
             }
         }
@@ -233,6 +239,9 @@ struct StepRow {
     alpha_image_stationary_deg: f64,
     alpha_image_mover_deg: f64,
     min_confidence: f64,
+    sigma_r_m: f64,
+    sigma_alpha_s_deg: f64,
+    sigma_alpha_t_deg: f64,
 }
 
 /// Runs `twobot vision-steps`.
@@ -371,6 +380,9 @@ pub fn run_steps(a: &StepsArgs) -> Result<()> {
                 alpha_image_stationary_deg: s.alpha_image.to_degrees(),
                 alpha_image_mover_deg: m.alpha_image.to_degrees(),
                 min_confidence: s.detection.confidence.min(m.detection.confidence),
+                sigma_r_m: step_range_sigma(&s, &m),
+                sigma_alpha_s_deg: s.sigma_alpha_image.to_degrees(),
+                sigma_alpha_t_deg: m.sigma_alpha_image.to_degrees(),
             })
         })
         .collect();

@@ -229,6 +229,40 @@ pub fn bearing_and_range(
     }
 }
 
+/// Standard deviations `(σ_α, σ_r)` (rad, m) of [`bearing_and_range`] from independent pixel
+/// errors of the ball centre (both axes) and the top-surface row, to first order (central
+/// differences of half the σ's).
+pub fn bearing_and_range_sigma(
+    camera: &Camera,
+    target: &Target,
+    model: RangeModel,
+    f: &Features,
+    sigma: &crate::FeatureSigma,
+) -> Result<(f64, f64), VisionError> {
+    let perturbed = |du: f64, dv: f64, ds: f64| {
+        let g = Features {
+            center_u: f.center_u + du,
+            center_v: f.center_v + dv,
+            surface_v: f.surface_v + ds,
+            ..*f
+        };
+        bearing_and_range(camera, target, model, &g)
+    };
+    let (mut var_a, mut var_r) = (0.0, 0.0);
+    for (du, dv, ds, s) in [
+        (1.0, 0.0, 0.0, sigma.center_px),
+        (0.0, 1.0, 0.0, sigma.center_px),
+        (0.0, 0.0, 1.0, sigma.surface_px),
+    ] {
+        let h = 0.5 * s.max(1e-3);
+        let (a1, r1) = perturbed(du * h, dv * h, ds * h)?;
+        let (a0, r0) = perturbed(-du * h, -dv * h, -ds * h)?;
+        var_a += ((a1 - a0) / (2.0 * h) * s).powi(2);
+        var_r += ((r1 - r0) / (2.0 * h) * s).powi(2);
+    }
+    Ok((var_a.sqrt(), var_r.sqrt()))
+}
+
 /// The exact inversion. Columns: the left/right silhouette columns lie in the two vertical
 /// planes through the camera tangent to the ball, whose bisector is the ball centre's
 /// direction. Rows, in the vertical plane through that direction (`tan e = (v − c_y)·cos α /

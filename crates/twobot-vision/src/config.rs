@@ -151,7 +151,8 @@ pub struct DetectorSpec {
     /// Detections below this confidence are reported as not found.
     pub min_confidence: f64,
     /// Minimum ball chroma: median `(G − (R+B)/2) / luminance` in linear light inside the
-    /// ball (a tennis ball ≈ 0.8-1; pale greenish walls ≈ 0.1). Confidence falls off below it.
+    /// ball (a tennis ball ≈ 0.8-1; pale greenish walls ≈ 0.1). Confidence falls off below it;
+    /// the colour mask keeps only pixels of at least half of it.
     pub min_chroma: f64,
 }
 

@@ -30,6 +30,8 @@ use crate::{Camera, ColorMask, Features, Target, VisionConfig, VisionError};
 pub struct Detection {
     /// Ball centre, radii and the body's top surface row.
     pub features: Features,
+    /// Their standard deviations.
+    pub sigma: FeatureSigma,
     /// In [0, 1].
     pub confidence: f64,
     /// Fraction of the ball's edge points on the fitted ellipse.
@@ -38,6 +40,17 @@ pub struct Detection {
     pub arc_coverage: f64,
     /// Mean luminance below the top surface over that above (dark body: small).
     pub body_ratio: f64,
+}
+
+/// Standard deviations of a detection's features, px: from the ball's edge residuals (or the
+/// blur-aware fit of a small ball) and the spread of the top-surface edge across the body's
+/// columns. Noise and texture show in them; a bias of the edge model does not.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FeatureSigma {
+    /// Ball centre, either axis.
+    pub center_px: f64,
+    /// Top-surface row.
+    pub surface_px: f64,
 }
 
 /// A target detector (one per backend).
@@ -84,8 +97,13 @@ impl<'a> View<'a> {
         ]
     }
 
+    /// Frame width and height, px.
+    pub(crate) fn size(&self) -> (usize, usize) {
+        (self.w, self.h)
+    }
+
     #[inline]
-    fn green(&self, u: usize, v: usize) -> f32 {
+    pub(crate) fn green(&self, u: usize, v: usize) -> f32 {
         let [r, g, b] = self.rgb(u, v);
         g - 0.5 * (r + b)
     }
@@ -98,18 +116,19 @@ impl<'a> View<'a> {
         r.max(g).max(b)
     }
 
-    /// Bilinear greenness, `None` outside the frame.
-    fn green_at(&self, u: f64, v: f64) -> Option<f32> {
+    /// Bilinear linear-light colour, `None` outside the frame.
+    fn rgb_at(&self, u: f64, v: f64) -> Option<[f32; 3]> {
         if !(u >= 0.0 && v >= 0.0 && u <= (self.w - 1) as f64 && v <= (self.h - 1) as f64) {
             return None;
         }
         let (iu, iv) = ((u as usize).min(self.w - 2), (v as usize).min(self.h - 2));
         let (fu, fv) = ((u - iu as f64) as f32, (v - iv as f64) as f32);
-        let a = self.green(iu, iv);
-        let b = self.green(iu + 1, iv);
-        let c = self.green(iu, iv + 1);
-        let d = self.green(iu + 1, iv + 1);
-        Some((a + (b - a) * fu) + ((c + (d - c) * fu) - (a + (b - a) * fu)) * fv)
+        let (a, b) = (self.rgb(iu, iv), self.rgb(iu + 1, iv));
+        let (c, d) = (self.rgb(iu, iv + 1), self.rgb(iu + 1, iv + 1));
+        Some(std::array::from_fn(|k| {
+            let top = a[k] + (b[k] - a[k]) * fu;
+            top + (c[k] + (d[k] - c[k]) * fu - top) * fv
+        }))
     }
 }
 
@@ -131,11 +150,19 @@ pub(crate) struct BallFit {
     pub rv: f64,
     pub inlier_fraction: f64,
     pub coverage: f64,
+    /// Standard deviation of the centre, px (both axes).
+    pub center_sigma_px: f64,
+}
+
+/// Standard deviation of a fitted centre from `n` edge points with RMS residual `rms` (px): a
+/// circle fitted to points spread around it has `var(u_c) = var(v_c) = 2·rms²/n`.
+pub(crate) fn center_sigma(rms: f64, n: usize) -> f64 {
+    rms * (2.0 / n.max(1) as f64).sqrt()
 }
 
 /// Solves a small dense system by Gaussian elimination with partial pivoting.
 #[allow(clippy::needless_range_loop)]
-fn solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
+pub(crate) fn solve<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
     for col in 0..N {
         let piv = (col..N).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
         if a[piv][col].abs() < 1e-14 {
@@ -260,64 +287,81 @@ fn edge_points(
     let step = 0.5f64.min(r / 8.0).max(0.2);
     let mut out = Vec::with_capacity(rays);
     let mut valid = 0;
+    let mut colours: Vec<[f32; 3]> = Vec::new();
     let mut profile: Vec<f32> = Vec::new();
+    let green = |c: &[f32; 3]| c[1] - 0.5 * (c[0] + c[2]);
+    let chroma = |c: &[f32; 3]| green(c) / c[0].max(c[1]).max(c[2]).max(1e-6);
     for k in 0..rays {
         let phi = std::f64::consts::TAU * (k as f64 + 0.5) / rays as f64;
         let (dx, dy) = (phi.cos() * ru / r, phi.sin() * rv / r);
         // Parametrise by s in units of r along the (elliptical) direction.
         let n = (((hi - lo) * r) / step).ceil() as usize + 1;
-        profile.clear();
+        colours.clear();
         let mut inside_frame = true;
         for i in 0..n {
             let s = lo * r + i as f64 * step;
-            match view.green_at(uc + s * dx, vc + s * dy) {
-                Some(g) => profile.push(g),
+            match view.rgb_at(uc + s * dx, vc + s * dy) {
+                Some(c) => colours.push(c),
                 None => {
                     inside_frame = false;
                     break;
                 }
             }
         }
-        if !inside_frame || profile.len() < 4 {
+        if !inside_frame || colours.len() < 4 {
             continue;
         }
         let s_of = |i: f64| lo * r + i * step;
-        // Levels: inside just within the nominal edge, outside beyond it.
-        let idx = |s: f64| (((s - lo * r) / step).round().max(0.0) as usize).min(profile.len() - 1);
-        let inside: Vec<f32> = {
-            let (a, b) = if r >= 10.0 {
-                (idx(0.62 * r), idx(0.85 * r))
-            } else {
-                (0, idx(0.75 * r))
-            };
-            let mut v = profile[a..=b.max(a)].to_vec();
-            v.sort_by(f32::total_cmp);
-            v
+        // Colours: inside just within the nominal edge (the greenest sample on a small ball),
+        // outside beyond it, each channel's median.
+        let idx = |s: f64| (((s - lo * r) / step).round().max(0.0) as usize).min(colours.len() - 1);
+        let median = |c: &[[f32; 3]]| -> [f32; 3] {
+            std::array::from_fn(|k| {
+                let mut v: Vec<f32> = c.iter().map(|x| x[k]).collect();
+                v.sort_by(f32::total_cmp);
+                v[v.len() / 2]
+            })
         };
-        let f_in = if r >= 10.0 {
-            inside[inside.len() / 2]
+        let c_in = if r >= 10.0 {
+            median(&colours[idx(0.62 * r)..=idx(0.85 * r)])
         } else {
-            inside[inside.len() - 1]
+            *colours[..=idx(0.75 * r)]
+                .iter()
+                .max_by(|a, b| green(a).total_cmp(&green(b)))
+                .unwrap_or(&colours[0])
         };
-        let mut outside = profile[idx(1.22 * r)..].to_vec();
+        let outside = &colours[idx(1.22 * r)..];
         if outside.is_empty() {
             continue;
         }
-        outside.sort_by(f32::total_cmp);
-        let f_out = outside[outside.len() / 2];
-        if f_in - f_out < 0.008 {
+        let c_out = median(outside);
+        // The edge in colour, not in one channel combination: a ball's shaded bottom can be
+        // less green than a teal wall, yet differ from it in every channel. Each sample is
+        // projected on the segment from the outside to the inside colour (linear in the mix of
+        // an edge pixel); the edge is where it reaches one half.
+        let d: [f32; 3] = std::array::from_fn(|k| c_in[k] - c_out[k]);
+        let d2 = d.iter().map(|x| x * x).sum::<f32>();
+        if d2 < 0.008 * 0.008 || chroma(&c_in) <= chroma(&c_out) || green(&c_in) <= 0.0 {
             continue;
         }
+        profile.clear();
+        profile.extend(
+            colours
+                .iter()
+                .map(|c| (0..3).map(|k| (c[k] - c_out[k]) * d[k]).sum::<f32>() / d2),
+        );
         valid += 1;
-        let thr = 0.5 * (f_in + f_out);
+        let thr = 0.5;
         let start = idx(if r >= 10.0 { 0.62 * r } else { 0.45 * r });
-        for i in start + 1..profile.len() {
-            if profile[i - 1] >= thr && profile[i] < thr {
-                let t = (profile[i - 1] - thr) / (profile[i - 1] - profile[i]);
-                let s = s_of((i - 1) as f64 + t as f64);
-                out.push((uc + s * dx, vc + s * dy));
-                break;
-            }
+        // The last inside-to-outside crossing: a seam or highlight inside the ball dips below
+        // the level and comes back; the silhouette's edge does not.
+        if let Some(i) = (start + 1..profile.len())
+            .rev()
+            .find(|&i| profile[i - 1] >= thr && profile[i] < thr)
+        {
+            let t = (profile[i - 1] - thr) / (profile[i - 1] - profile[i]);
+            let s = s_of((i - 1) as f64 + t as f64);
+            out.push((uc + s * dx, vc + s * dy));
         }
     }
     (out, valid)
@@ -405,6 +449,12 @@ pub(crate) fn refine_ball(
             let k = (((a + std::f64::consts::PI) / std::f64::consts::TAU * 16.0) as usize).min(15);
             sectors[k] = true;
         }
+        let rms = (inliers
+            .iter()
+            .map(|p| residual(model, *p).powi(2))
+            .sum::<f64>()
+            / inliers.len().max(1) as f64)
+            .sqrt();
         let fit = BallFit {
             uc: model.0,
             vc: model.1,
@@ -412,6 +462,7 @@ pub(crate) fn refine_ball(
             rv: model.3,
             inlier_fraction: inliers.len() as f64 / valid as f64,
             coverage: sectors.iter().filter(|s| **s).count() as f64 / 16.0,
+            center_sigma_px: center_sigma(rms, inliers.len()),
         };
         (uc, vc, ru, rv) = (fit.uc, fit.vc, fit.ru, fit.rv);
         partial = partial || fit.coverage < 0.8 || fit.inlier_fraction < 0.8;
@@ -420,13 +471,12 @@ pub(crate) fn refine_ball(
     best
 }
 
-/// The body's top surface row below a ball, the below/above luminance ratio and the body's
-/// luminance.
+/// The body's top surface below a ball.
 pub(crate) fn find_surface(
     view: &View,
     target: &Target,
     ball: (f64, f64, f64, f64),
-) -> Option<(f64, f64, f64)> {
+) -> Option<Surface> {
     let (uc, vc, ru, rv) = ball;
     let k = (target.l_m - target.ball_radius()) / target.ball_radius();
     let expected = vc + k * rv;
@@ -506,17 +556,49 @@ pub(crate) fn find_surface(
         ((v0 - gap - 2.0) as isize).max(row_lo),
         ((v0 + gap + 2.0) as isize).min(row_hi),
     );
-    let mut edge = v0;
-    for v in s0..s1 {
-        let (y0, y1) = (rows[(v - row_lo) as usize], rows[(v + 1 - row_lo) as usize]);
-        if y0 >= thr && y1 < thr {
-            // Row centres at integers: with box-filtered pixels the 50 % level is reached
-            // exactly at the edge, between the centres of rows v and v + 1.
-            edge = v as f64 + (y0 - thr) / (y0 - y1);
-            break;
-        }
-    }
-    Some((edge, ratio, below))
+    // Row centres at integers: with box-filtered pixels the 50 % level is reached exactly at
+    // the edge, between the centres of rows v and v + 1.
+    let crossing = |level: &dyn Fn(isize) -> f64| {
+        (s0..s1).find_map(|v| {
+            let (y0, y1) = (level(v), level(v + 1));
+            (y0 >= thr && y1 < thr).then(|| v as f64 + (y0 - thr) / (y0 - y1))
+        })
+    };
+    let edge = crossing(&|v| rows[(v - row_lo) as usize]).unwrap_or(v0);
+    // Uncertainty: the spread of the same crossing column by column (texture, noise, a tilted
+    // edge), over √n; at least a twentieth of a pixel.
+    let mut per_col: Vec<f64> = cols
+        .iter()
+        .filter_map(|&u| crossing(&|v| view.luminance(u, v as usize) as f64))
+        .collect();
+    let sigma = if per_col.len() >= 3 {
+        per_col.sort_by(f64::total_cmp);
+        let med = per_col[per_col.len() / 2];
+        let mut dev: Vec<f64> = per_col.iter().map(|x| (x - med).abs()).collect();
+        dev.sort_by(f64::total_cmp);
+        1.4826 * dev[dev.len() / 2] / (per_col.len() as f64).sqrt()
+    } else {
+        0.5
+    };
+    Some(Surface {
+        row: edge,
+        ratio,
+        body_luminance: below,
+        sigma_px: sigma.max(0.05),
+    })
+}
+
+/// The body's top surface found below a ball.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Surface {
+    /// Image row of the top surface's edge, px.
+    pub row: f64,
+    /// Mean luminance below the edge over that above.
+    pub ratio: f64,
+    /// Mean luminance of the body just below the edge.
+    pub body_luminance: f64,
+    /// Standard deviation of `row`, px.
+    pub sigma_px: f64,
 }
 
 /// Median greenness `G − (R+B)/2` and luminance (linear light) inside 0.6 of a fitted ball.
@@ -632,6 +714,7 @@ impl RustDetector {
         blobs(
             frame,
             &self.setup.config.color,
+            (&self.setup.lut, 0.5 * self.setup.config.detector.min_chroma),
             2,
             self.setup.config.detector.min_radius_px,
             self.setup.config.detector.max_radius_px,
@@ -643,6 +726,7 @@ impl RustDetector {
 fn blobs(
     frame: &RgbImage,
     mask: &ColorMask,
+    (lut, min_chroma): (&[f32; 256], f64),
     step: usize,
     min_r: f64,
     max_r: f64,
@@ -681,7 +765,13 @@ fn blobs(
             }
             let k = if k == n { n } else { k.max(1) };
             let (r, g, b) = ((r / k) as u8, (g / k) as u8, (b / k) as u8);
-            *m = g > r && g > b && mask.contains(r, g, b);
+            // Besides the hue band, a chroma floor in linear light: warm greys (hue ≈ 64°,
+            // saturation ≈ 0.12, inside Appendix C's band) are not green.
+            let (lr, lg, lb) = (lut[r as usize], lut[g as usize], lut[b as usize]);
+            *m = g > r
+                && g > b
+                && mask.contains(r, g, b)
+                && f64::from(lg - 0.5 * (lr + lb)) >= min_chroma * f64::from(lg);
         }
         let row_start = runs.len();
         let mut du = 0;
@@ -772,6 +862,9 @@ fn blobs(
     out.into_iter().map(|(_, c)| c).collect()
 }
 
+/// Balls smaller than this radius (px) are refined by the blur-aware model fit.
+const SMALL_BALL_PX: f64 = 8.0;
+
 /// Shared verification of ball fits: body search, confidence, best candidate.
 pub(crate) fn verify(
     view: &View,
@@ -781,14 +874,24 @@ pub(crate) fn verify(
 ) -> Result<Detection, VisionError> {
     let mut best: Option<Detection> = None;
     let mut reasons = Vec::new();
-    for fit in fits {
+    for mut fit in fits {
+        if fit.ru.max(fit.rv) < SMALL_BALL_PX
+            && let Some(m) = crate::ball_model::fit(
+                view,
+                (fit.uc, fit.vc, fit.ru, fit.rv),
+                predicted_aspect(camera, fit.uc, fit.vc),
+            )
+        {
+            (fit.uc, fit.vc, fit.ru, fit.rv) = (m.uc, m.vc, m.ru, m.rv);
+            // The model's formal σ does not see its own misfit: never below the edge fit's.
+            fit.center_sigma_px = fit.center_sigma_px.max(m.sigma_u_px.max(m.sigma_v_px));
+        }
         let r = fit.ru.max(fit.rv);
         if r < config.detector.min_radius_px || r > config.detector.max_radius_px {
             reasons.push(format!("ball radius {r:.1} px out of range"));
             continue;
         }
-        let Some((surface_v, body_ratio, body_lum)) =
-            find_surface(view, &config.target, (fit.uc, fit.vc, fit.ru, fit.rv))
+        let Some(surface) = find_surface(view, &config.target, (fit.uc, fit.vc, fit.ru, fit.rv))
         else {
             reasons.push(format!(
                 "no dark body below the green blob at ({:.0}, {:.0})",
@@ -802,8 +905,8 @@ pub(crate) fn verify(
             fit.coverage,
             fit.ru / fit.rv,
             predicted_aspect(camera, fit.uc, fit.vc),
-            body_ratio,
-            body_lum / lum.max(1e-6),
+            surface.ratio,
+            surface.body_luminance / lum.max(1e-6),
             green / lum.max(1e-6),
             config.detector.min_chroma,
         );
@@ -821,12 +924,16 @@ pub(crate) fn verify(
                 center_v: fit.vc,
                 radius_u: fit.ru,
                 radius_v: fit.rv,
-                surface_v,
+                surface_v: surface.row,
+            },
+            sigma: FeatureSigma {
+                center_px: fit.center_sigma_px,
+                surface_px: surface.sigma_px,
             },
             confidence: conf,
             inlier_fraction: fit.inlier_fraction,
             arc_coverage: fit.coverage,
-            body_ratio,
+            body_ratio: surface.ratio,
         };
         if best.is_none_or(|b| conf > b.confidence) {
             best = Some(d);

@@ -15,6 +15,18 @@ pub enum VisionError {
         /// What is wrong with it, with the value.
         reason: String,
     },
+    /// A labelled set's `truth.csv` could not be read.
+    #[error("{}: line {line}: {field}: {reason}", path.display())]
+    Labels {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line (0 when the file could not be opened).
+        line: u64,
+        /// The column at fault (`-` for the whole line or file).
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// A configuration file could not be read as TOML of the expected shape.
     #[error("invalid configuration: {message}")]
     Parse {

@@ -2,20 +2,24 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+mod ball_model;
 mod camera;
 mod color;
 mod config;
 mod detect;
 mod error;
+pub mod labelled;
 #[cfg(feature = "opencv")]
 mod opencv_backend;
 pub mod quality;
 pub mod steps;
 pub mod synth;
 
-pub use camera::{Camera, Features, RangeModel, Target, bearing_and_range};
+pub use camera::{
+    Camera, Features, RangeModel, Target, bearing_and_range, bearing_and_range_sigma,
+};
 pub use config::{CameraSpec, ColorMask, DetectorSpec, VisionConfig};
-pub use detect::{Detection, Detector, RustDetector};
+pub use detect::{Detection, Detector, FeatureSigma, RustDetector};
 #[cfg(feature = "opencv")]
 pub use opencv_backend::OpenCvDetector;
 
@@ -67,6 +71,10 @@ pub struct FrameMeasurement {
     pub alpha_image: f64,
     /// Horizontal range to the target's axis, m.
     pub range_m: f64,
+    /// Standard deviation of `alpha_image` from the features' pixel σ's, rad.
+    pub sigma_alpha_image: f64,
+    /// Standard deviation of `range_m` from the features' pixel σ's, m.
+    pub sigma_range_m: f64,
 }
 
 /// Detects the target in a frame and converts it with the chosen model.
@@ -88,9 +96,18 @@ pub fn measure(
     let detection = detector.detect(frame)?;
     let (alpha_image, range_m) =
         bearing_and_range(&camera, &config.target, model, &detection.features)?;
+    let (sigma_alpha_image, sigma_range_m) = bearing_and_range_sigma(
+        &camera,
+        &config.target,
+        model,
+        &detection.features,
+        &detection.sigma,
+    )?;
     Ok(FrameMeasurement {
         detection,
         alpha_image,
         range_m,
+        sigma_alpha_image,
+        sigma_range_m,
     })
 }

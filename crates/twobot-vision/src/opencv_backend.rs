@@ -9,7 +9,7 @@ use image::RgbImage;
 use opencv::core::{self, Mat, Point, Scalar, Vec3b, Vector};
 use opencv::imgproc;
 
-use crate::detect::{BallFit, Setup, View, verify};
+use crate::detect::{BallFit, Setup, View, center_sigma, verify};
 use crate::{Detection, Detector, VisionConfig, VisionError};
 
 /// The OpenCV backend.
@@ -91,18 +91,21 @@ impl OpenCvDetector {
                 let rv = (a * th.sin()).hypot(b * th.cos()) + 0.5;
                 let m = (e.center.x as f64, e.center.y as f64, ru, rv);
                 let tol = (0.05 * ru.max(rv)).clamp(1.0, 3.0);
-                let kept: Vector<Point> = pts
-                    .iter()
-                    .filter(|p| {
-                        let (du, dv) = (p.x as f64 - m.0, p.y as f64 - m.1);
-                        let q = ((du / (m.2 - 0.5)).powi(2) + (dv / (m.3 - 0.5)).powi(2)).sqrt();
-                        (du.hypot(dv) * (1.0 - 1.0 / q.max(1e-9))).abs() < tol
-                    })
-                    .collect();
-                model = Some((m, kept.len()));
+                // Distance of a contour point (a pixel centre) from the ellipse through the
+                // pixel centres.
+                let residual = |p: &Point| {
+                    let (du, dv) = (p.x as f64 - m.0, p.y as f64 - m.1);
+                    let q = ((du / (m.2 - 0.5)).powi(2) + (dv / (m.3 - 0.5)).powi(2)).sqrt();
+                    (du.hypot(dv) * (1.0 - 1.0 / q.max(1e-9))).abs()
+                };
+                let kept: Vector<Point> = pts.iter().filter(|p| residual(p) < tol).collect();
+                let rms = (kept.iter().map(|p| residual(&p).powi(2)).sum::<f64>()
+                    / kept.len().max(1) as f64)
+                    .sqrt();
+                model = Some((m, kept.len(), rms));
                 pts = kept;
             }
-            let Some(((uc, vc, ru, rv), inliers)) = model else {
+            let Some(((uc, vc, ru, rv), inliers, rms)) = model else {
                 continue;
             };
             if !(ru.is_finite() && rv.is_finite() && ru > 0.5 && rv > 0.5) {
@@ -124,6 +127,8 @@ impl OpenCvDetector {
                     inliers as f64 / total as f64
                 },
                 coverage: coverage.min(filled.max(coverage)),
+                // Contour points are whole pixels: at least the quantisation's 1/√12 px.
+                center_sigma_px: center_sigma(rms.max(12f64.sqrt().recip()), inliers),
             });
         }
         Ok(fits)

@@ -73,10 +73,16 @@ pub fn step_measurement(
     .map_err(VisionError::from)
 }
 
+/// Standard deviation of the step's range (the mean of both frames' ranges, errors
+/// independent), m.
+pub fn step_range_sigma(stationary: &FrameMeasurement, mover: &FrameMeasurement) -> f64 {
+    0.5 * stationary.sigma_range_m.hypot(mover.sigma_range_m)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{Detection, Features};
+    use crate::{Detection, FeatureSigma, Features};
 
     fn fm(alpha_image: f64, range_m: f64) -> FrameMeasurement {
         let features = Features {
@@ -89,6 +95,10 @@ mod tests {
         FrameMeasurement {
             detection: Detection {
                 features,
+                sigma: FeatureSigma {
+                    center_px: 0.1,
+                    surface_px: 0.1,
+                },
                 confidence: 1.0,
                 inlier_fraction: 1.0,
                 arc_coverage: 1.0,
@@ -96,6 +106,8 @@ mod tests {
             },
             alpha_image,
             range_m,
+            sigma_alpha_image: 1e-4,
+            sigma_range_m: 0.01 * range_m,
         }
     }
 
@@ -105,6 +117,9 @@ mod tests {
         assert!((m.r() - 2.1).abs() < 1e-12);
         assert!((m.alpha_s() - 0.6).abs() < 1e-12);
         assert!((m.alpha_t() - 2.8).abs() < 1e-12);
+        // σ of the mean of 2.0 ± 0.02 and 2.2 ± 0.022: ½·√(0.02² + 0.022²).
+        let s = step_range_sigma(&fm(0.1, 2.0), &fm(-0.2, 2.2));
+        assert!((s - 0.5 * (0.02f64.powi(2) + 0.022f64.powi(2)).sqrt()).abs() < 1e-15);
         assert_eq!(frame_stem(7, Robot::Two), "step007_robot2");
         assert_eq!(frame_stem(1234, Robot::One), "step1234_robot1");
     }

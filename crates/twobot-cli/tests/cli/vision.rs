@@ -54,10 +54,15 @@ fn vision_frames_contract_and_unreadable_frames() {
             "feature_px",
             "alpha_image_deg",
             "range_m",
-            "confidence"
+            "confidence",
+            "sigma_alpha_image_deg",
+            "sigma_range_m"
         ]
     );
     assert_eq!(rows.len(), 2);
+    // The range σ: positive and small against the range on a clean 2-m frame.
+    let sr = num(&rows[0][col(&h, "sigma_range_m")]);
+    assert!(sr > 0.0 && sr < 0.01, "{sr}");
     // Ground truth of the clean frame (fixtures/vision/frames/truth.csv, from the renderer's
     // geometry): 2 m, 5° left.
     assert_eq!(rows[0][col(&h, "found")], "true");
@@ -101,7 +106,11 @@ fn vision_steps_reproduce_the_experiment_and_localize() {
     assert_eq!(rows.len(), truth.len());
     for (r, t) in rows.iter().zip(&truth) {
         assert_eq!(r[col(&h, "mover")], t[col(&th, "mover")]);
-        assert!((num(&r[col(&h, "r_m")]) / num(&t[col(&th, "r_m")]) - 1.0).abs() < 0.005);
+        let (r_m, r_true) = (num(&r[col(&h, "r_m")]), num(&t[col(&th, "r_m")]));
+        assert!((r_m / r_true - 1.0).abs() < 0.005);
+        // The step's σ: the mean of two frames' σ's, each a fraction of a percent here.
+        let s = num(&r[col(&h, "sigma_r_m")]);
+        assert!(s > 0.0 && s < 0.005 * r_true, "{s}");
         for a in ["alpha_s_deg", "alpha_t_deg"] {
             assert!(
                 (num(&r[col(&h, a)]) - num(&t[col(&th, a)])).abs() < 0.02,

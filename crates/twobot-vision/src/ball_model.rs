@@ -1,0 +1,233 @@
+//! Blur-aware model fit of a small ball's image: where a ball is a few pixels across, edge
+//! crossings along rays are too few and too shading-biased (the lit top is brighter than the
+//! shaded bottom, so a single 50 % level puts the bottom edge high). Instead the greenness of
+//! every pixel in a window is fitted with a shaded, blurred disc:
+//!
+//! `m(u, v) = B + (A₀ + A_v·δv/r_v + A_u·δu/r_u) · (Φ(x) − σ/(2r)·φ(x))`,  `x = (1 − ρ)·r/σ`,
+//! `ρ = √((δu/r_u)² + (δv/r_v)²)`,
+//!
+//! with `Φ`, `φ` the normal CDF and density: a disc convolved with a Gaussian blur `Σ` (which
+//! also takes the pixel's box filter and motion blur in any direction), `σ² = nᵀΣn` its width
+//! across the edge along the normal `n`; the `σ/(2r)` term is the edge's curvature to first
+//! order, without which a blurred small disc fits too small. `r_u = k·r`, `r_v = r`, the aspect
+//! `k` from the camera model. Nine parameters (centre, radius, background `B`, brightness `A₀`
+//! and its vertical and horizontal shading gradients, `Σ` as two log widths and a correlation)
+//! by Levenberg–Marquardt with Huber weights; the centre's standard deviations from the
+//! weighted residuals and `(JᵀWJ)⁻¹` (formal: they do not see a misfit of the model).
+
+use statrs::function::erf::erfc;
+
+use crate::detect::{View, solve};
+
+/// A model-fitted ball.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ModelFit {
+    pub uc: f64,
+    pub vc: f64,
+    pub ru: f64,
+    pub rv: f64,
+    /// Standard deviation of the centre column, px.
+    pub sigma_u_px: f64,
+    /// Standard deviation of the centre row, px.
+    pub sigma_v_px: f64,
+}
+
+const NP: usize = 10;
+
+fn phi(x: f64) -> f64 {
+    0.5 * erfc(-x / std::f64::consts::SQRT_2)
+}
+
+struct Window {
+    pts: Vec<(f64, f64, f64)>,
+    aspect: f64,
+}
+
+impl Window {
+    fn model(&self, p: &[f64; NP], u: f64, v: f64) -> f64 {
+        let [uc, vc, r, lsu, b, a0, av, au, lsv, q] = *p;
+        let (ru, rv) = (self.aspect * r, r);
+        let (du, dv) = ((u - uc) / ru, (v - vc) / rv);
+        let rho = du.hypot(dv);
+        // The blur's width across the edge: the Gaussian's variance along the normal.
+        let (cu, cv) = if rho > 1e-9 {
+            (du / rho, dv / rho)
+        } else {
+            (1.0, 0.0)
+        };
+        let (su, sv) = (lsu.exp(), lsv.exp());
+        let sigma = (su * su * cu * cu + sv * sv * cv * cv + 2.0 * q.tanh() * su * sv * cu * cv)
+            .max(1e-6)
+            .sqrt();
+        let x = (1.0 - rho) * r / sigma;
+        // Curvature: the blurred disc reaches Φ(x) less the part of the kernel outside the
+        // curved edge, σ/(2r)·φ(x) to first order.
+        let pdf = (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt();
+        b + (a0 + av * dv + au * du) * (phi(x) - sigma / (2.0 * r) * pdf)
+    }
+
+    /// Huber cost of the residuals at `p`, in units of `scale`.
+    fn cost(&self, p: &[f64; NP], scale: f64) -> f64 {
+        self.pts
+            .iter()
+            .map(|&(u, v, g)| huber((g - self.model(p, u, v)) / scale))
+            .sum()
+    }
+}
+
+/// Huber's ρ with threshold 1.5 (in units of the residual scale).
+fn huber(x: f64) -> f64 {
+    let c = 1.5;
+    if x.abs() <= c {
+        0.5 * x * x
+    } else {
+        c * (x.abs() - 0.5 * c)
+    }
+}
+
+fn huber_weight(x: f64) -> f64 {
+    let c = 1.5;
+    if x.abs() <= c { 1.0 } else { c / x.abs() }
+}
+
+/// Fits the model around a starting ellipse `(uc, vc, ru, rv)`; `aspect = r_u/r_v`. `None` when
+/// the window leaves the frame, the fit does not converge or lands far from the start.
+pub(crate) fn fit(view: &View, start: (f64, f64, f64, f64), aspect: f64) -> Option<ModelFit> {
+    let (uc0, vc0, ru0, rv0) = start;
+    let r0 = 0.5 * (ru0 / aspect + rv0);
+    let margin = 0.8 * r0 + 6.0;
+    let (u_lo, u_hi) = (
+        (uc0 - aspect * r0 - margin).floor(),
+        (uc0 + aspect * r0 + margin).ceil(),
+    );
+    let (v_lo, v_hi) = ((vc0 - r0 - margin).floor(), (vc0 + r0 + margin).ceil());
+    let (w, h) = view.size();
+    if u_lo < 0.0 || v_lo < 0.0 || u_hi > (w - 1) as f64 || v_hi > (h - 1) as f64 {
+        return None;
+    }
+    let mut pts = Vec::new();
+    let mut border = Vec::new();
+    for v in v_lo as usize..=v_hi as usize {
+        for u in u_lo as usize..=u_hi as usize {
+            let g = view.green(u, v) as f64;
+            let (du, dv) = ((u as f64 - uc0) / (aspect * r0), (v as f64 - vc0) / r0);
+            if du.hypot(dv) > 1.5 {
+                border.push(g);
+            }
+            pts.push((u as f64, v as f64, g));
+        }
+    }
+    if border.len() < 8 {
+        return None;
+    }
+    border.sort_by(f64::total_cmp);
+    let b0 = border[border.len() / 2];
+    let peak = pts
+        .iter()
+        .filter(|&&(u, v, _)| ((u - uc0) / (aspect * r0)).hypot((v - vc0) / r0) < 0.6)
+        .map(|p| p.2)
+        .fold(f64::NEG_INFINITY, f64::max);
+    if peak.is_nan() || peak - b0 <= 1e-3 {
+        return None;
+    }
+    let win = Window { pts, aspect };
+    let mut p = [
+        uc0,
+        vc0,
+        r0,
+        0.8f64.ln(),
+        b0,
+        peak - b0,
+        0.0,
+        0.0,
+        0.8f64.ln(),
+        0.0,
+    ];
+    // Residual scale: the border's spread (noise and texture), floored.
+    let mad = {
+        let mut d: Vec<f64> = border.iter().map(|g| (g - b0).abs()).collect();
+        d.sort_by(f64::total_cmp);
+        1.4826 * d[d.len() / 2]
+    };
+    let scale = mad.max(0.01 * (peak - b0)).max(1e-4);
+    let mut lambda = 1e-2;
+    let mut cost = win.cost(&p, scale);
+    let steps = [1e-3, 1e-3, 1e-3, 1e-3, 1e-5, 1e-5, 1e-5, 1e-5, 1e-3, 1e-5];
+    let mut jtj = [[0.0; NP]; NP];
+    for _ in 0..40 {
+        // Normal equations with Huber weights and forward-difference Jacobian.
+        jtj = [[0.0; NP]; NP];
+        let mut jtr = [0.0; NP];
+        for &(u, v, g) in &win.pts {
+            let m = win.model(&p, u, v);
+            let res = g - m;
+            let wgt = huber_weight(res / scale);
+            let mut j = [0.0; NP];
+            for k in 0..NP {
+                let mut q = p;
+                q[k] += steps[k];
+                j[k] = (win.model(&q, u, v) - m) / steps[k];
+            }
+            for a in 0..NP {
+                jtr[a] += wgt * j[a] * res;
+                for b in 0..NP {
+                    jtj[a][b] += wgt * j[a] * j[b];
+                }
+            }
+        }
+        let mut improved = false;
+        for _ in 0..8 {
+            let mut a = jtj;
+            for (k, row) in a.iter_mut().enumerate() {
+                row[k] += lambda * jtj[k][k].max(1e-12);
+            }
+            let Some(dp) = solve(a, jtr) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let mut q = p;
+            for k in 0..NP {
+                q[k] += dp[k];
+            }
+            q[3] = q[3].clamp(0.3f64.ln(), 6f64.ln());
+            q[8] = q[8].clamp(0.3f64.ln(), 6f64.ln());
+            if q[2].is_nan() || q[2] <= 0.5 {
+                lambda *= 10.0;
+                continue;
+            }
+            let c = win.cost(&q, scale);
+            if c < cost {
+                let small = dp[0].abs().max(dp[1].abs()).max(dp[2].abs()) < 1e-4;
+                p = q;
+                cost = c;
+                lambda = (lambda * 0.3).max(1e-6);
+                improved = !small;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    let [uc, vc, r, ..] = p;
+    if !((uc - uc0).hypot(vc - vc0) < 0.5 * r0 + 1.0 && r > 0.6 * r0 && r < 1.6 * r0) {
+        return None;
+    }
+    // Covariance of the centre: s² (JᵀWJ)⁻¹, s² from the scaled Huber cost.
+    let dof = (win.pts.len() as f64 - NP as f64).max(1.0);
+    let s2 = 2.0 * cost * scale * scale / dof;
+    let col = |k: usize| {
+        let mut e = [0.0; NP];
+        e[k] = 1.0;
+        solve(jtj, e).map(|x| (s2 * x[k]).max(0.0).sqrt())
+    };
+    Some(ModelFit {
+        uc,
+        vc,
+        ru: aspect * r,
+        rv: r,
+        sigma_u_px: col(0)?,
+        sigma_v_px: col(1)?,
+    })
+}
