@@ -1,6 +1,7 @@
 //! Per-frame detection time on 1080 × 1920 synthetic frames (figures in docs/performance.md):
 //! each backend after decoding, and the `twobot vision` path (JPEG decode + detect + model).
-//! The decode alone is the baseline measured in the same run.
+//! The decode alone is the baseline measured in the same run. With `../shared/data/vision-dev`
+//! beside the project, two of its frames through the same path.
 //!
 //! `cargo bench -p twobot-vision --bench vision [--features opencv]`
 
@@ -44,6 +45,32 @@ fn bench(c: &mut Criterion) {
                     black_box(measure(det.as_ref(), &config, RangeModel::Pinhole, &f))
                 })
             });
+        }
+    }
+    // The slowest kinds of the independent development set, when it is beside the project:
+    // a cluttered room (many mask blobs) and an 8-px ball (the model fit), decode included.
+    let dev =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/vision-dev");
+    if let Ok(text) = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fixtures/vision/dev_camera.toml"),
+    ) && dev.exists()
+    {
+        let config = VisionConfig::from_toml(&text).expect("dev camera");
+        let det = RustDetector::new(&config).expect("config");
+        for file in ["dev_048.jpg", "dev_012.jpg"] {
+            let Ok(jpeg) = std::fs::read(dev.join("frames").join(file)) else {
+                continue;
+            };
+            g.bench_function(
+                format!("cli_path_rust_dev_{}", file.trim_end_matches(".jpg")),
+                |b| {
+                    b.iter(|| {
+                        let f = decode(&jpeg).expect("decode");
+                        black_box(measure(&det, &config, RangeModel::Pinhole, &f))
+                    })
+                },
+            );
         }
     }
     g.finish();

@@ -131,7 +131,14 @@ pub(crate) fn fit(view: &View, start: (f64, f64, f64, f64), aspect: f64) -> Opti
         return None;
     }
     let win = Window { pts, aspect };
-    let mut p = [
+    // Residual scale: the border's spread (noise and texture), floored.
+    let mad = {
+        let mut d: Vec<f64> = border.iter().map(|g| (g - b0).abs()).collect();
+        d.sort_by(f64::total_cmp);
+        1.4826 * d[d.len() / 2]
+    };
+    let scale = mad.max(0.01 * (peak - b0)).max(1e-4);
+    let p0 = [
         uc0,
         vc0,
         r0,
@@ -143,14 +150,38 @@ pub(crate) fn fit(view: &View, start: (f64, f64, f64, f64), aspect: f64) -> Opti
         0.8f64.ln(),
         0.0,
     ];
-    // Residual scale: the border's spread (noise and texture), floored.
-    let mad = {
-        let mut d: Vec<f64> = border.iter().map(|g| (g - b0).abs()).collect();
-        d.sort_by(f64::total_cmp);
-        1.4826 * d[d.len() / 2]
+    let (p, cost, jtj) = levenberg_marquardt(&win, p0, scale);
+    let [uc, vc, r, ..] = p;
+    if !((uc - uc0).hypot(vc - vc0) < 0.5 * r0 + 1.0 && r > 0.6 * r0 && r < 1.6 * r0) {
+        return None;
+    }
+    // Covariance of the centre: s² (JᵀWJ)⁻¹, s² from the scaled Huber cost.
+    let dof = (win.pts.len() as f64 - NP as f64).max(1.0);
+    let s2 = 2.0 * cost * scale * scale / dof;
+    let col = |k: usize| {
+        let mut e = [0.0; NP];
+        e[k] = 1.0;
+        solve(jtj, e).map(|x| (s2 * x[k]).max(0.0).sqrt())
     };
-    let scale = mad.max(0.01 * (peak - b0)).max(1e-4);
+    Some(ModelFit {
+        uc,
+        vc,
+        ru: aspect * r,
+        rv: r,
+        sigma_u_px: col(0)?,
+        sigma_v_px: col(1)?,
+    })
+}
+
+/// Levenberg–Marquardt with Huber weights from `p0`: the parameters, their Huber cost and the
+/// last weighted normal matrix `JᵀWJ`.
+fn levenberg_marquardt(
+    win: &Window,
+    p0: [f64; NP],
+    scale: f64,
+) -> ([f64; NP], f64, [[f64; NP]; NP]) {
     let mut lambda = 1e-2;
+    let mut p = p0;
     let mut cost = win.cost(&p, scale);
     let steps = [1e-3, 1e-3, 1e-3, 1e-3, 1e-5, 1e-5, 1e-5, 1e-5, 1e-3, 1e-5];
     let mut jtj = [[0.0; NP]; NP];
@@ -210,24 +241,5 @@ pub(crate) fn fit(view: &View, start: (f64, f64, f64, f64), aspect: f64) -> Opti
             break;
         }
     }
-    let [uc, vc, r, ..] = p;
-    if !((uc - uc0).hypot(vc - vc0) < 0.5 * r0 + 1.0 && r > 0.6 * r0 && r < 1.6 * r0) {
-        return None;
-    }
-    // Covariance of the centre: s² (JᵀWJ)⁻¹, s² from the scaled Huber cost.
-    let dof = (win.pts.len() as f64 - NP as f64).max(1.0);
-    let s2 = 2.0 * cost * scale * scale / dof;
-    let col = |k: usize| {
-        let mut e = [0.0; NP];
-        e[k] = 1.0;
-        solve(jtj, e).map(|x| (s2 * x[k]).max(0.0).sqrt())
-    };
-    Some(ModelFit {
-        uc,
-        vc,
-        ru: aspect * r,
-        rv: r,
-        sigma_u_px: col(0)?,
-        sigma_v_px: col(1)?,
-    })
+    (p, cost, jtj)
 }

@@ -2,16 +2,16 @@
 //! backends share (sub-pixel ball edges, body top surface, confidence).
 //!
 //! Pure-Rust pipeline:
-//! 1. HSV mask (Appendix C thresholds, [`crate::ColorMask`]) on every second row and column,
-//!    connected components → candidate blobs.
-//! 2. For each candidate, rays from its centre; on each ray the 50 % crossing between the
-//!    ball's and the background's level of a greenness `G − (R + B)/2` computed in **linear
-//!    light** (sRGB decoded first: a mixed edge pixel is a linear mix of both colours only
-//!    there), interpolated to sub-pixel.
+//! 1. HSV mask (Appendix C thresholds, [`crate::ColorMask`]) with a chroma floor on 2 × 2 block
+//!    means, connected components → candidate blobs.
+//! 2. For each candidate, rays from its centre; on each ray the colours just inside and just
+//!    beyond the nominal edge (linear light: a mixed edge pixel is a linear mix of both colours
+//!    only there), every sample projected on the segment between them, and the first 50 %
+//!    crossing that stays outside for a tenth of the radius, interpolated to sub-pixel.
 //! 3. RANSAC then least squares of an axis-aligned ellipse `((u−u_c)/r_u)² + ((v−v_c)/r_v)² = 1`
 //!    to the crossings (rays cut by an occluder or the frame border are outliers or dropped);
-//!    twice, the second time from the fitted centre. Small balls (`r < 8 px`) are fitted as a
-//!    circle with the camera's aspect `f_x/f_y`.
+//!    three passes, each from the last fit. Balls under 8 px are then refined by the blur-aware
+//!    model fit of `ball_model`.
 //! 4. The body's top surface: in two bands beside the stick, below the ball, the row that best
 //!    separates background above from a dark body below (mean linear luminance), refined to the
 //!    50 % crossing.
@@ -313,7 +313,7 @@ fn edge_points(
         }
         let s_of = |i: f64| lo * r + i * step;
         // Colours: inside just within the nominal edge (the greenest sample on a small ball),
-        // outside beyond it, each channel's median.
+        // outside just beyond it, each channel's median.
         let idx = |s: f64| (((s - lo * r) / step).round().max(0.0) as usize).min(colours.len() - 1);
         let median = |c: &[[f32; 3]]| -> [f32; 3] {
             std::array::from_fn(|k| {
@@ -330,7 +330,15 @@ fn edge_points(
                 .max_by(|a, b| green(a).total_cmp(&green(b)))
                 .unwrap_or(&colours[0])
         };
-        let outside = &colours[idx(1.22 * r)..];
+        // Outside: the band just beyond the nominal edge — the colour an edge pixel mixes with;
+        // texture further out (a checker square of another colour) is not.
+        // The first pass starts from a blob's rough size, the later ones from a fit.
+        let out_start = if first {
+            1.22 * r
+        } else {
+            r + (0.08 * r).max(2.5)
+        };
+        let outside = &colours[idx(out_start)..=idx(out_start + (0.12 * r).max(2.0))];
         if outside.is_empty() {
             continue;
         }
@@ -353,12 +361,16 @@ fn edge_points(
         valid += 1;
         let thr = 0.5;
         let start = idx(if r >= 10.0 { 0.62 * r } else { 0.45 * r });
-        // The last inside-to-outside crossing: a seam or highlight inside the ball dips below
-        // the level and comes back; the silhouette's edge does not.
-        if let Some(i) = (start + 1..profile.len())
-            .rev()
-            .find(|&i| profile[i - 1] >= thr && profile[i] < thr)
-        {
+        // The first inside-to-outside crossing that stays outside for a tenth of the radius:
+        // a seam or highlight inside the ball dips below the level and comes back at once;
+        // texture beyond the silhouette may come back later.
+        let run = ((0.1 * r / step).ceil() as usize).max(2);
+        if let Some(i) = (start + 1..profile.len()).find(|&i| {
+            profile[i - 1] >= thr
+                && profile[i..(i + run).min(profile.len())]
+                    .iter()
+                    .all(|&p| p < thr)
+        }) {
             let t = (profile[i - 1] - thr) / (profile[i - 1] - profile[i]);
             let s = s_of((i - 1) as f64 + t as f64);
             out.push((uc + s * dx, vc + s * dy));

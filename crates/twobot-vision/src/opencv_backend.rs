@@ -1,15 +1,17 @@
 //! The OpenCV backend (cargo feature `opencv`): `cvtColor` to HSV, `inRange` with the same
-//! Appendix C thresholds, `findContours` (external, full chain), `fitEllipse` per contour with
-//! two trimming passes (contour points off the ellipse, e.g. along an occluder, are dropped and
-//! the ellipse refitted). The body's top surface, the chroma check and the confidence are the
-//! stages shared with the pure-Rust backend, so both backends differ only in how the ball is
-//! found and fitted.
+//! Appendix C thresholds and the same chroma floor (`LUT`, `transform`, `compare`),
+//! `findContours` (external, full chain), `fitEllipse` per contour with two trimming passes
+//! (contour points off the ellipse, e.g. along an occluder, are dropped and the ellipse
+//! refitted). From each contour's ellipse on, the stages are the pure-Rust backend's: the
+//! sub-pixel ray edges and RANSAC ellipse, the small-ball model fit, the body's top surface,
+//! the chroma check, the σ's and the confidence; so both backends differ only in how the ball
+//! is found (mask and contours) and in the start of its fit.
 
 use image::RgbImage;
 use opencv::core::{self, Mat, Point, Scalar, Vec3b, Vector};
 use opencv::imgproc;
 
-use crate::detect::{BallFit, Setup, View, center_sigma, verify};
+use crate::detect::{BallFit, Candidate, Setup, View, center_sigma, refine_ball, verify};
 use crate::{Detection, Detector, VisionConfig, VisionError};
 
 /// The OpenCV backend.
@@ -26,7 +28,7 @@ impl OpenCvDetector {
         })
     }
 
-    fn fits(&self, frame: &RgbImage) -> opencv::Result<Vec<BallFit>> {
+    fn fits(&self, frame: &RgbImage, view: &View) -> opencv::Result<Vec<BallFit>> {
         let (w, h) = (frame.width() as i32, frame.height() as i32);
         let rgb = Mat::new_rows_cols_with_bytes::<Vec3b>(h, w, frame.as_raw())?;
         let mut hsv = Mat::default();
@@ -45,8 +47,22 @@ impl OpenCvDetector {
             255.0,
             0.0,
         );
+        let mut hue_mask = Mat::default();
+        core::in_range(&hsv, &lower, &upper, &mut hue_mask)?;
+        // The chroma floor shared with the pure-Rust backend, in linear light:
+        // (1 − k)·G − (R + B)/2 ≥ 0 with k = min_chroma/2 (`LUT` decodes sRGB, `transform`
+        // mixes the channels).
+        let lut = Mat::from_slice(&self.setup.lut)?;
+        let mut linear = Mat::default();
+        core::lut(&rgb, &lut, &mut linear)?;
+        let k = 0.5 * self.setup.config.detector.min_chroma as f32;
+        let mix = Mat::from_slice_2d(&[[-0.5f32, 1.0 - k, -0.5]])?;
+        let mut chroma = Mat::default();
+        core::transform(&linear, &mut chroma, &mix)?;
+        let mut chroma_mask = Mat::default();
+        core::compare(&chroma, &Scalar::all(0.0), &mut chroma_mask, core::CMP_GE)?;
         let mut mask = Mat::default();
-        core::in_range(&hsv, &lower, &upper, &mut mask)?;
+        core::bitwise_and(&hue_mask, &chroma_mask, &mut mask, &core::no_array())?;
         let mut contours: Vector<Vector<Point>> = Vector::new();
         imgproc::find_contours(
             &mask,
@@ -116,6 +132,18 @@ impl OpenCvDetector {
                 * (3.0 * (ru + rv) - ((3.0 * ru + rv) * (ru + 3.0 * rv)).sqrt());
             let coverage = (inliers as f64 / perimeter).min(1.0);
             let filled = (area / (std::f64::consts::PI * ru * rv)).min(1.0);
+            // The sub-pixel stage shared with the pure-Rust backend (colour-projected edge
+            // crossings along rays, RANSAC ellipse) from the contour's ellipse; the contour fit
+            // where it finds no edge.
+            let candidate = Candidate {
+                uc,
+                vc,
+                r: (ru * rv).sqrt(),
+            };
+            if let Some(fit) = refine_ball(view, candidate, &self.setup.camera, fits.len() as u64) {
+                fits.push(fit);
+                continue;
+            }
             fits.push(BallFit {
                 uc,
                 vc,
@@ -141,10 +169,10 @@ impl Detector for OpenCvDetector {
     }
 
     fn detect(&self, frame: &RgbImage) -> Result<Detection, VisionError> {
-        let fits = self.fits(frame).map_err(|e| VisionError::Backend {
+        let view = View::new(frame, &self.setup.lut);
+        let fits = self.fits(frame, &view).map_err(|e| VisionError::Backend {
             reason: e.to_string(),
         })?;
-        let view = View::new(frame, &self.setup.lut);
         verify(&view, &self.setup.config, &self.setup.camera, fits)
     }
 }

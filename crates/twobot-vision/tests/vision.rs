@@ -310,7 +310,7 @@ proptest! {
 
 /// The development set of frames from an independent renderer beside the project (when
 /// `../shared/data/vision-dev` exists; mandatory under `CI=true`), per class against the bars
-/// of docs/vision.md. Its truth is the other renderer's geometry.
+/// of docs/vision.md, both backends. Its truth is the other renderer's geometry.
 #[test]
 fn development_set_bars() {
     use twobot_vision::labelled::{NO_TARGET, evaluate};
@@ -329,41 +329,42 @@ fn development_set_bars() {
     }
     let text = std::fs::read_to_string(fixtures().join("dev_camera.toml")).unwrap();
     let config = VisionConfig::from_toml(&text).unwrap();
-    let det = RustDetector::new(&config).unwrap();
-    let classes = evaluate(&det, &config, RangeModel::Pinhole, &dir).unwrap();
-    let get = |name: &str| {
-        &classes
-            .iter()
-            .find(|c| c.class == name)
-            .unwrap_or_else(|| panic!("no class {name}"))
-            .report
-    };
-    let q = |v: &[f64], p: f64| quantile(v, p);
-    let misses = |r: &QualityReport| r.with_target - r.found;
-    let (easy, medium, hard, none) = (get("easy"), get("medium"), get("hard"), get(NO_TARGET));
-    for c in &classes {
-        for (i, why) in &c.report.failures {
-            eprintln!("{} {}: {why}", c.class, c.files[*i]);
+    for det in detectors(&config) {
+        let classes = evaluate(det.as_ref(), &config, RangeModel::Pinhole, &dir).unwrap();
+        let get = |name: &str| {
+            &classes
+                .iter()
+                .find(|c| c.class == name)
+                .unwrap_or_else(|| panic!("no class {name}"))
+                .report
+        };
+        let q = |v: &[f64], p: f64| quantile(v, p);
+        let misses = |r: &QualityReport| r.with_target - r.found;
+        let (easy, medium, hard, none) = (get("easy"), get("medium"), get("hard"), get(NO_TARGET));
+        for c in &classes {
+            for (i, why) in &c.report.failures {
+                eprintln!("{} {} {}: {why}", det.name(), c.class, c.files[*i]);
+            }
         }
-    }
-    // easy: all found, bearing median ≤ 0.02°, range p90 ≤ 1 %.
-    assert_eq!(misses(easy), 0);
-    assert!(q(&easy.bearing_err_deg, 0.5) <= 0.02);
-    assert!(q(&easy.range_rel_err, 0.9) <= 0.01);
-    // medium: ≤ 1 miss, bearing p90 ≤ 0.1°, range p90 ≤ 1.5 %, max ≤ 3 %.
-    assert!(misses(medium) <= 1);
-    assert!(q(&medium.bearing_err_deg, 0.9) <= 0.1);
-    assert!(q(&medium.range_rel_err, 0.9) <= 0.015);
-    assert!(medium.range_rel_err.last().copied().unwrap_or(0.0) <= 0.03);
-    // hard: ≤ 2 misses, no wrong detections, bearing max ≤ 0.5°, range median ≤ 1 %. Its
-    // p90 ≤ 3 % is not met (docs/vision.md: one 8-px ball with 2 px motion blur errs 11 %).
-    assert!(misses(hard) <= 2);
-    assert_eq!(hard.wrong, 0);
-    assert!(hard.bearing_err_deg.last().copied().unwrap_or(0.0) <= 0.5);
-    assert!(q(&hard.range_rel_err, 0.5) <= 0.01);
-    // No target: no detection.
-    assert_eq!(none.wrong, 0);
-    for r in [easy, medium, hard] {
-        assert_eq!(r.wrong, 0);
+        // easy: all found, bearing median ≤ 0.02°, range p90 ≤ 1 %.
+        assert_eq!(misses(easy), 0);
+        assert!(q(&easy.bearing_err_deg, 0.5) <= 0.02);
+        assert!(q(&easy.range_rel_err, 0.9) <= 0.01);
+        // medium: ≤ 1 miss, bearing p90 ≤ 0.1°, range p90 ≤ 1.5 %, max ≤ 3 %.
+        assert!(misses(medium) <= 1);
+        assert!(q(&medium.bearing_err_deg, 0.9) <= 0.1);
+        assert!(q(&medium.range_rel_err, 0.9) <= 0.015);
+        assert!(medium.range_rel_err.last().copied().unwrap_or(0.0) <= 0.03);
+        // hard: ≤ 2 misses, no wrong detections, bearing max ≤ 0.5°, range median ≤ 1 %. Its
+        // p90 ≤ 3 % is not met (docs/vision.md: one 8-px ball with 2 px motion blur errs 11 %).
+        assert!(misses(hard) <= 2);
+        assert_eq!(hard.wrong, 0);
+        assert!(hard.bearing_err_deg.last().copied().unwrap_or(0.0) <= 0.5);
+        assert!(q(&hard.range_rel_err, 0.5) <= 0.01);
+        // No target: no detection.
+        assert_eq!(none.wrong, 0);
+        for r in [easy, medium, hard] {
+            assert_eq!(r.wrong, 0);
+        }
     }
 }
