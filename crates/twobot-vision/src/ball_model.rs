@@ -43,34 +43,71 @@ struct Window {
     aspect: f64,
 }
 
-impl Window {
-    fn model(&self, p: &[f64; NP], u: f64, v: f64) -> f64 {
-        let [uc, vc, r, lsu, b, a0, av, au, lsv, q] = *p;
-        let (ru, rv) = (self.aspect * r, r);
-        let (du, dv) = ((u - uc) / ru, (v - vc) / rv);
-        let rho = du.hypot(dv);
-        // The blur's width across the edge: the Gaussian's variance along the normal.
-        let (cu, cv) = if rho > 1e-9 {
-            (du / rho, dv / rho)
-        } else {
-            (1.0, 0.0)
-        };
+/// The disc's geometry and blur from the parameters, with the exponentials taken once.
+#[derive(Clone, Copy)]
+struct Shape {
+    uc: f64,
+    vc: f64,
+    r: f64,
+    ru: f64,
+    su2: f64,
+    sv2: f64,
+    suv: f64,
+}
+
+impl Shape {
+    fn new(p: &[f64; NP], aspect: f64) -> Self {
+        let [uc, vc, r, lsu, _, _, _, _, lsv, q] = *p;
         let (su, sv) = (lsu.exp(), lsv.exp());
-        let sigma = (su * su * cu * cu + sv * sv * cv * cv + 2.0 * q.tanh() * su * sv * cu * cv)
-            .max(1e-6)
-            .sqrt();
-        let x = (1.0 - rho) * r / sigma;
-        // Curvature: the blurred disc reaches Φ(x) less the part of the kernel outside the
-        // curved edge, σ/(2r)·φ(x) to first order.
-        let pdf = (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt();
-        b + (a0 + av * dv + au * du) * (phi(x) - sigma / (2.0 * r) * pdf)
+        Self {
+            uc,
+            vc,
+            r,
+            ru: aspect * r,
+            su2: su * su,
+            sv2: sv * sv,
+            suv: 2.0 * q.tanh() * su * sv,
+        }
     }
 
+    /// The blurred disc `Φ(x) − σ/(2r)·φ(x)` at a pixel, and its normalised offsets.
+    #[inline]
+    fn at(&self, u: f64, v: f64) -> (f64, f64, f64) {
+        let (du, dv) = ((u - self.uc) / self.ru, (v - self.vc) / self.r);
+        let rho2 = du * du + dv * dv;
+        let rho = rho2.sqrt();
+        // The blur's width across the edge: the Gaussian's variance along the normal.
+        let sigma2 = if rho2 > 1e-18 {
+            (self.su2 * du * du + self.sv2 * dv * dv + self.suv * du * dv) / rho2
+        } else {
+            self.su2
+        };
+        let sigma = sigma2.max(1e-12).sqrt();
+        let x = (1.0 - rho) * self.r / sigma;
+        // Curvature: the blurred disc reaches Φ(x) less the part of the kernel outside the
+        // curved edge, σ/(2r)·φ(x) to first order.
+        let pdf = (-0.5 * x * x).exp()
+            * (0.5 * std::f64::consts::FRAC_2_SQRT_PI / std::f64::consts::SQRT_2);
+        (phi(x) - sigma / (2.0 * self.r) * pdf, du, dv)
+    }
+}
+
+/// The model's value from the shape at a pixel: background plus shaded brightness times disc.
+#[inline]
+fn value(p: &[f64; NP], (e, du, dv): (f64, f64, f64)) -> f64 {
+    p[4] + (p[5] + p[6] * dv + p[7] * du) * e
+}
+
+/// The shape parameters (differentiated numerically); the others enter linearly.
+const NONLINEAR: [usize; 6] = [0, 1, 2, 3, 8, 9];
+
+impl Window {
     /// Huber cost of the residuals at `p`, in units of `scale`.
     fn cost(&self, p: &[f64; NP], scale: f64) -> f64 {
+        let shape = Shape::new(p, self.aspect);
         self.pts
             .iter()
-            .map(|&(u, v, g)| huber((g - self.model(p, u, v)) / scale))
+            .map(|&(u, v, g)| huber((g - value(p, shape.at(u, v))) / scale))
             .sum()
     }
 }
@@ -189,15 +226,25 @@ fn levenberg_marquardt(
         // Normal equations with Huber weights and forward-difference Jacobian.
         jtj = [[0.0; NP]; NP];
         let mut jtr = [0.0; NP];
+        let shape = Shape::new(&p, win.aspect);
+        let shifted: Vec<(usize, Shape)> = NONLINEAR
+            .iter()
+            .map(|&k| {
+                let mut q = p;
+                q[k] += steps[k];
+                (k, Shape::new(&q, win.aspect))
+            })
+            .collect();
         for &(u, v, g) in &win.pts {
-            let m = win.model(&p, u, v);
+            let at = shape.at(u, v);
+            let (e, du, dv) = at;
+            let m = value(&p, at);
             let res = g - m;
             let wgt = huber_weight(res / scale);
             let mut j = [0.0; NP];
-            for k in 0..NP {
-                let mut q = p;
-                q[k] += steps[k];
-                j[k] = (win.model(&q, u, v) - m) / steps[k];
+            (j[4], j[5], j[6], j[7]) = (1.0, e, dv * e, du * e);
+            for &(k, sh) in &shifted {
+                j[k] = (value(&p, sh.at(u, v)) - m) / steps[k];
             }
             for a in 0..NP {
                 jtr[a] += wgt * j[a] * res;

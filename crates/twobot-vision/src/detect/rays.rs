@@ -1,0 +1,250 @@
+//! The sub-pixel ball stage: edge crossings along rays (colour projected between the inside and
+//! outside colours), RANSAC and least-squares ellipses over three passes.
+
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+use super::View;
+use super::ellipse::{fit_ellipse, residual};
+use crate::Camera;
+
+/// A coarse ball candidate.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Candidate {
+    pub uc: f64,
+    pub vc: f64,
+    pub r: f64,
+}
+
+/// A fitted ball.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BallFit {
+    pub uc: f64,
+    pub vc: f64,
+    pub ru: f64,
+    pub rv: f64,
+    pub inlier_fraction: f64,
+    pub coverage: f64,
+    /// Standard deviation of the centre, px (both axes).
+    pub center_sigma_px: f64,
+}
+
+/// Standard deviation of a fitted centre from `n` edge points with RMS residual `rms` (px): a
+/// circle fitted to points spread around it has `var(u_c) = var(v_c) = 2·rms²/n`.
+pub(crate) fn center_sigma(rms: f64, n: usize) -> f64 {
+    rms * (2.0 / n.max(1) as f64).sqrt()
+}
+
+/// Edge crossings along rays from `(uc, vc)`: `r_lo..r_hi` are the search limits in units of
+/// the nominal radii `(ru, rv)`.
+fn edge_points(
+    view: &View,
+    uc: f64,
+    vc: f64,
+    ru: f64,
+    rv: f64,
+    first: bool,
+) -> (Vec<(f64, f64)>, usize) {
+    let r = ru.max(rv);
+    let rays = ((std::f64::consts::TAU * r / 1.5) as usize).clamp(24, 240);
+    let (lo, hi) = if first { (0.35, 1.9) } else { (0.6, 1.45) };
+    let step = 0.5f64.min(r / 8.0).max(0.2);
+    let mut out = Vec::with_capacity(rays);
+    let mut valid = 0;
+    let mut colours: Vec<[f32; 3]> = Vec::new();
+    let mut profile: Vec<f32> = Vec::new();
+    let green = |c: &[f32; 3]| c[1] - 0.5 * (c[0] + c[2]);
+    let chroma = |c: &[f32; 3]| green(c) / c[0].max(c[1]).max(c[2]).max(1e-6);
+    for k in 0..rays {
+        let phi = std::f64::consts::TAU * (k as f64 + 0.5) / rays as f64;
+        let (dx, dy) = (phi.cos() * ru / r, phi.sin() * rv / r);
+        // Parametrise by s in units of r along the (elliptical) direction.
+        let n = (((hi - lo) * r) / step).ceil() as usize + 1;
+        colours.clear();
+        let mut inside_frame = true;
+        for i in 0..n {
+            let s = lo * r + i as f64 * step;
+            match view.rgb_at(uc + s * dx, vc + s * dy) {
+                Some(c) => colours.push(c),
+                None => {
+                    inside_frame = false;
+                    break;
+                }
+            }
+        }
+        if !inside_frame || colours.len() < 4 {
+            continue;
+        }
+        let s_of = |i: f64| lo * r + i * step;
+        // Colours: inside just within the nominal edge (the greenest sample on a small ball),
+        // outside just beyond it, each channel's median.
+        let idx = |s: f64| (((s - lo * r) / step).round().max(0.0) as usize).min(colours.len() - 1);
+        let median = |c: &[[f32; 3]]| -> [f32; 3] {
+            std::array::from_fn(|k| {
+                let mut v: Vec<f32> = c.iter().map(|x| x[k]).collect();
+                v.sort_by(f32::total_cmp);
+                v[v.len() / 2]
+            })
+        };
+        let c_in = if r >= 10.0 {
+            median(&colours[idx(0.62 * r)..=idx(0.85 * r)])
+        } else {
+            *colours[..=idx(0.75 * r)]
+                .iter()
+                .max_by(|a, b| green(a).total_cmp(&green(b)))
+                .unwrap_or(&colours[0])
+        };
+        // Outside: the band just beyond the nominal edge — the colour an edge pixel mixes with;
+        // texture further out (a checker square of another colour) is not.
+        // The first pass starts from a blob's rough size, the later ones from a fit.
+        let out_start = if first {
+            1.22 * r
+        } else {
+            r + (0.08 * r).max(2.5)
+        };
+        let outside = &colours[idx(out_start)..=idx(out_start + (0.12 * r).max(2.0))];
+        if outside.is_empty() {
+            continue;
+        }
+        let c_out = median(outside);
+        // The edge in colour, not in one channel combination: a ball's shaded bottom can be
+        // less green than a teal wall, yet differ from it in every channel. Each sample is
+        // projected on the segment from the outside to the inside colour (linear in the mix of
+        // an edge pixel); the edge is where it reaches one half.
+        let d: [f32; 3] = std::array::from_fn(|k| c_in[k] - c_out[k]);
+        let d2 = d.iter().map(|x| x * x).sum::<f32>();
+        if d2 < 0.008 * 0.008 || chroma(&c_in) <= chroma(&c_out) || green(&c_in) <= 0.0 {
+            continue;
+        }
+        profile.clear();
+        profile.extend(
+            colours
+                .iter()
+                .map(|c| (0..3).map(|k| (c[k] - c_out[k]) * d[k]).sum::<f32>() / d2),
+        );
+        valid += 1;
+        let thr = 0.5;
+        let start = idx(if r >= 10.0 { 0.62 * r } else { 0.45 * r });
+        // The first inside-to-outside crossing that stays outside for a tenth of the radius:
+        // a seam or highlight inside the ball dips below the level and comes back at once;
+        // texture beyond the silhouette may come back later.
+        let run = ((0.1 * r / step).ceil() as usize).max(2);
+        if let Some(i) = (start + 1..profile.len()).find(|&i| {
+            profile[i - 1] >= thr
+                && profile[i..(i + run).min(profile.len())]
+                    .iter()
+                    .all(|&p| p < thr)
+        }) {
+            let t = (profile[i - 1] - thr) / (profile[i - 1] - profile[i]);
+            let s = s_of((i - 1) as f64 + t as f64);
+            out.push((uc + s * dx, vc + s * dy));
+        }
+    }
+    (out, valid)
+}
+
+/// The aspect `r_u/r_v` of a ball's image centred at `(u, v)`: `(f_x/f_y) cos²e / cos α` (the
+/// horizontal tangent planes stretch by `sec²α`, the vertical tangents in the column plane by
+/// `sec²e / cos α`).
+pub(crate) fn predicted_aspect(camera: &Camera, u: f64, v: f64) -> f64 {
+    let alpha = camera.bearing_of_column(u);
+    let e = ((v - camera.cy) * alpha.cos() / camera.fy).atan();
+    camera.fx / camera.fy * e.cos().powi(2) / alpha.cos()
+}
+
+/// Sub-pixel ball fit from a coarse candidate: three passes of ray edges and a RANSAC ellipse,
+/// each from the last fit; the aspect fixed from the camera once the ball looks occluded, cut
+/// off or small.
+pub(crate) fn refine_ball(
+    view: &View,
+    cand: Candidate,
+    camera: &Camera,
+    seed: u64,
+) -> Option<BallFit> {
+    let aspect0 = predicted_aspect(camera, cand.uc, cand.vc);
+    let (mut uc, mut vc, mut ru, mut rv) = (
+        cand.uc,
+        cand.vc,
+        cand.r * aspect0.sqrt(),
+        cand.r / aspect0.sqrt(),
+    );
+    let mut partial = false;
+    let mut best: Option<BallFit> = None;
+    for pass in 0..3 {
+        let (pts, valid) = edge_points(view, uc, vc, ru, rv, pass == 0);
+        if pts.len() < 8 || valid == 0 {
+            return best;
+        }
+        let small = ru.max(rv) < 8.0;
+        // Small, occluded or cut-off balls: the aspect from the camera model, centre and
+        // radius free; otherwise all four ellipse parameters free.
+        let fixed = (small || partial).then(|| predicted_aspect(camera, uc, vc));
+        let minimal = if small { 3 } else { 4 };
+        let tol = |e: (f64, f64, f64, f64)| (0.05 * e.2.max(e.3)).clamp(0.6, 3.0);
+        // RANSAC (deterministic).
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ pass as u64);
+        let mut best_model = None;
+        let mut best_count = 0;
+        let mut sample = Vec::with_capacity(minimal);
+        for _ in 0..80 {
+            sample.clear();
+            while sample.len() < minimal {
+                let p = pts[rng.random_range(0..pts.len())];
+                if !sample.contains(&p) {
+                    sample.push(p);
+                }
+            }
+            let Some(m) = fit_ellipse(&sample, fixed) else {
+                continue;
+            };
+            let ratio = m.2 / m.3;
+            if !(0.6..1.8).contains(&ratio) || m.2.is_nan() || m.2 <= 1.0 {
+                continue;
+            }
+            let t = tol(m);
+            let count = pts.iter().filter(|p| residual(m, **p) < t).count();
+            if count > best_count {
+                best_count = count;
+                best_model = Some(m);
+            }
+        }
+        let mut model = best_model?;
+        let mut inliers: Vec<(f64, f64)> = Vec::new();
+        for _ in 0..3 {
+            let t = tol(model);
+            inliers = pts
+                .iter()
+                .copied()
+                .filter(|p| residual(model, *p) < t)
+                .collect();
+            model = fit_ellipse(&inliers, fixed)?;
+        }
+        let t = tol(model);
+        inliers.retain(|p| residual(model, *p) < t);
+        let mut sectors = [false; 16];
+        for p in &inliers {
+            let a = ((p.1 - model.1) / model.3).atan2((p.0 - model.0) / model.2);
+            let k = (((a + std::f64::consts::PI) / std::f64::consts::TAU * 16.0) as usize).min(15);
+            sectors[k] = true;
+        }
+        let rms = (inliers
+            .iter()
+            .map(|p| residual(model, *p).powi(2))
+            .sum::<f64>()
+            / inliers.len().max(1) as f64)
+            .sqrt();
+        let fit = BallFit {
+            uc: model.0,
+            vc: model.1,
+            ru: model.2,
+            rv: model.3,
+            inlier_fraction: inliers.len() as f64 / valid as f64,
+            coverage: sectors.iter().filter(|s| **s).count() as f64 / 16.0,
+            center_sigma_px: center_sigma(rms, inliers.len()),
+        };
+        (uc, vc, ru, rv) = (fit.uc, fit.vc, fit.ru, fit.rv);
+        partial = partial || fit.coverage < 0.8 || fit.inlier_fraction < 0.8;
+        best = Some(fit);
+    }
+    best
+}
