@@ -1,7 +1,10 @@
 //! Blur-aware model fit of a small ball's image: where a ball is a few pixels across, edge
 //! crossings along rays are too few and too shading-biased (the lit top is brighter than the
-//! shaded bottom, so a single 50 % level puts the bottom edge high). Instead the greenness of
-//! every pixel in a window is fitted with a shaded, blurred disc:
+//! shaded bottom, so a single 50 % level puts the bottom edge high). Instead every pixel of a
+//! window — its colour projected on the segment from the background's colour to the ball's, so
+//! that luminance counts as well as chroma (JPEG keeps chroma at half resolution in 8 × 8
+//! blocks: on a ball 8 px across, greenness alone is blocky) — is fitted with a shaded,
+//! blurred disc:
 //!
 //! `m(u, v) = B + (A₀ + A_v·δv/r_v + A_u·δu/r_u) · (Φ(x) − σ/(2r)·φ(x))`,  `x = (1 − ρ)·r/σ`,
 //! `ρ = √((δu/r_u)² + (δv/r_v)²)`,
@@ -142,18 +145,55 @@ pub(crate) fn fit(view: &View, start: (f64, f64, f64, f64), aspect: f64) -> Opti
     if u_lo < 0.0 || v_lo < 0.0 || u_hi > (w - 1) as f64 || v_hi > (h - 1) as f64 {
         return None;
     }
-    let mut pts = Vec::new();
-    let mut border = Vec::new();
+    // The fitted quantity: each pixel's colour projected on the segment from the background's
+    // colour to the ball's (0 = background, 1 = the ball's greenest pixel), linear in the mix of
+    // an edge pixel and carrying the luminance difference too — JPEG stores colour at half
+    // resolution in blocks, luminance at full.
+    let inside = |u: f64, v: f64| ((u - uc0) / (aspect * r0)).hypot((v - vc0) / r0);
+    let mut colours = Vec::new();
+    let mut border_c = Vec::new();
+    let mut ball_c = [0f32; 3];
+    let mut best_green = f32::NEG_INFINITY;
     for v in v_lo as usize..=v_hi as usize {
         for u in u_lo as usize..=u_hi as usize {
-            let g = view.green(u, v) as f64;
-            let (du, dv) = ((u as f64 - uc0) / (aspect * r0), (v as f64 - vc0) / r0);
-            if du.hypot(dv) > 1.5 {
-                border.push(g);
+            let c = view.rgb(u, v);
+            let rho = inside(u as f64, v as f64);
+            if rho > 1.5 {
+                border_c.push(c);
+            } else if rho < 0.6 {
+                let g = c[1] - 0.5 * (c[0] + c[2]);
+                if g > best_green {
+                    best_green = g;
+                    ball_c = c;
+                }
             }
-            pts.push((u as f64, v as f64, g));
+            colours.push((u as f64, v as f64, c));
         }
     }
+    if border_c.len() < 8 {
+        return None;
+    }
+    let bg: [f32; 3] = std::array::from_fn(|k| {
+        let mut x: Vec<f32> = border_c.iter().map(|c| c[k]).collect();
+        x.sort_by(f32::total_cmp);
+        x[x.len() / 2]
+    });
+    let d: [f64; 3] = std::array::from_fn(|k| f64::from(ball_c[k] - bg[k]));
+    let d2 = d.iter().map(|x| x * x).sum::<f64>();
+    if d2 < 1e-8 {
+        return None;
+    }
+    let project = |c: [f32; 3]| {
+        (0..3)
+            .map(|k| (f64::from(c[k]) - f64::from(bg[k])) * d[k])
+            .sum::<f64>()
+            / d2
+    };
+    let pts: Vec<(f64, f64, f64)> = colours
+        .iter()
+        .map(|&(u, v, c)| (u, v, project(c)))
+        .collect();
+    let mut border: Vec<f64> = border_c.iter().map(|&c| project(c)).collect();
     if border.len() < 8 {
         return None;
     }

@@ -355,12 +355,12 @@ fn development_set_bars() {
         assert!(q(&medium.bearing_err_deg, 0.9) <= 0.1);
         assert!(q(&medium.range_rel_err, 0.9) <= 0.015);
         assert!(medium.range_rel_err.last().copied().unwrap_or(0.0) <= 0.03);
-        // hard: ≤ 2 misses, no wrong detections, bearing max ≤ 0.5°, range median ≤ 1 %. Its
-        // p90 ≤ 3 % is not met (docs/vision.md: one 8-px ball with 2 px motion blur errs 11 %).
+        // hard: ≤ 2 misses, no wrong detections, bearing max ≤ 0.5°, range median ≤ 1 %, p90 ≤ 3 %.
         assert!(misses(hard) <= 2);
         assert_eq!(hard.wrong, 0);
         assert!(hard.bearing_err_deg.last().copied().unwrap_or(0.0) <= 0.5);
         assert!(q(&hard.range_rel_err, 0.5) <= 0.01);
+        assert!(q(&hard.range_rel_err, 0.9) <= 0.03);
         // No target: no detection.
         assert_eq!(none.wrong, 0);
         for r in [easy, medium, hard] {
