@@ -3,7 +3,9 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use twobot_geom::{PoseEstimate, Robot, Se2, Step, StepMeasurement, localize_with_covariance};
+use twobot_geom::{
+    MeasurementNoise, PoseEstimate, Robot, Se2, Step, StepMeasurement, localize_with_step_noise,
+};
 use twobot_mc::Ellipse;
 
 use crate::common;
@@ -21,6 +23,9 @@ const DEFAULT_SIGMA_ALPHA_DEG: f64 = 0.3;
 pub struct Args {
     /// Steps CSV with columns `mover` (1 or 2), `r_m`, `alpha_s_deg`, `alpha_t_deg`, found by
     /// header name (any order; other columns are ignored). One row per step, in order.
+    /// Optional per-step σ's (as `twobot vision-steps` writes): `sigma_r_m`, used unless
+    /// `--sigma-d` is given, and `sigma_alpha_s_deg`/`sigma_alpha_t_deg`, whose larger value is
+    /// the step's σ_α unless `--sigma-alpha-deg` is given.
     pub steps: PathBuf,
     /// Initial pose of a robot, `ROBOT:X,Y,THETA_DEG` (repeatable; m, m, degrees
     /// counter-clockwise from +x). Default: robot 1 at 0,0,0 (it defines the frame); robot 2
@@ -79,6 +84,54 @@ pub fn read_steps(table: &Table) -> Result<Vec<Step>> {
         .collect()
 }
 
+/// Each step's noise: `sigma_r_m` (absolute range σ) and `sigma_alpha_s_deg`,
+/// `sigma_alpha_t_deg` where the table has them (as `twobot vision-steps` writes) and the flag
+/// (`--sigma-d`, `--sigma-alpha-deg`) is not given, the global model elsewhere. One σ_α serves
+/// both bearings of a step in the model, the larger of the two.
+fn read_step_noise(
+    table: &Table,
+    steps: &[Step],
+    global: &MeasurementNoise,
+    (range_flag, bearing_flag): (bool, bool),
+) -> Result<Option<Vec<MeasurementNoise>>> {
+    let col = |n: &str, flag: bool| if flag { None } else { table.column(n).ok() };
+    let (cr, cs, ct) = (
+        col("sigma_r_m", range_flag),
+        col("sigma_alpha_s_deg", bearing_flag),
+        col("sigma_alpha_t_deg", bearing_flag),
+    );
+    if cr.is_none() && cs.is_none() && ct.is_none() {
+        return Ok(None);
+    }
+    let value = |row, c: Option<usize>, name: &str| -> Result<Option<f64>> {
+        let Some(c) = c else { return Ok(None) };
+        let v = table.number(row, c, name)?;
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(table.at(row, name, format!("must be a non-negative σ, got {v}")));
+        }
+        Ok(Some(v))
+    };
+    table
+        .rows()
+        .iter()
+        .zip(steps)
+        .map(|(row, step)| {
+            let sd =
+                value(row, cr, "sigma_r_m")?.map_or(global.sigma_d(), |s| s / step.measurement.r());
+            let bearings = [
+                value(row, cs, "sigma_alpha_s_deg")?,
+                value(row, ct, "sigma_alpha_t_deg")?,
+            ];
+            let sa = match bearings {
+                [None, None] => global.sigma_alpha(),
+                [a, b] => a.unwrap_or(0.0).max(b.unwrap_or(0.0)).to_radians(),
+            };
+            MeasurementNoise::new(sd, sa).map_err(|e| table.at(row, "sigma_r_m", e.to_string()))
+        })
+        .collect::<Result<Vec<_>>>()
+        .map(Some)
+}
+
 /// The measurement time of each step from a `t_s` or `stamp_s` column, if the table has one,
 /// indexed by step (entry 0 unused); times must increase.
 fn read_stamps(table: &Table) -> Result<Option<Vec<f64>>> {
@@ -115,6 +168,12 @@ pub fn run(args: &Args) -> Result<()> {
     let table = Table::read(&args.steps)?;
     let steps = read_steps(&table)?;
     let stamps = read_stamps(&table)?;
+    let per_step = read_step_noise(
+        &table,
+        &steps,
+        &noise,
+        (args.sigma_d.is_some(), args.sigma_alpha_deg.is_some()),
+    )?;
     // Robot 1 defines the frame; an unknown robot 2 must move before it is a reference.
     if given[1].is_none()
         && let Some(k) = steps.iter().position(|s| s.mover == Robot::One)
@@ -131,7 +190,7 @@ pub fn run(args: &Args) -> Result<()> {
         given[0].unwrap_or_else(Se2::identity),
         given[1].unwrap_or_else(Se2::identity),
     ];
-    if args.sigma_d.is_none() || args.sigma_alpha_deg.is_none() {
+    if per_step.is_none() && (args.sigma_d.is_none() || args.sigma_alpha_deg.is_none()) {
         eprintln!(
             "twobot localize: warning: using the thesis experiment's sensor model for what was not \
              given (σ_d = 1 %, σ_α = 0.3°); on real robots (MRCLAM) the measured 4.3 %, 0.79° give \
@@ -157,7 +216,16 @@ pub fn run(args: &Args) -> Result<()> {
         },
     );
     let start = initial.map(PoseEstimate::exact);
-    let est = localize_with_covariance(start, &steps, &noise);
+    if per_step.is_some() {
+        eprintln!(
+            "twobot localize: per-step sigmas from {} (sigma_r_m, sigma_alpha_*_deg) where given",
+            args.steps.display()
+        );
+    }
+    let est = localize_with_step_noise(start, &steps, |k| match &per_step {
+        Some(n) => n[k],
+        None => noise,
+    });
 
     let mut rows = PoseCsv::new("step");
     let stamp = |k: usize| match &stamps {

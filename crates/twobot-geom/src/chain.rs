@@ -156,12 +156,23 @@ pub fn localize_with_covariance(
     steps: &[Step],
     noise: &MeasurementNoise,
 ) -> Vec<PoseEstimate> {
+    localize_with_step_noise(initial, steps, |_| *noise)
+}
+
+/// [`localize_with_covariance`] with each step's own noise: `noise(k)` for step `k` (0-based),
+/// e.g. a range σ measured per frame.
+pub fn localize_with_step_noise(
+    initial: [PoseEstimate; 2],
+    steps: &[Step],
+    noise: impl Fn(usize) -> MeasurementNoise,
+) -> Vec<PoseEstimate> {
     let mut current = initial;
     steps
         .iter()
-        .map(|s| {
+        .enumerate()
+        .map(|(k, s)| {
             let new =
-                propagate_covariance(&current[s.mover.other().index()], &s.measurement, noise);
+                propagate_covariance(&current[s.mover.other().index()], &s.measurement, &noise(k));
             current[s.mover.index()] = new;
             new
         })

@@ -9,8 +9,8 @@ mod se2;
 pub mod two_point;
 
 pub use chain::{
-    PoseEstimate, Robot, Step, closed_form_alternating, localize, localize_with_covariance, locate,
-    locate_with_jacobians, propagate_covariance,
+    PoseEstimate, Robot, Step, closed_form_alternating, localize, localize_with_covariance,
+    localize_with_step_noise, locate, locate_with_jacobians, propagate_covariance,
 };
 pub use error::GeomError;
 pub use measurement::{MeasurementNoise, StepMeasurement};

@@ -258,3 +258,63 @@ fn mixed_mover_fixture_matches_the_hand_derivation() {
         assert!((num(&row[5]) - w).abs() < 1e-12, "{row:?}: σ_x {w}");
     }
 }
+
+/// Per-step σ's: a step's `sigma_r_m` of 2 cm at r = 2 m is σ_d = 1 %, and bearing σ's of 0.2°
+/// and 0.3° are σ_α = 0.3° (the larger), so the poses and covariances equal those of
+/// `--sigma-d 0.01 --sigma-alpha-deg 0.3` exactly; a flag overrides its column.
+#[test]
+fn per_step_sigmas_equal_the_global_model_they_amount_to() {
+    let d = tmpdir();
+    let with = d.path().join("with.csv");
+    fs::write(
+        &with,
+        "step,mover,r_m,alpha_s_deg,alpha_t_deg,sigma_r_m,sigma_alpha_s_deg,sigma_alpha_t_deg\n\
+         1,2,2.0,10,-170,0.02,0.2,0.3\n2,1,2.0,20,-160,0.02,0.3,0.1\n",
+    )
+    .unwrap();
+    let plain = d.path().join("plain.csv");
+    fs::write(
+        &plain,
+        "step,mover,r_m,alpha_s_deg,alpha_t_deg\n1,2,2.0,10,-170\n2,1,2.0,20,-160\n",
+    )
+    .unwrap();
+    let run = |steps: &Path, extra: &[&str], out: &str| {
+        let out = d.path().join(out);
+        let mut args = vec![
+            "localize",
+            steps.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        let o = twobot(&args, d.path());
+        assert!(o.status.success(), "{}", stderr(&o));
+        read_csv(&out)
+    };
+    let (h, a) = run(&with, &[], "a.csv");
+    let (_, b) = run(
+        &plain,
+        &["--sigma-d", "0.01", "--sigma-alpha-deg", "0.3"],
+        "b.csv",
+    );
+    // The flag wins over the column: 5 % of 2 m instead of the column's 2 cm.
+    let (_, c) = run(&with, &["--sigma-d", "0.05"], "c.csv");
+    for (ra, rb) in a.iter().zip(&b) {
+        for name in [
+            "x_m",
+            "y_m",
+            "theta_deg",
+            "sigma_x_m",
+            "sigma_y_m",
+            "cov_xtheta_m_rad",
+        ] {
+            let (x, y) = (num(&ra[col(&h, name)]), num(&rb[col(&h, name)]));
+            assert!(
+                (x - y).abs() <= 1e-12 * (1.0 + y.abs()),
+                "{name}: {x} vs {y}"
+            );
+        }
+    }
+    let last = |rows: &[Vec<String>]| num(&rows[rows.len() - 1][col(&h, "sigma_x_m")]);
+    assert!(last(&c) > 2.0 * last(&a), "{} vs {}", last(&c), last(&a));
+}
