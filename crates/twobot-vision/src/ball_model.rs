@@ -20,7 +20,7 @@
 
 use statrs::function::erf::erfc;
 
-use crate::detect::{View, solve};
+use crate::detect::{View, greenness, solve};
 
 /// A model-fitted ball.
 #[derive(Debug, Clone, Copy)]
@@ -161,7 +161,7 @@ pub(crate) fn fit(view: &View, start: (f64, f64, f64, f64), aspect: f64) -> Opti
             if rho > 1.5 {
                 border_c.push(c);
             } else if rho < 0.6 {
-                let g = c[1] - 0.5 * (c[0] + c[2]);
+                let g = greenness(c);
                 if g > best_green {
                     best_green = g;
                     ball_c = c;

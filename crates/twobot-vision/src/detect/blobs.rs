@@ -3,6 +3,7 @@
 use image::RgbImage;
 
 use super::Candidate;
+use super::view::greenness;
 use crate::ColorMask;
 
 /// Connected components of the colour mask sampled every `step` pixels.
@@ -54,7 +55,7 @@ pub(super) fn blobs(
             *m = g > r
                 && g > b
                 && mask.contains(r, g, b)
-                && f64::from(lg - 0.5 * (lr + lb)) >= min_chroma * f64::from(lg);
+                && f64::from(greenness([lr, lg, lb])) >= min_chroma * f64::from(lg);
         }
         let row_start = runs.len();
         let mut du = 0;

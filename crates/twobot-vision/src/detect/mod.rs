@@ -34,7 +34,7 @@ pub(crate) use rays::center_sigma;
 pub(crate) use rays::{BallFit, Candidate, predicted_aspect, refine_ball};
 use score::{Scores, ball_colour};
 use surface::find_surface;
-pub(crate) use view::{View, srgb_lut};
+pub(crate) use view::{View, greenness, srgb_lut};
 
 use crate::{Camera, Features, VisionConfig, VisionError};
 use blobs::blobs;

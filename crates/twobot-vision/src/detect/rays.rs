@@ -6,6 +6,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 use super::View;
 use super::ellipse::{fit_ellipse, residual};
+use super::view::greenness;
 use crate::Camera;
 
 /// A coarse ball candidate.
@@ -53,7 +54,7 @@ fn edge_points(
     let mut valid = 0;
     let mut colours: Vec<[f32; 3]> = Vec::new();
     let mut profile: Vec<f32> = Vec::new();
-    let green = |c: &[f32; 3]| c[1] - 0.5 * (c[0] + c[2]);
+    let green = |c: &[f32; 3]| greenness(*c);
     let chroma = |c: &[f32; 3]| green(c) / c[0].max(c[1]).max(c[2]).max(1e-6);
     for k in 0..rays {
         let phi = std::f64::consts::TAU * (k as f64 + 0.5) / rays as f64;

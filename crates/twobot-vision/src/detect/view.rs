@@ -38,8 +38,7 @@ impl<'a> View<'a> {
 
     #[inline]
     pub(crate) fn green(&self, u: usize, v: usize) -> f32 {
-        let [r, g, b] = self.rgb(u, v);
-        g - 0.5 * (r + b)
+        greenness(self.rgb(u, v))
     }
 
     /// Brightness as the largest linear channel (HSV value in linear light): a dark body
@@ -73,4 +72,10 @@ pub(crate) fn srgb_lut() -> [f32; 256] {
         *x = crate::color::srgb_decode(i as u8);
     }
     t
+}
+
+/// Greenness `G − (R + B)/2` of a linear-light colour.
+#[inline]
+pub(crate) fn greenness([r, g, b]: [f32; 3]) -> f32 {
+    g - 0.5 * (r + b)
 }
