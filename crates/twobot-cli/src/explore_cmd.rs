@@ -4,7 +4,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Result, anyhow};
 use serde::Serialize;
-use twobot_plan::explore::{Exploration, ExploreStep, TunnelConfig, explore, passability};
+use twobot_plan::explore::{
+    Exploration, ExploreStep, Policy, TunnelConfig, explore, passability,
+};
 use twobot_plan::{Ellipse, PlanOptions};
 use twobot_plot::{TunnelFigure, render_tunnel};
 
@@ -20,12 +22,16 @@ pub struct Args {
     /// Seed of the random obstacles.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// How the steps are chosen: `search` (backtracks out of dead ends; the default) or
+    /// `thesis` (Appendix E's greedy policy, Table 7.7's runs). Overrides the config's `policy`.
+    #[arg(long, value_enum)]
+    pub policy: Option<PolicyArg>,
     /// Transcription intervals per step.
     #[arg(long, default_value_t = 100)]
     pub intervals: usize,
     /// Output folder: step_NN.csv (trajectory), step_NN.toml (the step's problem, for
-    /// `twobot plan`), summary.json, run.svg, frames/frame_NN.svg, and failed_step.toml when a
-    /// step's plan failed.
+    /// `twobot plan`), summary.json, run.svg, frames/frame_NN.svg, and on a stop
+    /// failed_step.toml (the step that could not be taken, with every obstacle known then).
     /// The folder must be new or empty.
     #[arg(long, short, value_name = "DIR", default_value = "explore-out")]
     pub out: PathBuf,
@@ -34,6 +40,15 @@ pub struct Args {
     /// every other file is kept.
     #[arg(long)]
     pub force: bool,
+}
+
+/// `--policy`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum PolicyArg {
+    /// Depth-first search with backtracking.
+    Search,
+    /// The thesis' greedy policy.
+    Thesis,
 }
 
 /// The files `twobot explore` writes in its folder (relative paths).
@@ -56,6 +71,8 @@ fn owned(rel: &Path) -> bool {
 struct StepSummary {
     step: usize,
     mover: u8,
+    /// The step drives back out of a dead end.
+    backtrack: bool,
     start: [f64; 2],
     target: [f64; 2],
     stationary: [f64; 2],
@@ -72,19 +89,23 @@ struct StepSummary {
 #[derive(Serialize)]
 struct Summary {
     status: &'static str,
-    /// The exploration policy: the thesis' greedy one.
+    /// The exploration policy: `search` or `thesis`.
     policy: &'static str,
     /// Whether the tunnel with every obstacle placed lets a disc of radius ε through, whatever
     /// the policy does (the way closes at `closes_at_y_m` when it does not).
     passable: bool,
     closes_at_y_m: Option<f64>,
-    /// Steps taken back (the thesis' policy never backtracks).
+    /// Steps driven back out of dead ends (the thesis' policy never backtracks).
     backtracks: usize,
+    /// Planner calls, the driven steps' included.
+    plans: usize,
     failure: Option<String>,
     seed: u64,
     steps: usize,
     obstacles: usize,
     obstacles_redrawn: usize,
+    /// New obstacles not placed for want of room (search policy).
+    obstacles_unplaced: usize,
     /// Steps in which the robots swapped roles because the mover was stuck.
     role_swaps: usize,
     total_time_s: f64,
@@ -152,6 +173,28 @@ fn tunnel_svg(
     Ok(render_tunnel(&fig)?)
 }
 
+/// `failed_step.toml`: the problem of the step that could not be taken (a `twobot plan`
+/// scenario holding every obstacle known at the stop), headed by the reason and both robots'
+/// poses.
+fn failed_step_toml(run: &Exploration, problem: &twobot_plan::Scenario, why: &str) -> Result<String> {
+    let mut text = format!("# twobot explore ({} policy) stopped: {why}\n", run.policy.name());
+    for (k, r) in run.robots.iter().enumerate() {
+        text.push_str(&format!(
+            "# robot {} at x = {:.4} m, y = {:.4} m, theta = {:.3} deg (counter-clockwise from +x)\n",
+            k + 1,
+            r[0],
+            r[1],
+            r[2].to_degrees()
+        ));
+    }
+    text.push_str(&format!(
+        "# {} obstacles known; the target below is the next step's most advanced ring point\n",
+        problem.ellipses.len()
+    ));
+    text.push_str(&problem.to_toml()?);
+    Ok(text)
+}
+
 fn trajectory_csv(st: &ExploreStep) -> Result<Vec<u8>> {
     csv_bytes(&crate::plan_cmd::trajectory_rows(&st.plan))
 }
@@ -160,7 +203,7 @@ fn trajectory_csv(st: &ExploreStep) -> Result<Vec<u8>> {
 pub fn run(a: &Args) -> Result<()> {
     let mut out = Outputs::new(a.config.as_slice());
     let dir = out.declare_dir("--out", &a.out, a.force, owned)?;
-    let cfg = match &a.config {
+    let mut cfg = match &a.config {
         None => TunnelConfig::default(),
         Some(p) => {
             let text = std::fs::read_to_string(p)
@@ -169,6 +212,11 @@ pub fn run(a: &Args) -> Result<()> {
                 .map_err(|e| input_err(format!("{}: {e}", p.display())))?
         }
     };
+    match a.policy {
+        Some(PolicyArg::Search) => cfg.policy = Policy::Search,
+        Some(PolicyArg::Thesis) => cfg.policy = Policy::Thesis,
+        None => {}
+    }
     if a.intervals < 10 {
         return Err(input_err(format!(
             "--intervals must be at least 10, got {}",
@@ -223,11 +271,16 @@ pub fn run(a: &Args) -> Result<()> {
                 &st.scenario.ellipses,
                 true,
                 format!(
-                    "twobot explore, seed {}: step {} of {}, robot {} moves",
+                    "twobot explore, seed {}: step {} of {}, robot {} {}",
                     a.seed,
                     k + 1,
                     run.steps.len(),
-                    st.mover
+                    st.mover,
+                    if st.backtrack {
+                        "drives back out of a dead end"
+                    } else {
+                        "moves"
+                    }
                 ),
             )?
             .into_bytes(),
@@ -241,6 +294,7 @@ pub fn run(a: &Args) -> Result<()> {
         per_step.push(StepSummary {
             step: k + 1,
             mover: st.mover,
+            backtrack: st.backtrack,
             start: [st.scenario.start[0], st.scenario.start[1]],
             target: st.scenario.target,
             stationary: st.scenario.stationary,
@@ -254,11 +308,11 @@ pub fn run(a: &Args) -> Result<()> {
             solve_ms: p.solve_ms,
         });
     }
-    if let Some(f) = &run.failed {
+    if let (Some(f), Some(why)) = (&run.failed, &run.failure) {
         out.add_in_dir(
             &dir,
             Path::new("failed_step.toml"),
-            f.to_toml()?.into_bytes(),
+            failed_step_toml(&run, f, why)?.into_bytes(),
         )?;
     }
     out.add_in_dir(
@@ -279,17 +333,18 @@ pub fn run(a: &Args) -> Result<()> {
                     "stopped (see summary.json)"
                 },
                 run.steps.len(),
-                run.steps.iter().map(|s| s.plan.t_f).sum::<f64>()
+                run.driving_time_s()
             ),
         )?
         .into_bytes(),
     )?;
     let verdict = passability(&cfg, &run.obstacles);
     let summary = Summary {
-        policy: "thesis",
+        policy: run.policy.name(),
         passable: verdict.passable,
         closes_at_y_m: (!verdict.passable).then_some(verdict.reached_y_m),
-        backtracks: 0,
+        backtracks: run.backtracks,
+        plans: run.plans,
         status: if run.reached_end {
             "reached_end"
         } else {
@@ -300,8 +355,9 @@ pub fn run(a: &Args) -> Result<()> {
         steps: run.steps.len(),
         obstacles: run.obstacles.len(),
         obstacles_redrawn: run.redrawn,
+        obstacles_unplaced: run.unplaced,
         role_swaps: run.swaps,
-        total_time_s: run.steps.iter().map(|s| s.plan.t_f).sum(),
+        total_time_s: run.driving_time_s(),
         total_solve_ms: run.steps.iter().map(|s| s.plan.solve_ms).sum(),
         final_y_m: [run.robots[0][1], run.robots[1][1]],
         per_step,
@@ -333,8 +389,15 @@ pub fn run(a: &Args) -> Result<()> {
             "exploration stopped: {}; {}",
             run.failure.unwrap_or_default(),
             if verdict.passable {
-                "the tunnel is passable for the robots' ε: the thesis' greedy policy gave up"
-                    .to_owned()
+                format!(
+                    "the tunnel is passable for the robots' ε: the {} policy gave up{}",
+                    run.policy.name(),
+                    if run.policy == Policy::Search {
+                        " (a policy failure: please report it with failed_step.toml)"
+                    } else {
+                        " (--policy search backtracks out of dead ends)"
+                    }
+                )
             } else {
                 format!(
                     "the tunnel is impassable for the robots' ε: it closes at y ≈ {:.1} m",

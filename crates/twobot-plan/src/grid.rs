@@ -1,5 +1,9 @@
 //! An occupancy grid of the plane: the free cells of a rectangle at a fixed resolution, for the
-//! initialisation's shortest paths and the exploration's passability check.
+//! initialisation's shortest paths and the exploration's passability check and distance to the
+//! tunnel's end.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
 
 use rayon::prelude::*;
 
@@ -103,6 +107,40 @@ impl Grid {
         })
     }
 
+    /// Dijkstra distances (m) and parents from the nearest of `sources` over free cells
+    /// (8-connected), and the cells in the order they were settled (every parent before its
+    /// children). Sources are reached whether free or not.
+    pub fn shortest_paths(&self, sources: &[usize]) -> Tree {
+        let n = self.nx * self.ny;
+        let mut dist = vec![f64::INFINITY; n];
+        let mut parent = vec![usize::MAX; n];
+        let mut heap = BinaryHeap::new();
+        for &s in sources {
+            dist[s] = 0.0;
+            heap.push(Settle(0.0, s));
+        }
+        let mut order = Vec::new();
+        while let Some(Settle(d, c)) = heap.pop() {
+            if d > dist[c] {
+                continue;
+            }
+            order.push(c);
+            for (nc, step) in self.free_neighbours(c, true) {
+                let nd = d + step;
+                if nd < dist[nc] {
+                    dist[nc] = nd;
+                    parent[nc] = c;
+                    heap.push(Settle(nd, nc));
+                }
+            }
+        }
+        Tree {
+            dist,
+            parent,
+            order,
+        }
+    }
+
     /// The cells a 4-connected path of free cells reaches from any of `starts` (which are
     /// reached themselves, free or not).
     pub fn flood(&self, starts: &[usize]) -> Vec<bool> {
@@ -120,6 +158,31 @@ impl Grid {
             }
         }
         seen
+    }
+}
+
+/// A shortest-path tree on the grid ([`Grid::shortest_paths`]).
+pub(crate) struct Tree {
+    /// Distance of every cell from the sources, m (infinite where unreached).
+    pub dist: Vec<f64>,
+    /// Every cell's parent on its shortest path (`usize::MAX` at sources and unreached cells).
+    pub parent: Vec<usize>,
+    /// The reached cells in the order they were settled.
+    pub order: Vec<usize>,
+}
+
+/// A heap entry: a cell and its tentative distance, the nearest first.
+#[derive(PartialEq)]
+struct Settle(f64, usize);
+impl Eq for Settle {}
+impl PartialOrd for Settle {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Settle {
+    fn cmp(&self, o: &Self) -> Ordering {
+        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
     }
 }
 

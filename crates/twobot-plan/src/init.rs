@@ -1,12 +1,9 @@
 //! Global initialisation: shortest paths on a grid of the feasible region, one per homotopy
 //! class (which side of each obstacle the path passes), each turned into an initial trajectory.
 
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
-
 use rayon::prelude::*;
 
-use crate::grid::{Grid, RES};
+use crate::grid::{Grid, RES, Tree};
 use crate::layout::Layout;
 use crate::scenario::Scenario;
 
@@ -34,58 +31,6 @@ fn ring_grid(s: &Scenario) -> Option<Grid> {
         let need = if near_end { -0.05 } else { MARGIN };
         s.min_margin(p).0 >= need
     }))
-}
-
-/// Dijkstra distances and parents from `src` over free cells (8-connected), and the cells in
-/// the order they were settled (every parent before its children).
-fn dijkstra(g: &Grid, src: usize) -> Tree {
-    let n = g.nx * g.ny;
-    let mut dist = vec![f64::INFINITY; n];
-    let mut parent = vec![usize::MAX; n];
-    let mut heap = BinaryHeap::new();
-    dist[src] = 0.0;
-    heap.push(Node(0.0, src));
-    let mut order = Vec::new();
-    while let Some(Node(d, c)) = heap.pop() {
-        if d > dist[c] {
-            continue;
-        }
-        order.push(c);
-        for (nc, step) in g.free_neighbours(c, true) {
-            let nd = d + step;
-            if nd < dist[nc] {
-                dist[nc] = nd;
-                parent[nc] = c;
-                heap.push(Node(nd, nc));
-            }
-        }
-    }
-    Tree {
-        dist,
-        parent,
-        order,
-    }
-}
-
-/// A shortest-path tree on the grid (see [`dijkstra`]).
-struct Tree {
-    dist: Vec<f64>,
-    parent: Vec<usize>,
-    order: Vec<usize>,
-}
-
-#[derive(PartialEq)]
-struct Node(f64, usize);
-impl Eq for Node {}
-impl PartialOrd for Node {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for Node {
-    fn cmp(&self, o: &Self) -> Ordering {
-        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
-    }
 }
 
 fn chain(parent: &[usize], mut c: usize) -> Vec<usize> {
@@ -129,7 +74,7 @@ pub(crate) fn candidate_paths(s: &Scenario, k: usize) -> Vec<Vec<[f64; 2]>> {
         return Vec::new();
     };
     let (a, b) = (g.cell([s.start[0], s.start[1]]), g.cell(s.target));
-    let (ta, tb) = (dijkstra(&g, a), dijkstra(&g, b));
+    let (ta, tb) = (g.shortest_paths(&[a]), g.shortest_paths(&[b]));
     let (da, pa, db, pb) = (&ta.dist, &ta.parent, &tb.dist, &tb.parent);
     if !da[b].is_finite() {
         return Vec::new();

@@ -157,7 +157,10 @@ fn a_walled_off_target_is_reported_infeasible() {
 #[test]
 fn explore_keeps_every_obstacle_and_verifies_every_step() {
     use twobot_plan::explore::{TunnelConfig, explore};
-    let cfg = TunnelConfig::from_toml("max_steps = 2\n[obstacles]\nper_step = 2\n").unwrap();
+    let cfg = TunnelConfig::from_toml(
+        "max_steps = 2\npolicy = \"thesis\"\n[obstacles]\nper_step = 2\n",
+    )
+    .unwrap();
     let o = PlanOptions {
         intervals: 100,
         ..PlanOptions::default()
@@ -174,6 +177,9 @@ fn explore_keeps_every_obstacle_and_verifies_every_step() {
         "{:?}",
         run.failure
     );
+    // Every stop leaves the step it could not take, with every obstacle known then.
+    let failed = run.failed.as_ref().expect("a stop gives its next step's problem");
+    assert_eq!(failed.ellipses, run.obstacles);
     let mut expected = 2;
     for (k, st) in run.steps.iter().enumerate() {
         // Robots alternate, except where they swap roles because the mover was stuck.
@@ -202,6 +208,58 @@ fn explore_keeps_every_obstacle_and_verifies_every_step() {
     let again = explore(&cfg, 5, &o, |_, _| {}).unwrap();
     assert_eq!(again.obstacles, run.obstacles);
     assert_eq!(again.steps.len(), run.steps.len());
+}
+
+/// The search policy (backtracking, targets inside the ring, a look-ahead) gets through seed 2
+/// of Table 7.7's tunnel, where the thesis' greedy policy stops at step 2 (docs/performance.md):
+/// every driven step is verified by the RK4 re-integration and ends in the stationary robot's
+/// visibility annulus, a backtracking step returns its robot to where the step it undoes
+/// started, and the obstacles only ever grow.
+#[test]
+fn search_policy_gets_through_where_the_greedy_one_stops() {
+    use twobot_plan::explore::{Policy, TunnelConfig, explore};
+    let o = PlanOptions {
+        intervals: 100,
+        ..PlanOptions::default()
+    };
+    let mut cfg = TunnelConfig {
+        policy: Policy::Thesis,
+        ..TunnelConfig::default()
+    };
+    let greedy = explore(&cfg, 2, &o, |_, _| {}).unwrap();
+    assert!(!greedy.reached_end && greedy.steps.len() < 3, "{:?}", greedy.failure);
+    assert!(greedy.failed.is_some());
+    cfg.policy = Policy::Search;
+    let run = explore(&cfg, 2, &o, |_, _| {}).unwrap();
+    assert!(run.reached_end, "{:?}", run.failure);
+    assert_eq!(run.policy, Policy::Search);
+    let (eps, r_max) = (cfg.visibility.eps, cfg.visibility.r_max);
+    let mut seen = 0;
+    for (k, st) in run.steps.iter().enumerate() {
+        let p = &st.plan;
+        assert!(
+            p.min_clearance_m >= -1e-3 && p.final_position_error_m < 1e-2 && p.max_violation <= 1e-3,
+            "step {}",
+            k + 1
+        );
+        let (t, s) = (st.scenario.target, st.scenario.stationary);
+        let r = (t[0] - s[0]).hypot(t[1] - s[1]);
+        assert!(r >= eps - 1e-9 && r <= r_max + 1e-9, "step {}: r {r}", k + 1);
+        let n = st.scenario.ellipses.len();
+        assert!(n >= seen);
+        assert_eq!(st.scenario.ellipses[..], run.obstacles[..n]);
+        seen = n;
+        if st.backtrack {
+            let undone = run.steps[..k]
+                .iter()
+                .rev()
+                .find(|e| !e.backtrack && e.mover == st.mover && e.scenario.target == st.scenario.start[..2])
+                .expect("a backtrack undoes an earlier step of its robot");
+            assert_eq!(st.scenario.target, [undone.scenario.start[0], undone.scenario.start[1]]);
+        }
+    }
+    assert_eq!(run.backtracks, run.steps.iter().filter(|s| s.backtrack).count());
+    assert!(run.steps.last().unwrap().scenario.target[1] >= cfg.tunnel.y[1] - eps);
 }
 
 /// The "at least twenty" in a whole run: the 100 m tunnel of

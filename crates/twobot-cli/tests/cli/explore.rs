@@ -54,7 +54,7 @@ fn explore_a_short_tunnel_to_its_end() {
     let summary: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "reached_end");
-    assert_eq!(summary["policy"], "thesis");
+    assert_eq!(summary["policy"], "search");
     assert_eq!(summary["passable"], true);
     assert_eq!(summary["backtracks"], 0);
     let steps = summary["steps"].as_u64().unwrap() as usize;
@@ -82,4 +82,53 @@ fn explore_a_short_tunnel_to_its_end() {
     let svg = fs::read_to_string(out.join("run.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("robot 1") && svg.contains("robot 2"));
     assert!(svg.contains("seed 3: reached the end"));
+}
+
+/// Every stop writes `failed_step.toml` — here the step budget running out, with the thesis'
+/// policy chosen by flag: the file names the reason and both robots' poses, holds every
+/// obstacle placed, and is a problem `twobot plan` reads.
+#[test]
+fn explore_stop_writes_the_step_it_could_not_take() {
+    let d = tmpdir();
+    let cfg = d.path().join("tunnel.toml");
+    fs::write(&cfg, "max_steps = 1\n").unwrap();
+    let out = d.path().join("run");
+    let o = twobot(
+        &[
+            "explore",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--policy",
+            "thesis",
+            "--intervals",
+            "40",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        d.path(),
+    );
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("not reached in 1 steps"), "{}", stderr(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["policy"], "thesis");
+    assert_eq!(summary["status"], "failed");
+    let failed = fs::read_to_string(out.join("failed_step.toml")).unwrap();
+    assert!(failed.starts_with("# twobot explore (thesis policy) stopped: the tunnel's end"));
+    assert!(failed.contains("# robot 1 at x = ") && failed.contains("# robot 2 at x = "));
+    let ellipses = failed.matches("[[ellipse]]").count();
+    assert_eq!(ellipses as u64, summary["obstacles"].as_u64().unwrap());
+    let plan_out = d.path().join("plan.csv");
+    let p = twobot(
+        &[
+            "plan",
+            out.join("failed_step.toml").to_str().unwrap(),
+            "--intervals",
+            "40",
+            "--out",
+            plan_out.to_str().unwrap(),
+        ],
+        d.path(),
+    );
+    assert_ne!(p.status.code(), Some(2), "{}", stderr(&p));
 }
