@@ -10,6 +10,10 @@ to `twobot plan` itself, so the two are compared in one run. Not part of CI (nee
     cargo build --release -p twobot-cli
     /tmp/cas/bin/python xtask/scripts/ipopt_baseline.py --intervals 200 --runs 7
 
+The problems: (a)-(d) and the random-scenario set fixtures/plan/random/ (steps of seeded
+`twobot explore` runs, 1-20 obstacles). The last line (stderr) is the median over all problems
+of twobot's median time over IPOPT's: the bar is <= 1.0.
+
 The NLP (eq. 50, 53-61): states x, y, θ (heading clockwise from +y) and controls v, ω on N + 1
 nodes, free t_f, trapezoidal defects (an independent transcription), every position
 constraint at the nodes, ω-smoothness 1e-4 Σ (Δω)² as in the SQP. Eq. 61 (max of two absolute
@@ -173,11 +177,14 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--intervals", type=int, nargs="+", default=[200])
     ap.add_argument("--runs", type=int, default=7)
-    ap.add_argument("--scenarios", nargs="+", default=["a", "b", "c", "d"])
+    ap.add_argument("--scenarios", nargs="+",
+                    default=["a", "b", "c", "d"] + sorted(
+                        f"random/{p.stem}" for p in (ROOT / "fixtures/plan/random").glob("*.toml")))
     ap.add_argument("--twobot", default=str(ROOT / "target/release/twobot"))
     a = ap.parse_args()
     print("scenario,N,ipopt_status,ipopt_iterations,ipopt_t_f_s,ipopt_median_ms,ipopt_min_ms,"
           "twobot_t_f_s,twobot_iterations,twobot_median_ms,twobot_min_ms")
+    ratios = []
     with tempfile.TemporaryDirectory() as d:
         tmp = pathlib.Path(d)
         for name in a.scenarios:
@@ -194,6 +201,9 @@ def main():
                       f"{ip['median_ms']:.1f},{ip['min_ms']:.1f},{tb['t_f']:.5f},"
                       f"{tb['iterations']},{tb['median_ms']:.1f},{tb['min_ms']:.1f}",
                       flush=True)
+                ratios.append(tb["median_ms"] / ip["median_ms"])
+    print(f"# twobot / IPOPT median time, median over {len(ratios)} problems: "
+          f"{statistics.median(ratios):.2f}", file=sys.stderr)
 
 
 if __name__ == "__main__":

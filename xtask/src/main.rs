@@ -7,6 +7,8 @@
 //! * `cargo xtask fit-geometry` — reconstructs the paths the thesis does not specify.
 //! * `cargo xtask mrclam [DIR]` — real robots: raw MRCLAM dataset 6 fused and evaluated.
 //! * `cargo xtask vision` — regenerates the vision fixtures and the eq. 49 model-error table.
+//! * `cargo xtask explore-study [--seeds N] [--long-seeds M]` — both exploration policies over
+//!   many seeds (docs/exploration.md).
 //! * `cargo xtask fusion-study [--check]` — what more robots buy (docs/fusion-study.md).
 //! * `cargo xtask readme [--check]` — runs the README's commands and regenerates (checks) the
 //!   output it shows.
@@ -19,6 +21,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
+mod explore_study;
 mod fusion_study;
 mod geometry;
 mod mrclam;
@@ -33,6 +36,7 @@ fn main() -> Result<()> {
         Some("ci") => ci(),
         Some("fit-geometry") => fit_geometry(),
         Some("vision") => vision::run(&workspace_root()),
+        Some("explore-study") => explore_study::run(&workspace_root(), &args[1..]),
         Some("fusion-study") => {
             let check = args.iter().skip(1).any(|a| a == "--check");
             fusion_study::run(&workspace_root(), check)
@@ -75,7 +79,9 @@ fn print_help() {
          fit-geometry              reconstruct the 'S'/square geometries (fixtures/thesis/geometry.csv)\n  \
          mrclam [DIR] [--check]    real robots: raw MRCLAM dataset 6 fused and evaluated; writes docs/mrclam.md\n  \
          vision                    regenerate fixtures/vision/ and the eq. 49 model-error table\n  \
-         fusion-study [--check]    2-4 robots, mover range, odometry: writes docs/fusion-study.md\n  \
+         explore-study [--seeds N] [--long-seeds M]
+                                     thesis vs search exploration policy over seeds: writes docs/exploration.md
+           fusion-study [--check]    2-4 robots, mover range, odometry: writes docs/fusion-study.md\n  \
          readme [--check]          run the README's commands; rewrite (check) the output it shows"
     );
 }

@@ -4,9 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Result, anyhow};
 use serde::Serialize;
-use twobot_plan::explore::{
-    Exploration, ExploreStep, Policy, TunnelConfig, explore, passability,
-};
+use twobot_plan::explore::{Exploration, ExploreStep, Policy, TunnelConfig, explore, passability};
 use twobot_plan::{Ellipse, PlanOptions};
 use twobot_plot::{TunnelFigure, render_tunnel};
 
@@ -176,8 +174,15 @@ fn tunnel_svg(
 /// `failed_step.toml`: the problem of the step that could not be taken (a `twobot plan`
 /// scenario holding every obstacle known at the stop), headed by the reason and both robots'
 /// poses.
-fn failed_step_toml(run: &Exploration, problem: &twobot_plan::Scenario, why: &str) -> Result<String> {
-    let mut text = format!("# twobot explore ({} policy) stopped: {why}\n", run.policy.name());
+fn failed_step_toml(
+    run: &Exploration,
+    problem: &twobot_plan::Scenario,
+    why: &str,
+) -> Result<String> {
+    let mut text = format!(
+        "# twobot explore ({} policy) stopped: {why}\n",
+        run.policy.name()
+    );
     for (k, r) in run.robots.iter().enumerate() {
         text.push_str(&format!(
             "# robot {} at x = {:.4} m, y = {:.4} m, theta = {:.3} deg (counter-clockwise from +x)\n",

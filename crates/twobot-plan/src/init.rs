@@ -76,9 +76,6 @@ pub(crate) fn candidate_paths(s: &Scenario, k: usize) -> Vec<Vec<[f64; 2]>> {
     let (a, b) = (g.cell([s.start[0], s.start[1]]), g.cell(s.target));
     let (ta, tb) = (g.shortest_paths(&[a]), g.shortest_paths(&[b]));
     let (da, pa, db, pb) = (&ta.dist, &ta.parent, &tb.dist, &tb.parent);
-    if !da[b].is_finite() {
-        return Vec::new();
-    }
     let mut centres: Vec<[f64; 2]> = vec![s.stationary];
     centres.extend(s.ellipses.iter().map(|e| [e.cx, e.cy]));
     centres.extend(s.rectangles.iter().map(|r| [r.cx, r.cy]));
@@ -91,7 +88,10 @@ pub(crate) fn candidate_paths(s: &Scenario, k: usize) -> Vec<Vec<[f64; 2]>> {
     // Via cells on a coarse lattice; path = start → via → target, the shortest per class.
     let mut best: Vec<(f64, Vec<bool>, usize)> = Vec::new();
     let step = 5;
-    for j in (0..g.ny).step_by(step) {
+    // Grid classes only where the grid joins start and target (a narrow gap may be the only
+    // way, found below).
+    let rows = if da[b].is_finite() { g.ny } else { 0 };
+    for j in (0..rows).step_by(step) {
         for i in (0..g.nx).step_by(step) {
             let c = j * g.nx + i;
             if !g.free[c] || !da[c].is_finite() || !db[c].is_finite() {
@@ -109,13 +109,18 @@ pub(crate) fn candidate_paths(s: &Scenario, k: usize) -> Vec<Vec<[f64; 2]>> {
             }
         }
     }
-    best.sort_by(|x, y| x.0.total_cmp(&y.0));
-    let found = best.into_iter().map(|(_, _, c)| {
-        let mut cells = chain(pa, c);
-        cells.reverse();
-        cells.extend(chain(pb, c).into_iter().skip(1));
-        cells.iter().map(|&c| g.pos(c)).collect::<Vec<[f64; 2]>>()
-    });
+    let mut found: Vec<(f64, Vec<[f64; 2]>)> = best
+        .into_iter()
+        .map(|(len, _, c)| {
+            let mut cells = chain(pa, c);
+            cells.reverse();
+            cells.extend(chain(pb, c).into_iter().skip(1));
+            (len, cells.iter().map(|&c| g.pos(c)).collect())
+        })
+        .collect();
+    found.extend(gap_paths(s, &g, &ta, &tb));
+    found.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let found = found.into_iter().map(|f| f.1);
     // The classes are told apart on the grid paths, whose cell-by-cell wiggles can flip the
     // winding around a centre the path passes nearly in line with: two grid paths of different
     // signatures can string-pull to polylines of the same. Those are one class; the shorter
@@ -141,6 +146,47 @@ pub(crate) fn candidate_paths(s: &Scenario, k: usize) -> Vec<Vec<[f64; 2]>> {
         }
     }
     out.into_iter().map(|o| o.1).collect()
+}
+
+/// Paths through the narrow gaps the grid cannot see ([`crate::gaps`]): start → the grid cell
+/// beside the gap on one side → the gap's midpoint → the cell beside it on the other side →
+/// target, each way round, the shorter one per gap, with its length (m). The cells beside a gap
+/// are the first, along the way through it, 0.6-2.5 m out, that are free and reached from both
+/// ends.
+fn gap_paths(s: &Scenario, g: &Grid, ta: &Tree, tb: &Tree) -> Vec<(f64, Vec<[f64; 2]>)> {
+    let mut out = Vec::new();
+    for gap in crate::gaps::narrow_gaps(s) {
+        // The cell beside the gap on side `sign`, reached in `tree`, and its distance out.
+        let beside = |sign: f64, tree: &Tree| {
+            [0.6, 0.9, 1.3, 1.8, 2.5].into_iter().find_map(|l| {
+                let p = [
+                    gap.mid[0] + sign * l * gap.through[0],
+                    gap.mid[1] + sign * l * gap.through[1],
+                ];
+                let c = g.cell(p);
+                (g.free[c] && tree.dist[c].is_finite()).then_some((c, l))
+            })
+        };
+        // From the start's side `sign` through the gap to the target's other side.
+        let way = |sign: f64| match (beside(sign, ta), beside(-sign, tb)) {
+            (Some((a, la)), Some((b, lb))) => Some((ta.dist[a] + la + lb + tb.dist[b], a, b)),
+            _ => None,
+        };
+        let Some((len, a, b)) = [way(-1.0), way(1.0)]
+            .into_iter()
+            .flatten()
+            .min_by(|x, y| x.0.total_cmp(&y.0))
+        else {
+            continue;
+        };
+        let mut cells = chain(&ta.parent, a);
+        cells.reverse();
+        let mut pts: Vec<[f64; 2]> = cells.iter().map(|&c| g.pos(c)).collect();
+        pts.push(gap.mid);
+        pts.extend(chain(&tb.parent, b).iter().map(|&c| g.pos(c)));
+        out.push((len, pts));
+    }
+    out
 }
 
 /// String pulling: drop intermediate points while the straight segment keeps the grid margin.

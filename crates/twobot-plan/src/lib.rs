@@ -9,6 +9,7 @@ mod constraint;
 mod error;
 pub mod explore;
 mod frame;
+mod gaps;
 mod grid;
 mod hermite;
 mod hessian;

@@ -7,7 +7,8 @@
 //! at most one ellipse, centred 3.5-6.5 m from the stationary robot with semi-axes ≤ 1.2 m, so
 //! that with its 0.5 m margin it leaves a gap of at least 0.3 m towards the inner ring and
 //! 1.8 m towards the outer one — it cannot wall off either robot. Start and target are kept
-//! out of the obstacle (the case is discarded otherwise).
+//! out of the obstacle (the case is discarded otherwise). A third family puts a narrow gap
+//! (1-10 cm) on the short way.
 
 use proptest::prelude::*;
 use twobot_plan::{Ellipse, PlanError, PlanOptions, Scenario, plan};
@@ -179,6 +180,80 @@ fn mutated(edits: &[(usize, String)]) -> String {
         chars[p % n].clone_from(s);
     }
     chars.concat()
+}
+
+/// Whether the polyline `path` crosses the segment `a`-`b`.
+fn crosses(path: &[[f64; 2]], a: [f64; 2], b: [f64; 2]) -> bool {
+    let side = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
+        (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+    };
+    path.windows(2).any(|w| {
+        side(a, b, w[0]) * side(a, b, w[1]) <= 0.0
+            && side(w[0], w[1], a) * side(w[0], w[1], b) <= 0.0
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 16, failure_persistence: None, rng_seed: proptest::test_runner::RngSeed::Fixed(61), ..ProptestConfig::default() })]
+
+    /// A narrow gap, 1-10 cm, between the stationary robot's ε disc and an ellipse that reaches
+    /// out past the ring (so the ellipse cannot be passed on its far side), in any direction:
+    /// start and target beside the ellipse on either side of the gap, the straight line between
+    /// them through the ellipse. The way through the gap is the short one (the other goes
+    /// round the disc's far side), and the plan takes it: its path crosses the gap's chord.
+    /// The initialisation's 0.2 m grid keeps 0.15 m from every constraint, so the gap's class
+    /// comes from the obstacles' geometry.
+    #[test]
+    fn narrow_gaps_between_keep_out_sets_are_passed(
+        gap in 0.01f64..0.10, dir in 0.0f64..360.0, radial in 1.0f64..1.8,
+        lateral in 0.5f64..1.5, radial_axis_first in any::<bool>(),
+        along in 0.3f64..1.0, off0 in 0.2f64..1.0, off1 in 0.2f64..1.0,
+    ) {
+        let eps = 1.0;
+        let s0 = [0.0, 0.0];
+        let phi = dir.to_radians();
+        // n: from the ellipse towards the stationary robot; t: along the gap.
+        let n = [-phi.cos(), -phi.sin()];
+        let tg = [-n[1], n[0]];
+        let (ra, la) = (radial + eps, lateral + eps);
+        let c = [-n[0] * (eps + gap + ra), -n[1] * (eps + gap + ra)];
+        // The ellipse's first axis along n (or across it), semi-axes `radial` along n.
+        let (a, b, rho) = if radial_axis_first {
+            (radial, lateral, (-n[1]).atan2(-n[0]))
+        } else {
+            (lateral, radial, tg[1].atan2(tg[0]))
+        };
+        let e = Ellipse { cx: c[0], cy: c[1], a, b, rho };
+        let mid = [-n[0] * (eps + gap / 2.0), -n[1] * (eps + gap / 2.0)];
+        let at = |l: f64, off: f64| [mid[0] + l * tg[0] - off * n[0], mid[1] + l * tg[1] - off * n[1]];
+        let p0 = at(-(la + along), off0);
+        let p1 = at(la + along, off1);
+        let heading = (p1[1] - p0[1]).atan2(p1[0] - p0[0]);
+        let s = Scenario {
+            start: [p0[0], p0[1], heading],
+            v_max: 5.0,
+            w_max: 22.5f64.to_radians(),
+            stationary: s0,
+            r_max: 5.0,
+            eps,
+            x_bounds: [-20.0, 20.0],
+            y_bounds: [-20.0, 20.0],
+            heading_bounds: None,
+            target: p1,
+            ellipses: vec![e],
+            rectangles: Vec::new(),
+        };
+        prop_assume!(s.validate().is_ok());
+        prop_assume!(s.min_margin(p0).0 > 0.05 && s.min_margin(p1).0 > 0.05);
+        let p = plan(&s, &PlanOptions { intervals: 60, ..PlanOptions::default() })
+            .map_err(|err| TestCaseError::fail(format!("{}: {err}", s.describe())))?;
+        prop_assert!(p.converged && p.min_clearance_m >= -1e-3, "{}: violation {:.2e}, clearance {:+.4}",
+            s.describe(), p.max_violation, p.min_clearance_m);
+        let path: Vec<[f64; 2]> = p.states.iter().map(|q| [q[0], q[1]]).collect();
+        let (ga, gb) = ([-n[0] * eps, -n[1] * eps], [-n[0] * (eps + gap), -n[1] * (eps + gap)]);
+        prop_assert!(crosses(&path, ga, gb), "{}: the path does not pass the {:.3} m gap (t_f {:.3} s)",
+            s.describe(), gap, p.t_f);
+    }
 }
 
 proptest! {

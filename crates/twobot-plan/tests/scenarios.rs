@@ -157,10 +157,9 @@ fn a_walled_off_target_is_reported_infeasible() {
 #[test]
 fn explore_keeps_every_obstacle_and_verifies_every_step() {
     use twobot_plan::explore::{TunnelConfig, explore};
-    let cfg = TunnelConfig::from_toml(
-        "max_steps = 2\npolicy = \"thesis\"\n[obstacles]\nper_step = 2\n",
-    )
-    .unwrap();
+    let cfg =
+        TunnelConfig::from_toml("max_steps = 2\npolicy = \"thesis\"\n[obstacles]\nper_step = 2\n")
+            .unwrap();
     let o = PlanOptions {
         intervals: 100,
         ..PlanOptions::default()
@@ -178,7 +177,10 @@ fn explore_keeps_every_obstacle_and_verifies_every_step() {
         run.failure
     );
     // Every stop leaves the step it could not take, with every obstacle known then.
-    let failed = run.failed.as_ref().expect("a stop gives its next step's problem");
+    let failed = run
+        .failed
+        .as_ref()
+        .expect("a stop gives its next step's problem");
     assert_eq!(failed.ellipses, run.obstacles);
     let mut expected = 2;
     for (k, st) in run.steps.iter().enumerate() {
@@ -227,7 +229,11 @@ fn search_policy_gets_through_where_the_greedy_one_stops() {
         ..TunnelConfig::default()
     };
     let greedy = explore(&cfg, 2, &o, |_, _| {}).unwrap();
-    assert!(!greedy.reached_end && greedy.steps.len() < 3, "{:?}", greedy.failure);
+    assert!(
+        !greedy.reached_end && greedy.steps.len() < 3,
+        "{:?}",
+        greedy.failure
+    );
     assert!(greedy.failed.is_some());
     cfg.policy = Policy::Search;
     let run = explore(&cfg, 2, &o, |_, _| {}).unwrap();
@@ -238,13 +244,19 @@ fn search_policy_gets_through_where_the_greedy_one_stops() {
     for (k, st) in run.steps.iter().enumerate() {
         let p = &st.plan;
         assert!(
-            p.min_clearance_m >= -1e-3 && p.final_position_error_m < 1e-2 && p.max_violation <= 1e-3,
+            p.min_clearance_m >= -1e-3
+                && p.final_position_error_m < 1e-2
+                && p.max_violation <= 1e-3,
             "step {}",
             k + 1
         );
         let (t, s) = (st.scenario.target, st.scenario.stationary);
         let r = (t[0] - s[0]).hypot(t[1] - s[1]);
-        assert!(r >= eps - 1e-9 && r <= r_max + 1e-9, "step {}: r {r}", k + 1);
+        assert!(
+            r >= eps - 1e-9 && r <= r_max + 1e-9,
+            "step {}: r {r}",
+            k + 1
+        );
         let n = st.scenario.ellipses.len();
         assert!(n >= seen);
         assert_eq!(st.scenario.ellipses[..], run.obstacles[..n]);
@@ -253,12 +265,22 @@ fn search_policy_gets_through_where_the_greedy_one_stops() {
             let undone = run.steps[..k]
                 .iter()
                 .rev()
-                .find(|e| !e.backtrack && e.mover == st.mover && e.scenario.target == st.scenario.start[..2])
+                .find(|e| {
+                    !e.backtrack
+                        && e.mover == st.mover
+                        && e.scenario.target == st.scenario.start[..2]
+                })
                 .expect("a backtrack undoes an earlier step of its robot");
-            assert_eq!(st.scenario.target, [undone.scenario.start[0], undone.scenario.start[1]]);
+            assert_eq!(
+                st.scenario.target,
+                [undone.scenario.start[0], undone.scenario.start[1]]
+            );
         }
     }
-    assert_eq!(run.backtracks, run.steps.iter().filter(|s| s.backtrack).count());
+    assert_eq!(
+        run.backtracks,
+        run.steps.iter().filter(|s| s.backtrack).count()
+    );
     assert!(run.steps.last().unwrap().scenario.target[1] >= cfg.tunnel.y[1] - eps);
 }
 

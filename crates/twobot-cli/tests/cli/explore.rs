@@ -108,7 +108,11 @@ fn explore_stop_writes_the_step_it_could_not_take() {
         d.path(),
     );
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("not reached in 1 steps"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("not reached in 1 steps"),
+        "{}",
+        stderr(&o)
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["policy"], "thesis");

@@ -19,9 +19,9 @@
 //!   10 draws). New obstacles appear before every step.
 //! - `search` (the default) — a depth-first search over step sequences that does not give up
 //!   while a way is left within its budget (module `search`): targets on and inside the ring,
-//!   screened by the mover's grid reach, ranked by a look-ahead and the distance left to the end,
-//!   the best progress per driving time of a few verified plans driven, backtracking out of dead
-//!   ends. New obstacles appear when the stationary robot stands further along the tunnel than
+//!   screened by the mover's grid reach, forward steps before sideways ones, ranked by a
+//!   look-ahead and the distance left to the end, the better progress per driving time of two
+//!   verified plans driven, backtracking out of dead ends. New obstacles appear when the stationary robot stands further along the tunnel than
 //!   ever before, and are never drawn again because a step failed.
 //!
 //! Whether the tunnel itself lets the robots through is decided apart from either policy

@@ -123,6 +123,10 @@ impl Reach {
     /// Whether `p` (or a cell beside it) is reached.
     pub(super) fn reaches(&self, p: [f64; 2]) -> bool {
         let c = self.grid.cell(p);
-        self.reached[c] || self.grid.free_neighbours(c, true).any(|(n, _)| self.reached[n])
+        self.reached[c]
+            || self
+                .grid
+                .free_neighbours(c, true)
+                .any(|(n, _)| self.reached[n])
     }
 }

@@ -1,29 +1,35 @@
 //! The search policy: a depth-first search over step sequences with the minimum-time planner as
-//! its step. At each configuration of the pair the candidate steps are both robots' moves (the
-//! expected mover's and, with `swap_when_stuck`, the other's) to admissible points on three
-//! circles around the stationary robot — the ring `r = r_max` and two inside it, for shorter
-//! steps where the ring is blocked (in a corridor too narrow for the robots to pass each other
-//! the rear one closes up and the front one goes on) — that the mover's grid reach inside the
-//! visibility annulus includes ([`Reach`]), ranked by a one-step look-ahead (from the target the next
-//! mover still has an admissible ring point ahead of it), then by the distance left to the
-//! tunnel's end along the free space known ([`DistanceToEnd`]; a pocket's far end is far, not
-//! near). The candidates are planned in that order until [`BATCH`] verify, and the one with the
-//! most progress (the mover's distance to the end reduced) per second of driving is driven. A configuration whose candidates all fail is a dead
-//! end: the robot that arrived there drives back to where it came from (a backtracking step,
-//! planned and verified like any other) and the next candidate of the earlier configuration is
-//! tried (when the way back cannot be planned — an obstacle seen at the dead end may close it —
-//! the earlier configuration's candidates are tried from where the robots stand). New obstacles
-//! appear (Appendix E's draw, ahead of the stationary robot) when the stationary robot stands
-//! further along the tunnel than at every earlier draw — the tunnel is revealed as the pair
-//! advances, at the thesis' density, and wandering or returning adds nothing — and are never
-//! drawn again because a step failed: the world does not bend to the policy.
+//! its step.
+//!
+//! At each configuration of the pair the candidate steps are both robots' moves (the expected
+//! mover's and, with `swap_when_stuck`, the other's) to admissible points on three circles around
+//! the stationary robot — the ring `r = r_max` and two inside it, for shorter steps where the
+//! ring is blocked (in a corridor too narrow for the robots to pass each other the rear one
+//! closes up and the front one goes on) — that the mover's grid reach inside the visibility
+//! annulus includes ([`Reach`]). They are ranked: forward steps (at least [`MIN_PROGRESS_M`]
+//! nearer the tunnel's end along the free space known, [`DistanceToEnd`], which sees a pocket's
+//! far end as far) before sideways ones; then those from whose target the next mover still has
+//! an admissible ring point ahead (a one-step look-ahead); then by the distance left. They are
+//! planned in that order until [`BATCH`] verify (sideways ones only when no forward one did), and
+//! the one with the most progress per second of driving is driven.
+//!
+//! A configuration whose candidates all fail (or whose [`CANDIDATES_TRIED`] are spent) is a
+//! dead end: the robot that arrived there drives back to where it came from (a backtracking
+//! step, planned and verified like any other) and the next candidate of the earlier
+//! configuration is tried; when the way back cannot be planned (an obstacle seen at the dead end
+//! may close it) the earlier configuration's candidates are tried from where the robots stand.
+//! Configurations already visited (both robots within 1 m) are not entered again.
+//!
+//! New obstacles appear (Appendix E's draw, ahead of the stationary robot) when the stationary
+//! robot stands further along the tunnel than at every earlier draw — the tunnel is revealed as
+//! the pair advances, and wandering or returning adds nothing — and are never drawn again
+//! because a step failed: the world does not bend to the policy.
 
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use super::passability::{DistanceToEnd, Reach};
 use super::targets::{ring_points, solve, step_problem, verified};
-use super::{Exploration, ExploreStep, TunnelConfig, draw_obstacles, initial_robots};
-use super::Policy;
+use super::{Exploration, ExploreStep, Policy, TunnelConfig, draw_obstacles, initial_robots};
 use crate::{Ellipse, Plan, PlanOptions, Scenario};
 
 /// Candidate steps planned per configuration (on every visit together) before it counts as a
@@ -35,7 +41,11 @@ pub const CANDIDATES_TRIED: usize = 16;
 pub const TARGET_RADII: [f64; 3] = [1.0, 0.7, 0.4];
 
 /// Verified candidates compared per step (by progress per driving time).
-pub const BATCH: usize = 3;
+pub const BATCH: usize = 2;
+
+/// The least a forward step brings its mover nearer the tunnel's end along the free space, m;
+/// the other (sideways) steps are tried only when no forward one verifies.
+pub const MIN_PROGRESS_M: f64 = 0.1;
 
 /// Two configurations whose robots are both within this distance (m) count as the same.
 const SAME_CONFIGURATION_M: f64 = 1.0;
@@ -53,6 +63,8 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 struct Candidate {
     mover: usize,
     target: [f64; 2],
+    /// It brings the mover at least [`MIN_PROGRESS_M`] nearer the end.
+    forward: bool,
 }
 
 /// A configuration of the pair on the search path.
@@ -87,15 +99,18 @@ fn candidates(
     for &k in movers {
         let (m, s) = (xy(robots[k - 1]), xy(robots[2 - k]));
         let reach = Reach::new(cfg, s, m, obstacles);
+        let from = to_end.at(m);
         for f in TARGET_RADII {
             let r = f * r_max;
             if r < eps + 0.25 {
                 continue;
             }
             for t in ring_points(cfg, s, r, obstacles, 1000) {
-                if dist(t, m) <= eps || !reach.reaches(t) {
+                let left = to_end.at(t);
+                if dist(t, m) <= eps || !left.is_finite() || !reach.reaches(t) {
                     continue;
                 }
+                let forward = left <= from - MIN_PROGRESS_M;
                 let mut at = [s; 2];
                 at[k - 1] = t;
                 let seen = visited.iter().any(|v| {
@@ -108,12 +123,19 @@ fn candidates(
                 let onward = ring_points(cfg, t, r_max, obstacles, 360)
                     .iter()
                     .any(|p| dist(*p, s) > eps && p[1] > s[1]);
-                ranked.push((onward, to_end.at(t), k == expected, Candidate { mover: k, target: t }));
+                let c = Candidate {
+                    mover: k,
+                    target: t,
+                    forward,
+                };
+                ranked.push((onward, left, k == expected, c));
             }
         }
     }
     ranked.sort_by(|a, b| {
-        b.0.cmp(&a.0)
+        b.3.forward
+            .cmp(&a.3.forward)
+            .then(b.0.cmp(&a.0))
             .then(a.1.total_cmp(&b.1))
             .then(b.2.cmp(&a.2))
     });
@@ -201,6 +223,10 @@ pub(super) fn run(
         let mut i = 0;
         while batch.len() < BATCH && node.planned < CANDIDATES_TRIED && i < node.candidates.len() {
             let c = node.candidates[i];
+            // A sideways step only when no forward one verifies.
+            if !c.forward && !batch.is_empty() {
+                break;
+            }
             let k = c.mover;
             let sc = step_problem(cfg, robots[k - 1], xy(robots[2 - k]), c.target, &obstacles);
             node.planned += 1;
@@ -216,9 +242,7 @@ pub(super) fn run(
         }
         let to_end = DistanceToEnd::new(cfg, &obstacles);
         let rate = |b: &(usize, Scenario, Plan)| progress_rate(&to_end, &b.1, &b.2);
-        let best = batch
-            .into_iter()
-            .max_by(|a, b| rate(a).total_cmp(&rate(b)));
+        let best = batch.into_iter().max_by(|a, b| rate(a).total_cmp(&rate(b)));
         if let Some((i, sc, p)) = best {
             let c = node.candidates.remove(i);
             let k = c.mover;
@@ -257,7 +281,13 @@ pub(super) fn run(
         let came = &out.steps[arrival];
         let k = usize::from(came.mover);
         let back = [came.scenario.start[0], came.scenario.start[1]];
-        let sc = step_problem(cfg, robots[k - 1], came.scenario.stationary, back, &obstacles);
+        let sc = step_problem(
+            cfg,
+            robots[k - 1],
+            came.scenario.stationary,
+            back,
+            &obstacles,
+        );
         stack.pop();
         let Some(p) = verified_plan(&sc, options, &mut out.plans) else {
             out.unreturned += 1;

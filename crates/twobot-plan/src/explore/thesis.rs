@@ -4,9 +4,9 @@
 
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+use super::Policy;
 use super::targets::{plan_to_ring, verified};
 use super::{Exploration, ExploreStep, TunnelConfig, draw_obstacles, initial_robots};
-use super::Policy;
 use crate::{Ellipse, PlanError, PlanOptions};
 
 /// Runs the greedy exploration.
@@ -47,8 +47,14 @@ pub(super) fn run(
                 // The mover cannot reach the ring: let the other robot move instead (an
                 // extension; the thesis strictly alternates).
                 let other = robots[2 - mover];
-                let instead =
-                    plan_to_ring(cfg, options, other, [m[0], m[1]], &obstacles, &mut out.plans);
+                let instead = plan_to_ring(
+                    cfg,
+                    options,
+                    other,
+                    [m[0], m[1]],
+                    &obstacles,
+                    &mut out.plans,
+                );
                 if let Some(Ok((sc, p))) = instead
                     && verified(&p)
                 {
