@@ -154,12 +154,14 @@ fn section(name: &str, command: &str, thesis: &[Run], search: &[Run]) -> Result<
     let mut reasons: Vec<(String, usize)> = Vec::new();
     for (_, r) in stops.iter().filter(|s| s.0 == "thesis") {
         let why = r.failure.as_deref().unwrap_or("");
-        let why = why.split_once(": ").map_or(why, |w| w.1);
-        let why = why.split_once(", clear").map_or(why, |w| w.0);
-        let why = if why.contains("infeasible") || why.contains("no path") {
+        let why = if why.contains("no final position") {
+            "no admissible ring point ahead of the mover"
+        } else if why.contains("infeasible") || why.contains("no path") {
             "no path to a ring target inside the ring"
+        } else if why.contains("did not converge") {
+            "a plan that did not converge"
         } else {
-            why
+            why.split_once(": ").map_or(why, |w| w.1)
         };
         match reasons.iter_mut().find(|(w, _)| w == why) {
             Some((_, n)) => *n += 1,
@@ -234,7 +236,7 @@ pub fn run(root: &Path, args: &[String]) -> Result<()> {
          step; **search** — a depth-first search over steps to points on the ring and on two \
          circles inside it, screened by the mover's grid reach, forward steps (0.1 m nearer the \
          end along the free space) before sideways ones, ranked by a look-ahead and the distance \
-         left, the best progress per driving time of a few verified plans driven, planned steps \
+         left, the better progress per driving time of two verified plans driven, planned steps \
          back out of dead ends; new obstacles when the stationary robot stands further along \
          than ever, never redrawn. So the two runs of a seed meet different obstacles once \
          their steps differ.\n\n",

@@ -9,8 +9,10 @@ use serde::{Deserialize, Serialize};
 use crate::{Constraint, Infeasibility, PlanError};
 
 /// An ellipse obstacle (eq. 60): centre, semi-axes `a`, `b`, and `rho`, the direction of `a`
-/// counter-clockwise from +x (rad).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// counter-clockwise from +x (rad). In TOML files an `[[ellipse]]` table: `center = [x_m,
+/// y_m]`, `semi_axes = [a_m, b_m]`, `angle_deg` (of `a`, counter-clockwise from +x).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(from = "FileEllipse", into = "FileEllipse")]
 pub struct Ellipse {
     /// Centre x, m.
     pub cx: f64,
@@ -106,6 +108,44 @@ struct FileEllipse {
     angle_deg: f64,
 }
 
+impl From<FileEllipse> for Ellipse {
+    fn from(e: FileEllipse) -> Self {
+        Self {
+            cx: e.center[0],
+            cy: e.center[1],
+            a: e.semi_axes[0],
+            b: e.semi_axes[1],
+            rho: e.angle_deg.to_radians(),
+        }
+    }
+}
+
+impl From<Ellipse> for FileEllipse {
+    fn from(e: Ellipse) -> Self {
+        Self {
+            center: [e.cx, e.cy],
+            semi_axes: [e.a, e.b],
+            angle_deg: e.rho.to_degrees(),
+        }
+    }
+}
+
+impl Ellipse {
+    /// Checks the numbers; `field` names the ellipse in the error.
+    pub(crate) fn check(&self, field: String) -> Result<(), PlanError> {
+        if !(self.a > 0.0
+            && self.b > 0.0
+            && [self.cx, self.cy, self.rho].iter().all(|v| v.is_finite()))
+        {
+            return Err(PlanError::Invalid {
+                field,
+                reason: "needs positive finite semi-axes and a finite centre and angle".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
 #[derive(Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct FileRectangle {
@@ -122,7 +162,7 @@ struct File {
     bounds: FileBounds,
     target: FilePoint,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    ellipse: Vec<FileEllipse>,
+    ellipse: Vec<Ellipse>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     rectangle: Vec<FileRectangle>,
 }
@@ -169,17 +209,7 @@ impl Scenario {
                 .theta_deg
                 .map(|h| [h[0].to_radians(), h[1].to_radians()]),
             target: f.target.position,
-            ellipses: f
-                .ellipse
-                .iter()
-                .map(|e| Ellipse {
-                    cx: e.center[0],
-                    cy: e.center[1],
-                    a: e.semi_axes[0],
-                    b: e.semi_axes[1],
-                    rho: e.angle_deg.to_radians(),
-                })
-                .collect(),
+            ellipses: f.ellipse,
             rectangles: f
                 .rectangle
                 .iter()
@@ -222,15 +252,7 @@ impl Scenario {
             target: FilePoint {
                 position: self.target,
             },
-            ellipse: self
-                .ellipses
-                .iter()
-                .map(|e| FileEllipse {
-                    center: [e.cx, e.cy],
-                    semi_axes: [e.a, e.b],
-                    angle_deg: e.rho.to_degrees(),
-                })
-                .collect(),
+            ellipse: self.ellipses.clone(),
             rectangle: self
                 .rectangles
                 .iter()
@@ -305,12 +327,7 @@ impl Scenario {
             });
         }
         for (i, e) in self.ellipses.iter().enumerate() {
-            if !(e.a > 0.0 && e.b > 0.0 && [e.cx, e.cy, e.rho].iter().all(|v| v.is_finite())) {
-                return Err(PlanError::Invalid {
-                    field: format!("ellipse {}", i + 1),
-                    reason: "needs positive finite semi-axes and a finite centre and angle".into(),
-                });
-            }
+            e.check(format!("ellipse {}", i + 1))?;
         }
         for (i, r) in self.rectangles.iter().enumerate() {
             if !(r.p > 0.0 && r.q > 0.0 && r.cx.is_finite() && r.cy.is_finite()) {

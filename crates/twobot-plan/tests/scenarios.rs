@@ -284,6 +284,94 @@ fn search_policy_gets_through_where_the_greedy_one_stops() {
     assert!(run.steps.last().unwrap().scenario.target[1] >= cfg.tunnel.y[1] - eps);
 }
 
+/// Backing out of dead ends: with one candidate planned per configuration (seed 3 of Table
+/// 7.7's tunnel) every failed plan is a dead end. Each backtracking step drives its robot back
+/// to where the step it undoes started, among the same stationary robot; once the start's
+/// candidates are spent the run stops with the policy's reason and the step it could not take.
+#[test]
+fn search_policy_backs_out_of_dead_ends() {
+    use twobot_plan::explore::{TunnelConfig, explore};
+    let o = PlanOptions {
+        intervals: 100,
+        ..PlanOptions::default()
+    };
+    let cfg = TunnelConfig::from_toml("search_candidates = 1\n").unwrap();
+    let run = explore(&cfg, 3, &o, |_, _| {}).unwrap();
+    assert!(run.backtracks >= 2, "{} backtracks", run.backtracks);
+    assert_eq!(
+        run.backtracks,
+        run.steps.iter().filter(|s| s.backtrack).count()
+    );
+    // The forward steps not yet undone, as a stack.
+    let mut open: Vec<&twobot_plan::explore::ExploreStep> = Vec::new();
+    for st in &run.steps {
+        if st.backtrack {
+            let undone = open.pop().expect("a backtrack undoes a forward step");
+            assert_eq!(st.mover, undone.mover);
+            assert_eq!(st.scenario.stationary, undone.scenario.stationary);
+            assert_eq!(st.scenario.start[..2], undone.scenario.target[..]);
+            assert_eq!(st.scenario.target[..], undone.scenario.start[..2]);
+        } else {
+            open.push(st);
+        }
+        assert!(st.plan.min_clearance_m >= -1e-3 && st.plan.final_position_error_m < 1e-2);
+    }
+    assert!(!run.reached_end);
+    assert!(
+        run.failure
+            .as_deref()
+            .is_some_and(|f| f.contains("tried every step sequence")),
+        "{:?}",
+        run.failure
+    );
+    assert_eq!(
+        run.failed.as_ref().map(|f| f.ellipses.len()),
+        Some(run.obstacles.len())
+    );
+}
+
+/// Known obstacles (`[[ellipse]]` in TUNNEL.toml): a row of them across the tunnel at y = 15 m
+/// closes it for a disc of radius ε, which is reported before any step with where it closes;
+/// a single known one stays in every step's problem, first, and the search gets past it.
+#[test]
+fn known_obstacles_are_kept_and_a_closed_tunnel_is_reported_up_front() {
+    use twobot_plan::explore::{TunnelConfig, explore};
+    let o = PlanOptions {
+        intervals: 60,
+        ..PlanOptions::default()
+    };
+    let mut wall = String::new();
+    for k in 0..7 {
+        wall.push_str(&format!(
+            "[[ellipse]]\ncenter = [{}, 15.0]\nsemi_axes = [1.0, 0.5]\nangle_deg = 0.0\n",
+            -2.0 + 1.5 * k as f64
+        ));
+    }
+    let cfg = TunnelConfig::from_toml(&wall).unwrap();
+    let run = explore(&cfg, 1, &o, |_, _| panic!("no step in a closed tunnel")).unwrap();
+    assert!(run.steps.is_empty() && !run.reached_end);
+    let why = run.failure.unwrap();
+    assert!(
+        why.contains("impassable") && why.contains("y ≈ 13."),
+        "{why}"
+    );
+    assert_eq!(run.failed.map(|f| f.ellipses.len()), Some(7));
+    let one = "[[ellipse]]\ncenter = [2.5, 10.0]\nsemi_axes = [1.5, 1.0]\nangle_deg = 30.0\n";
+    let cfg = TunnelConfig::from_toml(one).unwrap();
+    let known = cfg.ellipse[0];
+    assert!((known.rho - 30f64.to_radians()).abs() < 1e-12);
+    let run = explore(&cfg, 1, &o, |_, _| {}).unwrap();
+    assert!(run.reached_end, "{:?}", run.failure);
+    for st in &run.steps {
+        assert_eq!(st.scenario.ellipses[0], known);
+        assert!(st.plan.min_clearance_m >= -1e-3);
+    }
+    // A known obstacle over a robot's start is refused, named.
+    let bad = "[[ellipse]]\ncenter = [0.0, 0.5]\nsemi_axes = [1.0, 1.0]\nangle_deg = 0.0\n";
+    let e = TunnelConfig::from_toml(bad).unwrap_err().to_string();
+    assert!(e.contains("ellipse 1") && e.contains("robot 2"), "{e}");
+}
+
 /// The "at least twenty" in a whole run: the 100 m tunnel of
 /// `fixtures/plan/tunnel_long.toml` (Table 7.7's cross-section, smaller random ellipses), seed
 /// 3, N = 60: the run reaches the end with twenty obstacles, every step's problem holds every

@@ -206,10 +206,13 @@ fn every_command_draws_a_figure_that_renders() {
         "twobot explore, seed 3",
         &["robot 1", "robot 2", "obstacle"],
     );
-    // A run that stops marks where, in its legend too (it exits non-zero).
+    // A run that stops marks where, in its legend too (it exits non-zero): the thesis' greedy
+    // policy on seed 1.
     let o = twobot(
         &[
             "explore",
+            "--policy",
+            "thesis",
             "--seed",
             "1",
             "--intervals",
@@ -220,7 +223,7 @@ fn every_command_draws_a_figure_that_renders() {
         p,
     );
     assert!(!o.status.success());
-    check(p, "stopped/run.svg", "stopped", &["stopped: step 4"]);
+    check(p, "stopped/run.svg", "stopped", &["stopped: step 7"]);
     check(
         p,
         "run/frames/frame_01.svg",

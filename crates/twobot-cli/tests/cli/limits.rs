@@ -20,6 +20,12 @@ fn oversized_requests_are_refused_with_the_limit() {
         "limit",
     );
     assert!(!p.join("run").exists());
+    fs::write(p.join("budget.toml"), "search_candidates = 1000000\n").unwrap();
+    refused(
+        &["explore", "--config", "budget.toml", "--out", "run"],
+        p,
+        "limit of 1000",
+    );
     refused(
         &["explore", "--intervals", "10000000", "--out", "run"],
         p,

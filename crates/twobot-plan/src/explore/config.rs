@@ -3,11 +3,18 @@
 
 use serde::Deserialize;
 
-use crate::PlanError;
+use crate::scenario::ellipse_margin;
+use crate::{Ellipse, PlanError};
 
 /// Most steps of one exploration (`max_steps`): at 0.05-1 s of solving per step, up to about a
 /// quarter of an hour.
 pub const MAX_STEPS: usize = 1000;
+
+/// Most known obstacles (`[[ellipse]]`).
+pub const MAX_KNOWN_ELLIPSES: usize = 1000;
+
+/// Most candidate steps planned per configuration (`search_candidates`).
+pub const MAX_SEARCH_CANDIDATES: usize = 1000;
 
 /// Most new obstacles per step (`obstacles.per_step`).
 pub const MAX_OBSTACLES_PER_STEP: usize = 100;
@@ -31,6 +38,12 @@ pub struct TunnelConfig {
     pub swap_when_stuck: bool,
     /// How the next step is chosen (`policy = "search"`, the default, or `"thesis"`).
     pub policy: Policy,
+    /// Search policy: candidate steps planned per configuration of the pair (on all its visits
+    /// together) before it counts as a dead end and the search backs out of it.
+    pub search_candidates: usize,
+    /// `[[ellipse]]`: obstacles known before the run (a map of the tunnel), in every step's
+    /// problem from the first; the random ones are added to them.
+    pub ellipse: Vec<Ellipse>,
 }
 
 /// How an exploration chooses its steps.
@@ -163,6 +176,8 @@ impl Default for TunnelConfig {
             max_steps: 40,
             swap_when_stuck: true,
             policy: Policy::default(),
+            search_candidates: 16,
+            ellipse: Vec::new(),
         }
     }
 }
@@ -239,6 +254,34 @@ impl TunnelConfig {
                 ),
             );
         }
+        crate::at_most(
+            "[[ellipse]] tables",
+            self.ellipse.len() as u64,
+            MAX_KNOWN_ELLIPSES as u64,
+            "every obstacle adds constraint rows to every step's solve",
+        )?;
+        let starts = [self.robots.robot1_position, self.robots.robot2_position];
+        for (i, e) in self.ellipse.iter().enumerate() {
+            let field = format!("ellipse {}", i + 1);
+            e.check(field.clone())?;
+            for (k, p) in starts.iter().enumerate() {
+                if ellipse_margin(e, v.eps, *p) < 0.0 {
+                    return bad(
+                        &field,
+                        format!("comes within eps of robot {}'s start {p:?}", k + 1),
+                    );
+                }
+            }
+        }
+        if self.search_candidates == 0 {
+            return bad("search_candidates", "must be at least 1".into());
+        }
+        crate::at_most(
+            "search_candidates",
+            self.search_candidates as u64,
+            MAX_SEARCH_CANDIDATES as u64,
+            "each candidate is a minimum-time solve of 0.05-1 s",
+        )?;
         if self.max_steps == 0 {
             return bad("max_steps", "must be at least 1".into());
         }

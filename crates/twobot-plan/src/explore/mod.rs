@@ -25,16 +25,17 @@
 //!   ever before, and are never drawn again because a step failed.
 //!
 //! Whether the tunnel itself lets the robots through is decided apart from either policy
-//! ([`passability`]).
+//! ([`passability`]); a tunnel its known obstacles close stops before the first step.
 //!
 //! `TUNNEL.toml` (every key optional; defaults after `=`): `max_steps = 40`,
-//! `swap_when_stuck = true`, `policy = "search"` (or `"thesis"`); `[tunnel]` `x = [-2, 7]`,
+//! `swap_when_stuck = true`, `policy = "search"` (or `"thesis"`), `search_candidates = 16`; `[tunnel]` `x = [-2, 7]`,
 //! `y = [0, 30]` (m); `[robots]` `robot1_position = [5, 0]`, `robot1_theta_deg = 90`,
 //! `robot2_position = [0, 0]`, `robot2_theta_deg = 90` (m; degrees counter-clockwise from +x,
 //! REP-103; robot 2 moves first), `v_max = 5` (m/s), `w_max_deg_s = 22.5`; `[visibility]`
 //! `r_max = 5`, `eps = 1` (m); `[obstacles]` `per_step = 1`, `semi_axes = [0.5, 2]` (m),
-//! `robot_clearance_m = 0.5`, `target_clearance_m = 0.5`. Top-level keys come before the
-//! first table.
+//! `robot_clearance_m = 0.5`, `target_clearance_m = 0.5`; any number of `[[ellipse]]` tables
+//! (`center`, `semi_axes`, `angle_deg`, as in a scenario file): obstacles known before the run.
+//! Top-level keys come before the first table.
 
 mod config;
 mod passability;
@@ -212,6 +213,17 @@ pub fn explore(
 ) -> Result<Exploration, PlanError> {
     cfg.validate()?;
     options.validate()?;
+    // A tunnel its known obstacles close is reported before any step.
+    let verdict = passability(cfg, &cfg.ellipse);
+    if !verdict.passable {
+        let mut out = Exploration::new(cfg.policy, initial_robots(cfg));
+        let why = format!(
+            "the tunnel is impassable for the robots' eps: its known obstacles close it at y ≈ {:.1} m",
+            verdict.reached_y_m
+        );
+        out.stop(cfg, 2, cfg.ellipse.clone(), why);
+        return Ok(out);
+    }
     let rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     Ok(match cfg.policy {
         Policy::Thesis => thesis::run(cfg, rng, options, on_step),

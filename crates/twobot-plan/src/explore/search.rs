@@ -13,7 +13,7 @@
 //! planned in that order until [`BATCH`] verify (sideways ones only when no forward one did), and
 //! the one with the most progress per second of driving is driven.
 //!
-//! A configuration whose candidates all fail (or whose [`CANDIDATES_TRIED`] are spent) is a
+//! A configuration whose candidates all fail (or whose `search_candidates` plans are spent) is a
 //! dead end: the robot that arrived there drives back to where it came from (a backtracking
 //! step, planned and verified like any other) and the next candidate of the earlier
 //! configuration is tried; when the way back cannot be planned (an obstacle seen at the dead end
@@ -31,10 +31,6 @@ use super::passability::{DistanceToEnd, Reach};
 use super::targets::{ring_points, solve, step_problem, verified};
 use super::{Exploration, ExploreStep, Policy, TunnelConfig, draw_obstacles, initial_robots};
 use crate::{Ellipse, Plan, PlanOptions, Scenario};
-
-/// Candidate steps planned per configuration (on every visit together) before it counts as a
-/// dead end.
-pub const CANDIDATES_TRIED: usize = 16;
 
 /// Radii of the target circles around the stationary robot, as fractions of `r_max` (a circle
 /// within ε + 0.25 m of the stationary robot is left out).
@@ -178,7 +174,7 @@ pub(super) fn run(
 ) -> Exploration {
     let mut robots = initial_robots(cfg);
     let eps = cfg.visibility.eps;
-    let mut obstacles: Vec<Ellipse> = Vec::new();
+    let mut obstacles: Vec<Ellipse> = cfg.ellipse.clone();
     let mut out = Exploration::new(Policy::Search, robots);
     let mut visited = vec![[xy(robots[0]), xy(robots[1])]];
     // The stationary robot's y at the last draw of new obstacles.
@@ -221,7 +217,10 @@ pub(super) fn run(
         // later visit (after a backtrack), the failed ones are dropped.
         let mut batch: Vec<(usize, Scenario, Plan)> = Vec::new();
         let mut i = 0;
-        while batch.len() < BATCH && node.planned < CANDIDATES_TRIED && i < node.candidates.len() {
+        while batch.len() < BATCH
+            && node.planned < cfg.search_candidates
+            && i < node.candidates.len()
+        {
             let c = node.candidates[i];
             // A sideways step only when no forward one verifies.
             if !c.forward && !batch.is_empty() {
@@ -270,9 +269,9 @@ pub(super) fn run(
         // A dead end: every candidate tried.
         let Some(arrival) = node.arrival else {
             let why = format!(
-                "the search policy tried every step sequence within its budget ({CANDIDATES_TRIED} \
-                 candidates per configuration, {} backtracks) and found no way on",
-                out.backtracks
+                "the search policy tried every step sequence within its budget ({} candidates \
+                 per configuration, {} backtracks) and found no way on",
+                cfg.search_candidates, out.backtracks
             );
             let expected = node.expected;
             out.stop(cfg, expected, obstacles, why);

@@ -18,7 +18,7 @@ pub(super) fn run(
 ) -> Exploration {
     let mut robots = initial_robots(cfg);
     let eps = cfg.visibility.eps;
-    let mut obstacles: Vec<Ellipse> = Vec::new();
+    let mut obstacles: Vec<Ellipse> = cfg.ellipse.clone();
     let mut out = Exploration::new(Policy::Thesis, robots);
     let mut mover = 2usize;
     for step in 0..cfg.max_steps {
