@@ -375,9 +375,9 @@ pub fn run(a: &Args) -> Result<()> {
     out.clear_stale(&dir);
     out.commit()?;
     eprintln!(
-        "twobot explore: {} steps, {} obstacles, robots at y = {:.2} / {:.2} m, {:.2} s of driving, {:.0} ms solving{}",
-        summary.steps,
-        summary.obstacles,
+        "twobot explore: {}, {}, robots at y = {:.2} / {:.2} m, {:.2} s of driving, {:.0} ms solving{}",
+        crate::wording::count(summary.steps, "step"),
+        crate::wording::count(summary.obstacles, "obstacle"),
         summary.final_y_m[0],
         summary.final_y_m[1],
         summary.total_time_s,

@@ -803,12 +803,12 @@ pub fn run(args: &Args) -> Result<()> {
         }
     }
     eprintln!(
-        "twobot fuse: {} robots, {} steps, {} measurements; {}: {} iterations{}, {} gated, {:.1} ms",
+        "twobot fuse: {} robots, {} steps, {} measurements; {}: {}{}, {} gated, {:.1} ms",
         robots.len(),
         summary.steps,
         summary.measurements,
         summary.mode,
-        summary.iterations,
+        crate::wording::count(summary.iterations, "iteration"),
         summary
             .chi2_per_dof
             .map(|c| format!(", χ²/dof {c:.3}"))

@@ -37,6 +37,7 @@ mod pose_csv;
 mod simulate;
 mod simulate_fused;
 mod vision_cmd;
+mod wording;
 
 use twobot_plot as plot;
 

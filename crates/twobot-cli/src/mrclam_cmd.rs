@@ -18,6 +18,34 @@ use crate::output::Outputs;
 use crate::pose_csv::{PoseCsv, number};
 
 /// Arguments of `twobot mrclam`.
+/// `--velocity-sigma` as given (checked where it is used, with the flag named); its default is
+/// twobot-mrclam's velocity-command noise.
+#[derive(Debug, Clone)]
+pub struct VelocitySigma(String);
+
+impl Default for VelocitySigma {
+    fn default() -> Self {
+        Self(format!(
+            "{},{}",
+            twobot_mrclam::VELOCITY_SIGMA_V_M,
+            twobot_mrclam::VELOCITY_SIGMA_W_DEG
+        ))
+    }
+}
+
+impl std::fmt::Display for VelocitySigma {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::str::FromStr for VelocitySigma {
+    type Err = std::convert::Infallible;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(Self(s.to_owned()))
+    }
+}
+
 #[derive(clap::Args)]
 pub struct Args {
     /// The dataset folder as downloaded (Barcodes.dat, Landmark_Groundtruth.dat,
@@ -39,15 +67,15 @@ pub struct Args {
     /// Window length, s (default: to the end of the log).
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
-    /// Range error as a fraction of range (measured on MRCLAM: 0.043).
-    #[arg(long, default_value_t = 0.043, value_name = "F")]
+    /// Range error as a fraction of range (the default: measured on MRCLAM).
+    #[arg(long, default_value_t = twobot_mrclam::MEASURED_RANGE_FRACTION, value_name = "F")]
     pub sigma_d: f64,
-    /// Bearing error, degrees (measured on MRCLAM: 0.79).
-    #[arg(long, default_value_t = 0.79, value_name = "DEG")]
+    /// Bearing error, degrees (the default: measured on MRCLAM).
+    #[arg(long, default_value_t = twobot_mrclam::MEASURED_BEARING_DEG, value_name = "DEG")]
     pub sigma_alpha_deg: f64,
     /// Velocity-command noise, `V_M_PER_SQRT_S,W_DEG_PER_SQRT_S`.
-    #[arg(long, default_value = "0.02,2", value_name = "V,W_DEG")]
-    pub velocity_sigma: String,
+    #[arg(long, default_value_t = VelocitySigma::default(), value_name = "V,W_DEG")]
+    pub velocity_sigma: VelocitySigma,
     /// Camera time-stamp lag, s (a reading stamped t was taken at t − lag); the report
     /// measures it against the truth.
     #[arg(
@@ -188,7 +216,7 @@ pub fn run(args: &Args) -> Result<()> {
                 })?,
         ),
     };
-    let v = common::positive_numbers("--velocity-sigma", &args.velocity_sigma, 2)?;
+    let v = common::positive_numbers("--velocity-sigma", &args.velocity_sigma.0, 2)?;
     for (flag, x) in [
         ("--sigma-d", args.sigma_d),
         ("--sigma-alpha-deg", args.sigma_alpha_deg),

@@ -105,14 +105,14 @@ pub fn run(args: &Args) -> Result<()> {
     })?;
     let rows = trajectory_rows(&p);
     eprintln!(
-        "twobot plan: {}: t_f = {:.4} s, {} iterations, violation {:.1e}, min clearance {:+.4} m ({}), {:.0} ms",
+        "twobot plan: {}: t_f = {:.4} s, {}, violation {:.1e}, min clearance {:+.4} m ({}), {:.0} ms",
         if p.converged {
             "converged"
         } else {
             "NOT converged"
         },
         p.t_f,
-        p.iterations,
+        crate::wording::count(p.iterations, "iteration"),
         p.max_violation,
         p.min_clearance_m,
         p.tightest,

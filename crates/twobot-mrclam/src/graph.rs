@@ -22,17 +22,28 @@ pub struct Sensors {
     pub velocity: VelocityNoise,
 }
 
+/// Robot-to-robot range error measured on MRCLAM datasets 6-7, as a fraction of the range
+/// (docs/mrclam.md).
+pub const MEASURED_RANGE_FRACTION: f64 = 0.043;
+/// Robot-to-robot bearing error measured on MRCLAM datasets 6-7, degrees (docs/mrclam.md).
+pub const MEASURED_BEARING_DEG: f64 = 0.79;
+/// The velocity commands' noise density: speed, m/√s.
+pub const VELOCITY_SIGMA_V_M: f64 = 0.02;
+/// The velocity commands' noise density: turn rate, degrees/√s.
+pub const VELOCITY_SIGMA_W_DEG: f64 = 2.0;
+
 impl Sensors {
-    /// The robot-to-robot errors measured on MRCLAM datasets 6-7 (σ_d 4.3 % of range, σ_α
-    /// 0.79°: docs/mrclam.md) and velocity-command noise of 0.02 m/√s and 2°/√s.
+    /// The robot-to-robot errors measured on MRCLAM datasets 6-7 ([`MEASURED_RANGE_FRACTION`],
+    /// [`MEASURED_BEARING_DEG`]) and the velocity-command noise ([`VELOCITY_SIGMA_V_M`],
+    /// [`VELOCITY_SIGMA_W_DEG`]).
     pub fn measured() -> Self {
         Self {
-            range_fraction: 0.043,
+            range_fraction: MEASURED_RANGE_FRACTION,
             range_floor_m: 0.02,
-            bearing_rad: 0.79f64.to_radians(),
+            bearing_rad: MEASURED_BEARING_DEG.to_radians(),
             velocity: VelocityNoise {
-                sigma_v: 0.02,
-                sigma_w: 2f64.to_radians(),
+                sigma_v: VELOCITY_SIGMA_V_M,
+                sigma_w: VELOCITY_SIGMA_W_DEG.to_radians(),
             },
         }
     }

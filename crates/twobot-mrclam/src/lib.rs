@@ -17,6 +17,9 @@ pub use dataset::{Dataset, Reading, RobotLog, Subject};
 pub use error::MrclamError;
 pub use experiment::{ConfigResult, Mode, RunOptions, Sources, Timings, run};
 pub use figures::figures;
-pub use graph::{BuildOptions, Built, Counts, MAX_NODES, Sensors, build};
+pub use graph::{
+    BuildOptions, Built, Counts, MAX_NODES, MEASURED_BEARING_DEG, MEASURED_RANGE_FRACTION, Sensors,
+    VELOCITY_SIGMA_V_M, VELOCITY_SIGMA_W_DEG, build,
+};
 pub use pairs::{MutualPair, SingleStepStats, mutual_pairs, single_steps};
 pub use report::{Report, SingleStepRow, markdown, single_step_table};

@@ -109,7 +109,7 @@ fn explore_stop_writes_the_step_it_could_not_take() {
     );
     assert!(!o.status.success());
     assert!(
-        stderr(&o).contains("not reached in 1 steps"),
+        stderr(&o).contains("not reached in 1 step"),
         "{}",
         stderr(&o)
     );

@@ -137,6 +137,15 @@ impl Exploration {
     }
 }
 
+/// `n` steps, worded: "1 step", "2 steps".
+fn steps(n: usize) -> String {
+    if n == 1 {
+        "1 step".into()
+    } else {
+        format!("{n} steps")
+    }
+}
+
 /// A uniform draw in `[lo, hi)` (`lo` when the range is empty).
 fn uniform(rng: &mut Xoshiro256PlusPlus, lo: f64, hi: f64) -> f64 {
     lo + (hi - lo) * rng.random::<f64>()

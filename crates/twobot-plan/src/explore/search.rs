@@ -206,8 +206,9 @@ pub(super) fn run(
     while let Some(node) = stack.last_mut() {
         if out.steps.len() >= cfg.max_steps {
             let why = format!(
-                "the tunnel's end was not reached in {} steps ({} of them back out of dead ends)",
-                cfg.max_steps, out.backtracks
+                "the tunnel's end was not reached in {} ({} of them back out of dead ends)",
+                super::steps(cfg.max_steps),
+                out.backtracks
             );
             out.stop(cfg, node.expected, obstacles, why);
             return out;

@@ -132,8 +132,8 @@ pub(super) fn run(
     }
     if !out.reached_end {
         let why = format!(
-            "the tunnel's end was not reached in {} steps",
-            cfg.max_steps
+            "the tunnel's end was not reached in {}",
+            super::steps(cfg.max_steps)
         );
         out.stop(cfg, mover, obstacles, why);
     } else {
