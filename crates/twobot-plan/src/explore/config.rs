@@ -273,24 +273,26 @@ impl TunnelConfig {
                 }
             }
         }
-        if self.search_candidates == 0 {
-            return bad("search_candidates", "must be at least 1".into());
+        let counts = [
+            (
+                "search_candidates",
+                self.search_candidates,
+                MAX_SEARCH_CANDIDATES,
+                "each candidate is a minimum-time solve of 0.05-1 s",
+            ),
+            (
+                "max_steps",
+                self.max_steps,
+                MAX_STEPS,
+                "each step is a minimum-time solve of 0.05-1 s",
+            ),
+        ];
+        for (field, value, limit, why) in counts {
+            if value == 0 {
+                return bad(field, "must be at least 1".into());
+            }
+            crate::at_most(field, value as u64, limit as u64, why)?;
         }
-        crate::at_most(
-            "search_candidates",
-            self.search_candidates as u64,
-            MAX_SEARCH_CANDIDATES as u64,
-            "each candidate is a minimum-time solve of 0.05-1 s",
-        )?;
-        if self.max_steps == 0 {
-            return bad("max_steps", "must be at least 1".into());
-        }
-        crate::at_most(
-            "max_steps",
-            self.max_steps as u64,
-            MAX_STEPS as u64,
-            "each step is a minimum-time solve of 0.05-1 s",
-        )?;
         crate::at_most(
             "obstacles.per_step",
             o.per_step as u64,

@@ -73,6 +73,11 @@ struct Node {
     expected: usize,
     /// The driven step that arrived here (an index into the run's steps; `None` at the start).
     arrival: Option<usize>,
+    /// The distance to the end among the obstacles known when it was computed (obstacles only
+    /// ever grow, so their count tells when it is stale).
+    to_end: DistanceToEnd,
+    /// That count.
+    known: usize,
 }
 
 /// The candidate steps from `robots`, best first (module docs), leaving out those that lead to
@@ -82,9 +87,9 @@ fn candidates(
     robots: &[[f64; 3]; 2],
     expected: usize,
     obstacles: &[Ellipse],
+    to_end: &DistanceToEnd,
     visited: &[[[f64; 2]; 2]],
 ) -> Vec<Candidate> {
-    let to_end = DistanceToEnd::new(cfg, obstacles);
     let (eps, r_max) = (cfg.visibility.eps, cfg.visibility.r_max);
     let movers: &[usize] = if cfg.swap_when_stuck {
         &[expected, 3 - expected]
@@ -194,11 +199,14 @@ pub(super) fn run(
                 out.unplaced += 1;
             }
         }
+        let to_end = DistanceToEnd::new(cfg, obstacles);
         Node {
-            candidates: candidates(cfg, robots, expected, obstacles, visited),
+            candidates: candidates(cfg, robots, expected, obstacles, &to_end, visited),
             planned: 0,
             expected,
             arrival,
+            to_end,
+            known: obstacles.len(),
         }
     };
     let root = arrive(&robots, 2, None, &mut obstacles, &visited, &mut out);
@@ -240,8 +248,12 @@ pub(super) fn run(
                 }
             }
         }
-        let to_end = DistanceToEnd::new(cfg, &obstacles);
-        let rate = |b: &(usize, Scenario, Plan)| progress_rate(&to_end, &b.1, &b.2);
+        if node.known != obstacles.len() {
+            node.to_end = DistanceToEnd::new(cfg, &obstacles);
+            node.known = obstacles.len();
+        }
+        let to_end = &node.to_end;
+        let rate = |b: &(usize, Scenario, Plan)| progress_rate(to_end, &b.1, &b.2);
         let best = batch.into_iter().max_by(|a, b| rate(a).total_cmp(&rate(b)));
         if let Some((i, sc, p)) = best {
             let c = node.candidates.remove(i);
