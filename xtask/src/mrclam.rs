@@ -85,33 +85,47 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     );
     let _ = writeln!(
         md,
-        "A GTSAM factor-graph smoother on dataset 6, whole (odometry integrated between 10 Hz nodes, Huber on the robot-to-robot readings, the measured σ's; its batch solve started from the filter's estimate) reached, evaluated against Vicon: odometry only 2.83 m team position RMSE, + robot-to-robot 0.285 m, + landmarks 0.077 m; the mutual pairs as single steps 8.8 cm mean error, NEES 1.71; its NEES along the trajectories was 5-19. Here: odometry only {dr:.3} m, + robot-to-robot {rr:.3} m, + landmarks {lm:.3} m (smoother); single steps {:.1} cm mean error, NEES {:.2}. Dead reckoning and the single steps agree with it to the printed digits; with the landmarks we are {:.0} % above its figure; with the robot-to-robot readings alone we are {:.1}× its error — the gap is not explained yet (of the knobs below only the commands' turn offset moves our figure by more than a few centimetres, to 0.52 m; the gate's level, Huber's k and the node period did not in trials). CoLo, a cooperative-localization testbed on MRCLAM, plots a team RMSE of 0.26-0.45 m for its centralised least squares with landmarks (dataset and window unstated). On datasets 6 and 7 together the thesis' single steps were measured at 218 pairs, 9.7 cm mean error, NEES 1.9 with σ_d = 4.3 % and σ_α = 0.79° against 25.7 with the thesis' 1 %, 0.3° (dataset 7's raw files are not beside the project, so only dataset 6 is reproduced here).\n",
+        "A GTSAM factor-graph smoother on dataset 6, whole (odometry integrated between 10 Hz nodes, Huber on the robot-to-robot readings, the measured σ's; its batch solve started from the filter's estimate) reached, evaluated against Vicon: odometry only 2.83 m team position RMSE, + robot-to-robot 0.285 m, + landmarks 0.077 m; the mutual pairs as single steps 8.8 cm mean error, NEES 1.71; its NEES along the trajectories was 5-19. Here: odometry only {dr:.3} m, + robot-to-robot {rr:.3} m, + landmarks {lm:.3} m (smoother); single steps {:.1} cm mean error, NEES {:.2}. Dead reckoning and the single steps agree with it to the printed digits; with the robot-to-robot readings we are {:+.0} % off its figure, with the landmarks {:+.0} %. The robot-to-robot figure hangs on the velocity commands' noise model: the readings between robots fix the team's shape, not where the whole team is, which comes from the commands weighted by their noise; these runs use the densities measured against the truth (the calibration table), and with 0.02 m/√s and 2°/√s, forward noise twice the measured, the same smoother is twice as far off (the knob table). CoLo, a cooperative-localization testbed on MRCLAM, plots a team RMSE of 0.26-0.45 m for its centralised least squares with landmarks (dataset and window unstated). On datasets 6 and 7 together the thesis' single steps were measured at 218 pairs, 9.7 cm mean error, NEES 1.9 with σ_d = 4.3 % and σ_α = 0.79° against 25.7 with the thesis' 1 %, 0.3° (dataset 7's raw files are not beside the project, so only dataset 6 is reproduced here).\n",
         given.map_or(f64::NAN, |r| 100.0 * r.stats.position_mean_m),
         given.map_or(f64::NAN, |r| r.stats.nees_position),
+        100.0 * (rr / 0.285 - 1.0),
         100.0 * (lm / 0.077 - 1.0),
-        rr / 0.285,
     );
     let turn_offset = calibration.map_or(0.0, |c| c.odometry.turn_bias_rad_s);
-    // What the sensor model's knobs do: the same runs with the lag the calibration finds and
-    // with velocity noise large enough for dead reckoning's NEES to come near its bounds.
+    let speed_scale = calibration.map_or(1.0, |c| c.odometry.speed_scale);
+    let (sv, sw) = (
+        1.5 * o.build.sensors.velocity.sigma_v,
+        1.5 * o.build.sensors.velocity.sigma_w.to_degrees(),
+    );
+    // What the sensor model's knobs do: the same runs with the lag the calibration finds, with
+    // more velocity noise, and with the commands corrected by what the calibration measures.
     let _ = writeln!(md, "### The sensor model's knobs\n");
     let _ = writeln!(
         md,
-        "The same runs with a 40 ms time-stamp lag (`--lag 0.04`, about what the calibration finds), with 1.5 times the velocity noise (`--velocity-sigma 0.03,3`), and with the commands' mean turn error measured against the truth added to every moving command (`--turn-offset-deg-s {:.3}`; a calibration with the truth, one offset for all robots): team position RMSE in metres and mean NEES (ideal 3) of each configuration.\n",
+        "The same runs with a 40 ms time-stamp lag (`--lag 0.04`, about what the calibration finds), with other velocity noise (`--velocity-sigma 0.02,2`, and 1.5 times the measured: `--velocity-sigma {sv:.4},{sw:.2}`), with every command's speed multiplied by the speed scale measured against the truth (`--speed-scale {speed_scale:.3}`), and with that and the commands' mean turn error added to every moving command (`--turn-offset-deg-s {:.3}`) — calibrations with the truth, one figure for all robots: team position RMSE in metres and mean NEES (ideal 3) of each configuration.\n",
         turn_offset.to_degrees()
     );
-    // (name, lag s, velocity noise (m/√s, °/√s) if changed, turn offset rad/s)
-    type Variant<'a> = (&'a str, f64, Option<(f64, f64)>, f64);
-    let variants: [Variant; 4] = [
-        ("lag 40 ms", 0.04, None, 0.0),
+    // (name, lag s, velocity noise (m/√s, °/√s) if changed, turn offset rad/s, speed scale)
+    type Variant<'a> = (&'a str, f64, Option<(f64, f64)>, f64, f64);
+    let more_noise = format!("velocity noise {sv:.4} m/√s, {sw:.2}°/√s");
+    let variants: [Variant; 5] = [
+        ("lag 40 ms", 0.04, None, 0.0, 1.0),
         (
-            "velocity noise 0.03 m/√s, 3°/√s",
+            "velocity noise 0.02 m/√s, 2°/√s",
             0.0,
-            Some((0.03, 3.0)),
+            Some((0.02, 2.0)),
             0.0,
+            1.0,
         ),
-        ("lag and velocity noise", 0.04, Some((0.03, 3.0)), 0.0),
-        ("turn offset (calibrated)", 0.0, None, turn_offset),
+        (&more_noise, 0.0, Some((sv, sw)), 0.0, 1.0),
+        ("speed scale (calibrated)", 0.0, None, 0.0, speed_scale),
+        (
+            "speed scale and turn offset (calibrated)",
+            0.0,
+            None,
+            turn_offset,
+            speed_scale,
+        ),
     ];
     let cell = |c: &twobot_mrclam::ConfigResult| {
         format!(
@@ -135,10 +149,11 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         "| defaults | {} |",
         results.iter().map(cell).collect::<Vec<_>>().join(" | ")
     );
-    for (name, lag, vel, turn) in variants {
+    for (name, lag, vel, turn, scale) in variants {
         let mut v = o;
         v.build.reading_lag_s = lag;
         v.build.turn_offset_rad_s = turn;
+        v.build.speed_scale = scale;
         if let Some((sv, sw)) = vel {
             v.build.sensors.velocity.sigma_v = sv;
             v.build.sensors.velocity.sigma_w = f64::to_radians(sw);
@@ -154,7 +169,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let _ = writeln!(md, "### Reading\n");
     let _ = writeln!(
         md,
-        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). The fused covariances are overconfident (mean NEES above its bounds in every configuration): the velocity commands are biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows), bearing errors are heavy-tailed while a robot turns, and the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds. Taking the lag out sharpens the landmark runs; 1.5 times the velocity noise brings dead reckoning and the robot-to-robot smoother close to consistent (the table above), but the landmark runs stay overconfident: thousands of readings of the same landmarks with errors correlated in time count as independent. The commands' turn offset matters most for the robot-to-robot runs: the robots turn less than commanded, and the part common to all of them rotates the whole team, which readings between the robots cannot see; removing the mean offset shrinks that error (the table's last row).\n",
+        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). The fused covariances are overconfident (mean NEES above its bounds in every configuration): the velocity commands are biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows), bearing errors are heavy-tailed while a robot turns, and the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds. 1.5 times the velocity noise brings dead reckoning and the robot-to-robot smoother close to consistent at a price in accuracy (the table above); the landmark runs stay overconfident: thousands of readings of the same landmarks with errors correlated in time count as independent. The commands' speed scale matters most: the robots drive slower than commanded, the part common to all of them shrinks the whole team's motion, which readings between the robots see only in part; multiplying the commands by the scale the truth shows halves the robot-to-robot error and brings its smoother near consistency (the table's speed-scale rows), while the turn offset adds little on top.\n",
         thesis.map_or(f64::NAN, |r| r.stats.nees_position),
         given.map_or(f64::NAN, |r| r.stats.nees_position),
         calibration.map_or(f64::NAN, |c| 1e3 * c.lag_s),

@@ -94,6 +94,10 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     pub turn_offset_deg_s: f64,
+    /// Speed the robots drive at per commanded unit (every command's speed is multiplied by
+    /// it; the report measures the commands against the truth).
+    #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
+    pub speed_scale: f64,
     /// Robust kernel on the readings: none, huber:K or cauchy:K.
     #[arg(long, default_value = "huber:1.345", value_name = "KERNEL")]
     pub robust: String,
@@ -261,6 +265,7 @@ pub fn run(args: &Args) -> Result<()> {
             },
             reading_lag_s: args.lag,
             turn_offset_rad_s: args.turn_offset_deg_s.to_radians(),
+            speed_scale: args.speed_scale,
             ..rec.build
         },
         landmarks: args.landmarks,

@@ -45,6 +45,9 @@ pub struct OdometryStats {
     pub turn_bias_rad_s: f64,
     /// Its standard deviation over a 1 s window, rad/√s.
     pub turn_sigma_rad_sqrt_s: f64,
+    /// The speed scale that fits the truth best: the least-squares factor `s` in
+    /// `true forward ≈ s · commanded forward` over the windows.
+    pub speed_scale: f64,
 }
 
 /// Both kinds of reading, the lag, and the odometry.
@@ -150,6 +153,7 @@ fn odometry(ds: &Dataset) -> OdometryStats {
         sigma_w: 1.0,
     };
     let (mut fwd, mut turn) = (Vec::new(), Vec::new());
+    let (mut cross, mut square) = (0.0, 0.0);
     for r in &ds.robots {
         let (Some(first), Some(last)) = (r.odometry.first(), r.truth.samples().last()) else {
             continue;
@@ -163,6 +167,8 @@ fn odometry(ds: &Dataset) -> OdometryStats {
             ) {
                 let m = a.between(&b);
                 fwd.push(m.x - d.x);
+                cross += m.x * d.x;
+                square += d.x * d.x;
                 turn.push(wrap_angle(m.theta - d.theta));
             }
             t += 1.0;
@@ -176,6 +182,7 @@ fn odometry(ds: &Dataset) -> OdometryStats {
         forward_sigma_m_sqrt_s: fs,
         turn_bias_rad_s: tb,
         turn_sigma_rad_sqrt_s: ts,
+        speed_scale: if square > 0.0 { cross / square } else { 1.0 },
     }
 }
 

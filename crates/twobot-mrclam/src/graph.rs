@@ -27,10 +27,13 @@ pub struct Sensors {
 pub const MEASURED_RANGE_FRACTION: f64 = 0.043;
 /// Robot-to-robot bearing error measured on MRCLAM datasets 6-7, degrees (docs/mrclam.md).
 pub const MEASURED_BEARING_DEG: f64 = 0.79;
-/// The velocity commands' noise density: speed, m/√s.
-pub const VELOCITY_SIGMA_V_M: f64 = 0.02;
-/// The velocity commands' noise density: turn rate, degrees/√s.
-pub const VELOCITY_SIGMA_W_DEG: f64 = 2.0;
+/// The velocity commands' noise density: speed, m/√s — the spread of the forward error over
+/// 1 s windows measured on MRCLAM dataset 6 against Vicon ([`crate::calibrate`];
+/// docs/mrclam.md).
+pub const VELOCITY_SIGMA_V_M: f64 = 0.011;
+/// The velocity commands' noise density: turn rate, degrees/√s — measured as
+/// [`VELOCITY_SIGMA_V_M`] is.
+pub const VELOCITY_SIGMA_W_DEG: f64 = 2.4;
 
 impl Sensors {
     /// The robot-to-robot errors measured on MRCLAM datasets 6-7 ([`MEASURED_RANGE_FRACTION`],
@@ -69,6 +72,9 @@ pub struct BuildOptions {
     /// A turn-rate offset added to every command that moves the robot, rad/s (the truth turns
     /// by `ω + offset` where `ω` is commanded; [`crate::calibrate`] measures it).
     pub turn_offset_rad_s: f64,
+    /// The speed the robot drives at for a commanded speed of 1 (the truth drives `scale · v`
+    /// where `v` is commanded; [`crate::calibrate`] measures it).
+    pub speed_scale: f64,
 }
 
 /// How many of each thing went into a log.
@@ -128,6 +134,12 @@ fn check(o: &BuildOptions) -> Result<(), MrclamError> {
                 "must be under 1 rad/s either way, got {}",
                 o.turn_offset_rad_s
             ),
+        ));
+    }
+    if !(o.speed_scale.is_finite() && o.speed_scale > 0.5 && o.speed_scale < 2.0) {
+        return Err(MrclamError::invalid(
+            "speed scale",
+            format!("must lie between 0.5 and 2, got {}", o.speed_scale),
         ));
     }
     if !positive(o.node_period_s) {
@@ -283,6 +295,7 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
                 .map(|c| {
                     let moving = c.v_m_s != 0.0 || c.w_rad_s != 0.0;
                     twobot_fuse::odometry::Command {
+                        v_m_s: c.v_m_s * o.speed_scale,
                         w_rad_s: c.w_rad_s + if moving { o.turn_offset_rad_s } else { 0.0 },
                         ..*c
                     }

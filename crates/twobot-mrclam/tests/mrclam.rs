@@ -137,6 +137,23 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
     let s = single_steps(&pairs, &noise, false).expect("single steps");
     assert!((s.position_mean_m - 0.088).abs() < 0.0005, "{s:?}");
     assert!((s.nees_position - 1.71).abs() < 0.005, "{s:?}");
+    // The velocity commands against Vicon over 1 s windows, as an independent NumPy script
+    // (the commands integrated in 10 ms pieces, the truth interpolated) measured them: 4296
+    // windows, forward error σ 0.0111 m/√s, turn error σ 2.43°/√s, least-squares speed scale
+    // 0.930; the default noise densities are these.
+    let od = twobot_mrclam::calibrate(&ds).expect("calibration").odometry;
+    assert!(
+        (od.forward_sigma_m_sqrt_s - 0.0111).abs() < 5e-4
+            && (od.forward_sigma_m_sqrt_s - twobot_mrclam::VELOCITY_SIGMA_V_M).abs() < 5e-4,
+        "{od:?}"
+    );
+    assert!(
+        (od.turn_sigma_rad_sqrt_s.to_degrees() - 2.43).abs() < 0.05
+            && (od.turn_sigma_rad_sqrt_s.to_degrees() - twobot_mrclam::VELOCITY_SIGMA_W_DEG).abs()
+                < 0.05,
+        "{od:?}"
+    );
+    assert!((od.speed_scale - 0.930).abs() < 0.005, "{od:?}");
     // GTSAM's dead reckoning over the whole dataset: 2.83 m team position RMSE.
     let o = RunOptions {
         landmarks: false,
