@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use twobot_eval::Trajectory;
-use twobot_mrclam::{Dataset, Report, RunOptions, Sources};
+use twobot_mrclam::{Dataset, Report, RunOptions, Sources, SpeedEstimate};
 
 /// The sensor models of the single-step table: `(name, σ_d, σ_α in degrees)`.
 const MODELS: [(&str, f64, f64); 3] = [
@@ -24,6 +24,16 @@ fn team_rmse(results: &[twobot_mrclam::ConfigResult], s: Sources, smoother: bool
         .iter()
         .find(|c| c.sources == s && (c.mode == twobot_mrclam::Mode::Smoother) == smoother)
         .map_or(f64::NAN, |c| c.evaluation.team.position_m.rmse)
+}
+
+/// `ours` against `theirs` in words: "12 % below", "3 % above".
+fn versus(ours: f64, theirs: f64) -> String {
+    let pct = 100.0 * (ours / theirs - 1.0);
+    if pct < 0.0 {
+        format!("{:.0} % below", -pct)
+    } else {
+        format!("{pct:.0} % above")
+    }
 }
 
 /// Generates (or checks) the document and figures.
@@ -52,7 +62,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         results: &results,
         pairs: (pairs.len(), pair_dt),
         single: &single,
-        calibration,
+        calibration: calibration.clone(),
     };
     let mut md = String::new();
     let _ = writeln!(md, "# Real robots: MRCLAM dataset 6\n");
@@ -79,51 +89,69 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         md,
         "![team position error against time](figures/mrclam_team_error.svg)\n\n![NEES against time](figures/mrclam_nees.svg)\n\n![robot 1's path](figures/mrclam_path_robot1.svg)\n"
     );
-    let _ = writeln!(
-        md,
-        "### Against an independent smoother, and published figures\n"
-    );
-    let _ = writeln!(
-        md,
-        "A GTSAM factor-graph smoother on dataset 6, whole (odometry integrated between 10 Hz nodes, Huber on the robot-to-robot readings, the measured σ's; its batch solve started from the filter's estimate) reached, evaluated against Vicon: odometry only 2.83 m team position RMSE, + robot-to-robot 0.285 m, + landmarks 0.077 m; the mutual pairs as single steps 8.8 cm mean error, NEES 1.71; its NEES along the trajectories was 5-19. Here: odometry only {dr:.3} m, + robot-to-robot {rr:.3} m, + landmarks {lm:.3} m (smoother); single steps {:.1} cm mean error, NEES {:.2}. Dead reckoning and the single steps agree with it to the printed digits; with the robot-to-robot readings we are {:+.0} % off its figure, with the landmarks {:+.0} %. The robot-to-robot figure hangs on the velocity commands' noise model: the readings between robots fix the team's shape, not where the whole team is, which comes from the commands weighted by their noise; these runs use the densities measured against the truth (the calibration table), and with 0.02 m/√s and 2°/√s, forward noise twice the measured, the same smoother is twice as far off (the knob table). CoLo, a cooperative-localization testbed on MRCLAM, plots a team RMSE of 0.26-0.45 m for its centralised least squares with landmarks (dataset and window unstated). On datasets 6 and 7 together the thesis' single steps were measured at 218 pairs, 9.7 cm mean error, NEES 1.9 with σ_d = 4.3 % and σ_α = 0.79° against 25.7 with the thesis' 1 %, 0.3° (dataset 7's raw files are not beside the project, so only dataset 6 is reproduced here).\n",
-        given.map_or(f64::NAN, |r| 100.0 * r.stats.position_mean_m),
-        given.map_or(f64::NAN, |r| r.stats.nees_position),
-        100.0 * (rr / 0.285 - 1.0),
-        100.0 * (lm / 0.077 - 1.0),
-    );
-    let turn_offset = calibration.map_or(0.0, |c| c.odometry.turn_bias_rad_s);
-    let speed_scale = calibration.map_or(1.0, |c| c.odometry.speed_scale);
+    let speed_scale = calibration.as_ref().map_or(1.0, |c| c.odometry.speed_scale);
     let (sv, sw) = (
         1.5 * o.build.sensors.velocity.sigma_v,
         1.5 * o.build.sensors.velocity.sigma_w.to_degrees(),
     );
     // What the sensor model's knobs do: the same runs with the lag the calibration finds, with
-    // more velocity noise, and with the commands corrected by what the calibration measures.
+    // other velocity noise, and with the speed scale left alone, estimated per robot, or taken
+    // from the truth.
     let _ = writeln!(md, "### The sensor model's knobs\n");
     let _ = writeln!(
         md,
-        "The same runs with a 40 ms time-stamp lag (`--lag 0.04`, about what the calibration finds), with other velocity noise (`--velocity-sigma 0.02,2`, and 1.5 times the measured: `--velocity-sigma {sv:.4},{sw:.2}`), with every command's speed multiplied by the speed scale measured against the truth (`--speed-scale {speed_scale:.3}`), and with that and the commands' mean turn error added to every moving command (`--turn-offset-deg-s {:.3}`) — calibrations with the truth, one figure for all robots: team position RMSE in metres and mean NEES (ideal 3) of each configuration.\n",
-        turn_offset.to_degrees()
+        "The same runs with a 40 ms time-stamp lag (`--lag 0.04`, about what the calibration finds), with other velocity noise (`--velocity-sigma 0.02,2`, and 1.5 times the measured: `--velocity-sigma {sv:.4},{sw:.2}`), without the speed-scale estimate (`--estimate-speed none`), with a scale per robot (`--estimate-speed robot`), and with the commands' speeds multiplied by the scale the truth shows instead (`--speed-scale {speed_scale:.3} --estimate-speed none`, a calibration with the truth): team position RMSE in metres and mean NEES (ideal 3) of each configuration.\n",
     );
-    // (name, lag s, velocity noise (m/√s, °/√s) if changed, turn offset rad/s, speed scale)
-    type Variant<'a> = (&'a str, f64, Option<(f64, f64)>, f64, f64);
-    let more_noise = format!("velocity noise {sv:.4} m/√s, {sw:.2}°/√s");
-    let variants: [Variant; 5] = [
-        ("lag 40 ms", 0.04, None, 0.0, 1.0),
-        (
+    struct Variant {
+        name: String,
+        lag_s: f64,
+        velocity: Option<(f64, f64)>,
+        speed: SpeedEstimate,
+        speed_scale: f64,
+    }
+    let variant = |name: &str, lag_s, velocity, speed, speed_scale| Variant {
+        name: name.to_owned(),
+        lag_s,
+        velocity,
+        speed,
+        speed_scale,
+    };
+    let team = SpeedEstimate::Team;
+    let variants = [
+        variant("lag 40 ms", 0.04, None, team, 1.0),
+        variant(
             "velocity noise 0.02 m/√s, 2°/√s",
             0.0,
             Some((0.02, 2.0)),
-            0.0,
+            team,
             1.0,
         ),
-        (&more_noise, 0.0, Some((sv, sw)), 0.0, 1.0),
-        ("speed scale (calibrated)", 0.0, None, 0.0, speed_scale),
-        (
-            "speed scale and turn offset (calibrated)",
+        variant(
+            &format!("velocity noise {sv:.4} m/√s, {sw:.2}°/√s"),
+            0.0,
+            Some((sv, sw)),
+            team,
+            1.0,
+        ),
+        variant(
+            "no speed-scale estimate",
             0.0,
             None,
-            turn_offset,
+            SpeedEstimate::Off,
+            1.0,
+        ),
+        variant(
+            "speed scale per robot",
+            0.0,
+            None,
+            SpeedEstimate::PerRobot,
+            1.0,
+        ),
+        variant(
+            "speed scale from the truth",
+            0.0,
+            None,
+            SpeedEstimate::Off,
             speed_scale,
         ),
     ];
@@ -149,30 +177,60 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         "| defaults | {} |",
         results.iter().map(cell).collect::<Vec<_>>().join(" | ")
     );
-    for (name, lag, vel, turn, scale) in variants {
+    let mut knobs = Vec::new();
+    for var in &variants {
         let mut v = o;
-        v.build.reading_lag_s = lag;
-        v.build.turn_offset_rad_s = turn;
-        v.build.speed_scale = scale;
-        if let Some((sv, sw)) = vel {
+        v.build.reading_lag_s = var.lag_s;
+        v.build.speed_scale = var.speed_scale;
+        v.speed = var.speed;
+        if let Some((sv, sw)) = var.velocity {
             v.build.sensors.velocity.sigma_v = sv;
             v.build.sensors.velocity.sigma_w = f64::to_radians(sw);
         }
         let r = twobot_mrclam::run(&ds, &v, |_| {})?;
         let _ = writeln!(
             md,
-            "| {name} | {} |",
+            "| {} | {} |",
+            var.name,
             r.iter().map(cell).collect::<Vec<_>>().join(" | ")
         );
+        knobs.push(r);
     }
+    // The robot-to-robot smoother's RMSE in knob row `k`.
+    let knob_rr = |k: usize| team_rmse(&knobs[k], Sources::RobotToRobot, true);
+    let team_scale = results
+        .iter()
+        .find(|c| c.sources == Sources::RobotToRobot && !c.speed_scales.0.is_empty())
+        .map_or(f64::NAN, |c| c.speed_scales.0[0].1);
+    let rr_nees = results
+        .iter()
+        .find(|c| c.sources == Sources::RobotToRobot && c.mode == twobot_mrclam::Mode::Smoother)
+        .and_then(|c| c.evaluation.team.nees)
+        .map_or(f64::NAN, |n| n.mean);
     let _ = writeln!(md);
+    let _ = writeln!(
+        md,
+        "### Against an independent smoother, and published figures\n"
+    );
+    let _ = writeln!(
+        md,
+        "A GTSAM factor-graph smoother on dataset 6, whole (odometry integrated between 10 Hz nodes, Huber on the robot-to-robot readings, the measured σ's; its batch solve started from the filter's estimate) reached, evaluated against Vicon: odometry only 2.83 m team position RMSE, + robot-to-robot 0.285 m, + landmarks 0.077 m; the mutual pairs as single steps 8.8 cm mean error, NEES 1.71; its NEES along the trajectories was 5-19. Here: odometry only {dr:.3} m, + robot-to-robot {rr:.3} m, + landmarks {lm:.3} m (smoother); single steps {:.1} cm mean error, NEES {:.2}. Dead reckoning and the single steps agree with it to the printed digits; with the robot-to-robot readings our error is {} its figure, with the landmarks {}. The readings between robots fix the team's shape, not where the whole team is, which comes from the commands; two things about them decide the robot-to-robot figure. Their noise: these runs use the densities measured against the truth (the calibration table); with 0.02 m/√s and 2°/√s, forward noise twice the measured, the robot-to-robot smoother errs {:.3} m. And their speed: the robots drive slower than commanded, and the smoother estimates the scale with the poses ({team_scale:.3} for the team; the truth shows {speed_scale:.3}); without that estimate it errs {:.3} m, with a scale per robot {:.3} m (five scales are less well determined by the readings than one), with the truth's scale {:.3} m (the knob table). CoLo, a cooperative-localization testbed on MRCLAM, plots a team RMSE of 0.26-0.45 m for its centralised least squares with landmarks (dataset and window unstated). On datasets 6 and 7 together the thesis' single steps were measured at 218 pairs, 9.7 cm mean error, NEES 1.9 with σ_d = 4.3 % and σ_α = 0.79° against 25.7 with the thesis' 1 %, 0.3° (dataset 7's raw files are not beside the project, so only dataset 6 is reproduced here).\n",
+        given.map_or(f64::NAN, |r| 100.0 * r.stats.position_mean_m),
+        given.map_or(f64::NAN, |r| r.stats.nees_position),
+        versus(rr, 0.285),
+        versus(lm, 0.077),
+        knob_rr(1),
+        knob_rr(3),
+        knob_rr(4),
+        knob_rr(5),
+    );
     let _ = writeln!(md, "### Reading\n");
     let _ = writeln!(
         md,
-        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). The fused covariances are overconfident (mean NEES above its bounds in every configuration): the velocity commands are biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows), bearing errors are heavy-tailed while a robot turns, and the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds. 1.5 times the velocity noise brings dead reckoning and the robot-to-robot smoother close to consistent at a price in accuracy (the table above); the landmark runs stay overconfident: thousands of readings of the same landmarks with errors correlated in time count as independent. The commands' speed scale matters most: the robots drive slower than commanded, the part common to all of them shrinks the whole team's motion, which readings between the robots see only in part; multiplying the commands by the scale the truth shows halves the robot-to-robot error and brings its smoother near consistency (the table's speed-scale rows), while the turn offset adds little on top.\n",
+        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). With the speed scale estimated, the robot-to-robot smoother's covariance fits its errors (mean NEES {rr_nees:.2}, ideal 3). The other fused covariances are overconfident: the filters run on the commands as given, whose speed is biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows); bearing errors are heavy-tailed while a robot turns; the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds; and in the landmark runs thousands of readings of the same landmarks with errors correlated in time count as independent. More velocity noise brings dead reckoning near its bounds at a price in accuracy (the knob table).\n",
         thesis.map_or(f64::NAN, |r| r.stats.nees_position),
         given.map_or(f64::NAN, |r| r.stats.nees_position),
-        calibration.map_or(f64::NAN, |c| 1e3 * c.lag_s),
+        calibration.as_ref().map_or(f64::NAN, |c| 1e3 * c.lag_s),
     );
     let _ = writeln!(
         md,

@@ -20,6 +20,17 @@ use crate::pose_csv::{PoseCsv, number};
 /// Arguments of `twobot mrclam`.
 /// `--velocity-sigma` as given (checked where it is used, with the flag named); its default is
 /// twobot-mrclam's velocity-command noise.
+/// `--estimate-speed`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SpeedArg {
+    /// The commands' speeds as given.
+    None,
+    /// One scale for the whole team.
+    Team,
+    /// One scale per robot.
+    Robot,
+}
+
 #[derive(Debug, Clone)]
 pub struct VelocitySigma(String);
 
@@ -98,6 +109,10 @@ pub struct Args {
     /// it; the report measures the commands against the truth).
     #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
     pub speed_scale: f64,
+    /// What the smoother estimates of the commands' speed scale with the poses: one for the
+    /// whole team, one per robot, or none.
+    #[arg(long, value_enum, default_value_t = SpeedArg::Team, value_name = "WHAT")]
+    pub estimate_speed: SpeedArg,
     /// Robust kernel on the readings: none, huber:K or cauchy:K.
     #[arg(long, default_value = "huber:1.345", value_name = "KERNEL")]
     pub robust: String,
@@ -146,6 +161,8 @@ struct ConfigOut {
     gated: usize,
     unconverged_filter_steps: usize,
     iterations: usize,
+    /// `(robot, s)` the smoother estimated (empty when it did not).
+    speed_scales: Vec<(u32, f64)>,
     team: SummaryOut,
     robots: Vec<(u32, SummaryOut)>,
     seconds: f64,
@@ -272,6 +289,11 @@ pub fn run(args: &Args) -> Result<()> {
         kernel,
         gate,
         lag_steps: args.lag_steps,
+        speed: match args.estimate_speed {
+            SpeedArg::None => twobot_mrclam::SpeedEstimate::Off,
+            SpeedArg::Team => twobot_mrclam::SpeedEstimate::Team,
+            SpeedArg::Robot => twobot_mrclam::SpeedEstimate::PerRobot,
+        },
         ..rec
     };
     let window = twobot_mrclam::build(&ds, &o.build)
@@ -317,7 +339,7 @@ pub fn run(args: &Args) -> Result<()> {
         results: &results,
         pairs: (pairs.len(), args.pair_dt),
         single: &single,
-        calibration,
+        calibration: calibration.clone(),
     };
     let mut md = format!(
         "# twobot mrclam {}\n\nLeung, Halpern, Barfoot, Liu, \"The UTIAS multi-robot cooperative localization and mapping dataset\", IJRR 30(8), 2011. Load {load_s:.2} s.\n\n",
@@ -367,6 +389,7 @@ pub fn run(args: &Args) -> Result<()> {
                 gated: c.gated,
                 unconverged_filter_steps: c.unconverged_steps,
                 iterations: c.iterations,
+                speed_scales: c.speed_scales.0.clone(),
                 team: SummaryOut::of(&c.evaluation.team),
                 robots: c
                     .evaluation
@@ -402,7 +425,7 @@ pub fn run(args: &Args) -> Result<()> {
                 })
                 .collect(),
         },
-        lag_estimate_s: calibration.map(|c| c.lag_s),
+        lag_estimate_s: calibration.as_ref().map(|c| c.lag_s),
         load_s,
     };
     let robot = args

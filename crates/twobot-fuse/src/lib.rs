@@ -2,6 +2,7 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+mod calibrate;
 mod error;
 mod factor;
 mod filter;
@@ -16,6 +17,7 @@ mod sparse;
 mod steps;
 mod timeline;
 
+pub use calibrate::{SpeedOptions, SpeedScales};
 pub use error::FuseError;
 pub use factor::{Factor, Observation, ObservationNoise};
 pub use filter::{Filter, FilterEstimate, FilterOptions, FilterStats};

@@ -164,6 +164,19 @@ impl StepLog {
         gated: &[u64],
         o: &SolveOptions,
     ) -> Result<Smoothed, FuseError> {
+        let start: Vec<(PoseKey, Se2)> = estimates.iter().map(|e| (e.key, e.pose)).collect();
+        self.smooth_from(&start, gated, o)
+    }
+
+    /// The smoother started from given poses (a later entry for the same pose wins; poses
+    /// without one start from the incremental initial values), without the measurements
+    /// tagged `gated`.
+    pub fn smooth_from(
+        &self,
+        start: &[(PoseKey, Se2)],
+        gated: &[u64],
+        o: &SolveOptions,
+    ) -> Result<Smoothed, FuseError> {
         let gated: std::collections::HashSet<u64> = gated.iter().copied().collect();
         let mut kept = self.clone();
         for s in &mut kept.steps {
@@ -172,9 +185,9 @@ impl StepLog {
         }
         let graph = kept.graph()?;
         let mut x = crate::init::initial_values(&graph);
-        for e in estimates {
-            if let Ok(p) = graph.pose(e.key) {
-                x[p] = e.pose;
+        for (key, pose) in start {
+            if let Ok(p) = graph.pose(*key) {
+                x[p] = *pose;
             }
         }
         let solution = crate::solve_from(&graph, x, o)?;

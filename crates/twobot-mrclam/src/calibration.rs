@@ -33,7 +33,7 @@ pub struct SensorStats {
 
 /// The velocity commands against the truth over 1 s windows: the motion they integrate to
 /// against the motion Vicon saw.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct OdometryStats {
     /// Windows (all robots).
     pub n: usize,
@@ -48,10 +48,12 @@ pub struct OdometryStats {
     /// The speed scale that fits the truth best: the least-squares factor `s` in
     /// `true forward ≈ s · commanded forward` over the windows.
     pub speed_scale: f64,
+    /// The same per robot: `(robot, s)`.
+    pub speed_scales: Vec<(u32, f64)>,
 }
 
 /// Both kinds of reading, the lag, and the odometry.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Calibration {
     /// The time-stamp lag that minimises the robot-to-robot bearing errors' robust σ, s
     /// (searched from −0.2 to 0.2 s in 5 ms steps).
@@ -154,7 +156,9 @@ fn odometry(ds: &Dataset) -> OdometryStats {
     };
     let (mut fwd, mut turn) = (Vec::new(), Vec::new());
     let (mut cross, mut square) = (0.0, 0.0);
+    let mut speed_scales = Vec::new();
     for r in &ds.robots {
+        let (mut rc, mut rs) = (0.0, 0.0);
         let (Some(first), Some(last)) = (r.odometry.first(), r.truth.samples().last()) else {
             continue;
         };
@@ -167,11 +171,16 @@ fn odometry(ds: &Dataset) -> OdometryStats {
             ) {
                 let m = a.between(&b);
                 fwd.push(m.x - d.x);
-                cross += m.x * d.x;
-                square += d.x * d.x;
+                rc += m.x * d.x;
+                rs += d.x * d.x;
                 turn.push(wrap_angle(m.theta - d.theta));
             }
             t += 1.0;
+        }
+        cross += rc;
+        square += rs;
+        if rs > 0.0 {
+            speed_scales.push((r.id, rc / rs));
         }
     }
     let (fb, fs) = mean_sd(&fwd);
@@ -183,6 +192,7 @@ fn odometry(ds: &Dataset) -> OdometryStats {
         turn_bias_rad_s: tb,
         turn_sigma_rad_sqrt_s: ts,
         speed_scale: if square > 0.0 { cross / square } else { 1.0 },
+        speed_scales,
     }
 }
 

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use twobot_eval::{Evaluation, Options, Sample, Trajectory, evaluate};
-use twobot_fuse::{FilterOptions, Kernel, SolveOptions};
+use twobot_fuse::{FilterOptions, Kernel, SolveOptions, SpeedOptions};
 
 use crate::{BuildOptions, Dataset, MrclamError, build};
 
@@ -79,13 +79,39 @@ pub struct RunOptions {
     pub tolerance: f64,
     /// Truth is interpolated between Vicon samples at most this far from a node, s.
     pub truth_max_dt_s: f64,
+    /// What the smoother estimates of the commands' speed scale (on top of
+    /// `build.speed_scale`) with the poses; the filter runs without.
+    pub speed: SpeedEstimate,
+}
+
+/// The smoother's estimate of the commands' speed scale.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SpeedEstimate {
+    /// None: the commands' speeds as given.
+    Off,
+    /// One scale for the whole team.
+    Team,
+    /// One scale per robot.
+    PerRobot,
+}
+
+impl SpeedEstimate {
+    /// Its name on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Off => "none",
+            Self::Team => "team",
+            Self::PerRobot => "robot",
+        }
+    }
 }
 
 impl RunOptions {
     /// The settings the report uses by default: the whole log, the measured sensor model
     /// ([`crate::Sensors::measured`]), no lag, nodes every 0.5 s, landmarks, Huber (k = 1.345) on
     /// the readings, a 0.999 gate, a 5-step filter window, the smoother stopped when a step
-    /// lowers the cost by under 1e-6 of it, truth within 0.05 s of a node.
+    /// lowers the cost by under 1e-6 of it, truth within 0.05 s of a node, the smoother
+    /// estimating one speed scale for the team.
     pub fn recommended() -> Self {
         Self {
             build: BuildOptions {
@@ -105,6 +131,7 @@ impl RunOptions {
             lag_steps: 5,
             tolerance: 1e-6,
             truth_max_dt_s: 0.05,
+            speed: SpeedEstimate::Team,
         }
     }
 }
@@ -139,8 +166,11 @@ pub struct ConfigResult {
     pub gated: usize,
     /// Filter steps that ran out of iterations.
     pub unconverged_steps: usize,
-    /// Smoother iterations.
+    /// Smoother iterations (all its rounds).
     pub iterations: usize,
+    /// The speed scales the smoother estimated, `(robot, s)` (empty when it did not), and its
+    /// rounds.
+    pub speed_scales: (Vec<(u32, f64)>, usize),
     /// Where the time went.
     pub timings: Timings,
 }
@@ -255,6 +285,7 @@ pub fn run(
                 gated: stats.gated.len(),
                 unconverged_steps: stats.unconverged_steps,
                 iterations: stats.iterations,
+                speed_scales: (Vec::new(), 0),
                 timings: Timings {
                     build_s,
                     filter_s,
@@ -266,17 +297,27 @@ pub fn run(
             out.push(r);
         }
         let t = Instant::now();
-        let sm = log.smooth_from_filter(
-            &est,
-            &stats.gated,
-            &SolveOptions {
-                kernel: o.kernel,
-                gate: o.gate,
-                tolerance: 1e-10,
-                cost_tolerance: o.tolerance,
-                max_iterations: 500,
-            },
-        )?;
+        let so = SolveOptions {
+            kernel: o.kernel,
+            gate: o.gate,
+            tolerance: 1e-10,
+            cost_tolerance: o.tolerance,
+            max_iterations: 500,
+        };
+        let start: Vec<_> = est.iter().map(|e| (e.key, e.pose)).collect();
+        let (sm, speed_scales, iterations) =
+            if o.speed != SpeedEstimate::Off && src != Sources::Odometry {
+                let speed = SpeedOptions {
+                    per_robot: o.speed == SpeedEstimate::PerRobot,
+                    ..SpeedOptions::default()
+                };
+                let (sm, found) = log.smooth_estimating_speed(&start, &stats.gated, &so, &speed)?;
+                (sm, (found.scales, found.rounds), found.iterations)
+            } else {
+                let sm = log.smooth_from(&start, &stats.gated, &so)?;
+                let it = sm.solution.iterations;
+                (sm, (Vec::new(), 0), it)
+            };
         let smoother_s = t.elapsed().as_secs_f64();
         let mut per: BTreeMap<u32, Vec<Sample>> = BTreeMap::new();
         for (&k, &t) in &node_steps {
@@ -304,7 +345,8 @@ pub fn run(
             readings,
             gated: stats.gated.len() + sm.solution.residuals.iter().filter(|r| r.gated).count(),
             unconverged_steps: 0,
-            iterations: sm.solution.iterations,
+            iterations,
+            speed_scales,
             timings: Timings {
                 build_s,
                 filter_s,

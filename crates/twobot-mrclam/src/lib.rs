@@ -15,7 +15,7 @@ mod report;
 pub use calibration::{Calibration, OdometryStats, SensorStats, calibrate};
 pub use dataset::{Dataset, Reading, RobotLog, Subject};
 pub use error::MrclamError;
-pub use experiment::{ConfigResult, Mode, RunOptions, Sources, Timings, run};
+pub use experiment::{ConfigResult, Mode, RunOptions, Sources, SpeedEstimate, Timings, run};
 pub use figures::figures;
 pub use graph::{
     BuildOptions, Built, Counts, MAX_NODES, MEASURED_BEARING_DEG, MEASURED_RANGE_FRACTION, Sensors,

@@ -201,6 +201,7 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
             cells.join(" | ")
         );
     }
+    speed_table(&mut md, r);
     let _ = writeln!(
         md,
         "\n### The thesis' method: mutual pairs as single steps\n\n{} ordered pairs (robot A read B and B read A within {} s): A stands at its true pose, `(r, α_s, α_t)` = (A's range, A's bearing to B, B's bearing to A) gives B's pose by eq. 23-24 with the covariance of eq. 35, against B's true pose at A's reading. NEES over position (2-D, ideal 2); ellipse fractions at χ²₂ 2.279 (68.27 %) and 6.180 (95.45 %); median and p95 are R type-8 quantiles.\n",
@@ -308,4 +309,67 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
         }
     }
     md
+}
+
+/// The speed scales the smoothers estimated, beside the ones the truth shows.
+fn speed_table(md: &mut String, r: &Report<'_>) {
+    let estimated: Vec<&ConfigResult> = r
+        .results
+        .iter()
+        .filter(|c| !c.speed_scales.0.is_empty())
+        .collect();
+    if estimated.is_empty() {
+        return;
+    }
+    let robots: Vec<u32> = r.dataset.robots.iter().map(|x| x.id).collect();
+    let _ = writeln!(
+        md,
+        "\n### The commands' speed scale\n\nThe smoothers estimate {} with the poses (`--estimate-speed {}`; the speed the robots drive at is the scale times the commanded, the filters use the commands as given); the last row is the least-squares scale against the truth over 1 s windows (the calibration below).\n",
+        if r.options.speed == crate::SpeedEstimate::PerRobot {
+            "one scale per robot"
+        } else {
+            "one scale for the team"
+        },
+        r.options.speed.name()
+    );
+    let _ = writeln!(
+        md,
+        "| configuration | rounds | {} |\n|---|---|{}",
+        robots
+            .iter()
+            .map(|id| format!("robot {id}"))
+            .collect::<Vec<_>>()
+            .join(" | "),
+        "---|".repeat(robots.len())
+    );
+    let cell = |list: &[(u32, f64)], id: u32| {
+        list.iter()
+            .find(|(r, _)| *r == id)
+            .map_or("—".to_owned(), |(_, s)| format!("{s:.3}"))
+    };
+    for c in estimated {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} |",
+            c.sources.describe(),
+            c.speed_scales.1,
+            robots
+                .iter()
+                .map(|&id| cell(&c.speed_scales.0, id))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
+    }
+    if let Some(cal) = &r.calibration {
+        let _ = writeln!(
+            md,
+            "| the truth (team {:.3}) | — | {} |",
+            cal.odometry.speed_scale,
+            robots
+                .iter()
+                .map(|&id| cell(&cal.odometry.speed_scales, id))
+                .collect::<Vec<_>>()
+                .join(" | ")
+        );
+    }
 }

@@ -154,6 +154,30 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
         "{od:?}"
     );
     assert!((od.speed_scale - 0.930).abs() < 0.005, "{od:?}");
+    // GTSAM's smoother with the robot-to-robot readings: 0.285 m team position RMSE. With the
+    // team's speed scale estimated (no truth used) ours is below it, and the scale near the
+    // truth's.
+    let results = twobot_mrclam::run(
+        &ds,
+        &RunOptions {
+            landmarks: false,
+            ..RunOptions::recommended()
+        },
+        |_| {},
+    )
+    .expect("run");
+    let rr = rmse(&results, Sources::RobotToRobot, Mode::Smoother);
+    assert!(rr < 0.285, "robot-to-robot smoother team RMSE {rr} m");
+    let scales = &results
+        .iter()
+        .find(|c| c.sources == Sources::RobotToRobot && c.mode == Mode::Smoother)
+        .expect("smoother")
+        .speed_scales
+        .0;
+    assert!(
+        scales.iter().all(|(_, s)| (s - 0.930).abs() < 0.03),
+        "{scales:?}"
+    );
     // GTSAM's dead reckoning over the whole dataset: 2.83 m team position RMSE.
     let o = RunOptions {
         landmarks: false,

@@ -4,3 +4,4 @@ mod equivalence;
 mod filter;
 mod gtsam;
 mod realdata;
+mod speed;
