@@ -109,6 +109,10 @@ pub struct Args {
     /// it; the report measures the commands against the truth).
     #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
     pub speed_scale: f64,
+    /// Readings of one subject by one robot within this many seconds share their information
+    /// (each σ × √n, n the readings of that subject within ± half of it); 0: independent.
+    #[arg(long, default_value_t = 0.0, value_name = "S")]
+    pub burst: f64,
     /// What the smoother estimates of the commands' speed scale with the poses: one for the
     /// whole team, one per robot, or none.
     #[arg(long, value_enum, default_value_t = SpeedArg::Team, value_name = "WHAT")]
@@ -283,6 +287,7 @@ pub fn run(args: &Args) -> Result<()> {
             reading_lag_s: args.lag,
             turn_offset_rad_s: args.turn_offset_deg_s.to_radians(),
             speed_scale: args.speed_scale,
+            burst_s: args.burst,
             ..rec.build
         },
         landmarks: args.landmarks,

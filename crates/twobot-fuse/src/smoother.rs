@@ -193,22 +193,37 @@ fn linearize(
     x: &[Se2],
     kernel: Kernel,
 ) -> (Vec<(usize, Linearized, f64)>, f64) {
-    let mut cost = 0.0;
-    let lins = graph
-        .entries
-        .iter()
-        .zip(active)
-        .enumerate()
-        .filter(|(_, (_, a))| **a)
-        .map(|(i, (e, _))| {
-            let lin = e.factor.linearize_with(x, e.w.as_ref());
-            let s = lin.e.rows(0, lin.dim).norm_squared();
-            let k = kernel.on(&e.factor);
-            cost += 0.5 * k.cost(s);
-            (i, lin, k.weight(s))
-        })
-        .collect();
+    let mut lins = Vec::new();
+    let cost = linearize_into(graph, active, x, kernel, &mut lins);
     (lins, cost)
+}
+
+/// [`linearize`] into `lins` (its storage reused across iterations); returns the cost.
+fn linearize_into(
+    graph: &Graph,
+    active: &[bool],
+    x: &[Se2],
+    kernel: Kernel,
+    lins: &mut Vec<(usize, Linearized, f64)>,
+) -> f64 {
+    let mut cost = 0.0;
+    lins.clear();
+    lins.extend(
+        graph
+            .entries
+            .iter()
+            .zip(active)
+            .enumerate()
+            .filter(|(_, (_, a))| **a)
+            .map(|(i, (e, _))| {
+                let lin = e.factor.linearize_with(x, e.w.as_ref());
+                let s = lin.e.rows(0, lin.dim).norm_squared();
+                let k = kernel.on(&e.factor);
+                cost += 0.5 * k.cost(s);
+                (i, lin, k.weight(s))
+            }),
+    );
+    cost
 }
 
 fn cost_at(graph: &Graph, active: &[bool], x: &[Se2], kernel: Kernel) -> f64 {
@@ -257,9 +272,13 @@ fn optimize(
     // covariance without factoring again (the last step is below the tolerance).
     let mut last: Option<Numeric> = None;
     let mut decrease = f64::INFINITY;
+    // Buffers reused across iterations (fresh ones would be fresh pages every time).
+    let (mut lins, mut h, mut g) = (Vec::new(), Vec::new(), Vec::new());
+    let mut trial = x.to_vec();
+    let mut delta = vec![0.0; structure.dim()];
     for it in 1..=o.max_iterations {
-        let (lins, cost) = linearize(graph, active, x, o.kernel);
-        let (h, g) = structure.assemble(&lins);
+        let cost = linearize_into(graph, active, x, o.kernel, &mut lins);
+        structure.assemble_into(&lins, &mut h, &mut g);
         let diag = structure.diagonal(&h);
         loop {
             let damping: Option<Vec<f64>> =
@@ -280,10 +299,12 @@ fn optimize(
                     continue;
                 }
             };
-            let mut delta: Vec<f64> = g.iter().map(|v| -v).collect();
+            for (d, v) in delta.iter_mut().zip(&g) {
+                *d = -v;
+            }
             structure.solve(&num, &mut delta);
             let undamped = lambda == 0.0;
-            let mut trial = x.to_vec();
+            trial.copy_from_slice(x);
             retract(&mut trial, structure, &delta);
             let norm = delta.iter().map(|d| d * d).sum::<f64>().sqrt();
             // A step under the tolerance is taken as it is (the cost cannot tell it from

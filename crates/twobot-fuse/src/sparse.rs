@@ -239,8 +239,22 @@ impl Structure {
     /// `H = Σ wᵢ Jᵢᵀ Jᵢ` (lower triangle, as pattern values) and `g = Σ wᵢ Jᵢᵀ eᵢ` of the
     /// whitened linearizations `(factor index, linearization, robust weight)`.
     pub fn assemble(&self, lins: &[(usize, Linearized, f64)]) -> (Vec<f64>, Vec<f64>) {
-        let mut h = vec![0.0; self.pattern.compute_nnz()];
-        let mut g = vec![0.0; self.dim()];
+        let (mut h, mut g) = (Vec::new(), Vec::new());
+        self.assemble_into(lins, &mut h, &mut g);
+        (h, g)
+    }
+
+    /// [`Structure::assemble`] into given buffers (their storage reused across iterations).
+    pub fn assemble_into(
+        &self,
+        lins: &[(usize, Linearized, f64)],
+        h: &mut Vec<f64>,
+        g: &mut Vec<f64>,
+    ) {
+        h.clear();
+        h.resize(self.pattern.compute_nnz(), 0.0);
+        g.clear();
+        g.resize(self.dim(), 0.0);
         for (f, lin, w) in lins {
             let fb = &self.factor_blocks[*f];
             let d = lin.dim;
@@ -256,16 +270,15 @@ impl Structure {
                     }
                     g[3 * v + c] += w * s;
                 }
-                add_block(&mut h, &fb.diag[slot], j, j, d, *w);
+                add_block(h, &fb.diag[slot], j, j, d, *w);
             }
             if let (Some(pos), [Some(a), Some(b)]) = (&fb.off, fb.vars) {
                 let (hi, lo) = if a > b { (0, 1) } else { (1, 0) };
                 if let (Some(jh), Some(jl)) = (jac(hi), jac(lo)) {
-                    add_block(&mut h, pos, jh, jl, d, *w);
+                    add_block(h, pos, jh, jl, d, *w);
                 }
             }
         }
-        (h, g)
     }
 
     /// The diagonal of `H` from its pattern values.

@@ -124,6 +124,7 @@ impl RunOptions {
                 reading_lag_s: 0.0,
                 turn_offset_rad_s: 0.0,
                 speed_scale: 1.0,
+                burst_s: 0.0,
             },
             landmarks: true,
             kernel: Kernel::Huber(1.345),

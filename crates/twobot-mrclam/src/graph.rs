@@ -75,6 +75,10 @@ pub struct BuildOptions {
     /// The speed the robot drives at for a commanded speed of 1 (the truth drives `scale · v`
     /// where `v` is commanded; [`crate::calibrate`] measures it).
     pub speed_scale: f64,
+    /// Readings of one subject by one robot less than this apart share their information:
+    /// each σ is multiplied by `√n`, `n` the robot's readings of that subject within
+    /// `± burst_s / 2` of it (their errors are correlated in time, not independent), s; 0: off.
+    pub burst_s: f64,
 }
 
 /// How many of each thing went into a log.
@@ -140,6 +144,12 @@ fn check(o: &BuildOptions) -> Result<(), MrclamError> {
         return Err(MrclamError::invalid(
             "speed scale",
             format!("must lie between 0.5 and 2, got {}", o.speed_scale),
+        ));
+    }
+    if !(o.burst_s.is_finite() && (0.0..=60.0).contains(&o.burst_s)) {
+        return Err(MrclamError::invalid(
+            "burst",
+            format!("must lie between 0 and 60 s, got {}", o.burst_s),
         ));
     }
     if !positive(o.node_period_s) {
@@ -223,9 +233,12 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
         initial.push((r.id, p));
     }
     let s = &o.sensors;
-    let noise = |range: f64| ObservationNoise {
-        sigma_range: (s.range_fraction * range).max(s.range_floor_m),
-        sigma_bearing: s.bearing_rad,
+    let noise = |range: f64, n: usize| {
+        let k = (n.max(1) as f64).sqrt();
+        ObservationNoise {
+            sigma_range: k * (s.range_fraction * range).max(s.range_floor_m),
+            sigma_bearing: k * s.bearing_rad,
+        }
     };
     let mut counts = Counts {
         unknown_barcodes: ds.unknown_barcodes.values().sum(),
@@ -235,14 +248,21 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
     let mut landmarks = Vec::new();
     let inside = |t: f64| t > start && t < end;
     for r in &ds.robots {
-        for m in r
+        let burst = burst_counts(&r.readings, 0.5 * o.burst_s);
+        for (m, &n) in r
             .readings
             .iter()
-            .map(|m| Reading {
-                t_s: m.t_s - o.reading_lag_s,
-                ..*m
+            .zip(&burst)
+            .map(|(m, n)| {
+                (
+                    Reading {
+                        t_s: m.t_s - o.reading_lag_s,
+                        ..*m
+                    },
+                    n,
+                )
             })
-            .filter(|m| inside(m.t_s))
+            .filter(|(m, _)| inside(m.t_s))
         {
             let observation = Observation::RangeBearing {
                 range: m.range_m,
@@ -258,7 +278,7 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
                             observer: r.id,
                             target,
                             observation,
-                            noise: noise(m.range_m),
+                            noise: noise(m.range_m, n),
                             tag,
                         });
                     }
@@ -271,7 +291,7 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
                             observer: r.id,
                             point: ds.landmarks[&l],
                             observation,
-                            noise: noise(m.range_m),
+                            noise: noise(m.range_m, n),
                             tag,
                         });
                     }
@@ -321,4 +341,53 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
         initial,
         counts,
     })
+}
+
+/// For each reading (in time order): how many readings of the same barcode lie within
+/// `± half` s of it, itself included (1 everywhere when `half` is 0).
+fn burst_counts(readings: &[Reading], half: f64) -> Vec<usize> {
+    let mut out = vec![1; readings.len()];
+    if half <= 0.0 {
+        return out;
+    }
+    let mut by_barcode: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
+    for (i, m) in readings.iter().enumerate() {
+        by_barcode.entry(m.barcode).or_default().push(i);
+    }
+    for idx in by_barcode.values() {
+        let t: Vec<f64> = idx.iter().map(|&i| readings[i].t_s).collect();
+        let (mut lo, mut hi) = (0, 0);
+        for (k, &i) in idx.iter().enumerate() {
+            while t[lo] < t[k] - half {
+                lo += 1;
+            }
+            while hi < t.len() && t[hi] <= t[k] + half {
+                hi += 1;
+            }
+            out[i] = hi - lo;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn burst_counts_are_per_barcode_within_the_window() {
+        let r = |t_s: f64, barcode: u32| Reading {
+            t_s,
+            barcode,
+            range_m: 1.0,
+            bearing_rad: 0.0,
+            line: 0,
+        };
+        // Barcode 7 at 0, 0.4, 0.9 and 5 s; barcode 8 at 0.5 s.
+        let readings = [r(0.0, 7), r(0.4, 7), r(0.5, 8), r(0.9, 7), r(5.0, 7)];
+        assert_eq!(burst_counts(&readings, 0.0), vec![1; 5]);
+        // ± 0.5 s: 0 sees 0.4; 0.4 sees 0 and 0.9; 0.9 sees 0.4; 5 alone.
+        assert_eq!(burst_counts(&readings, 0.5), vec![2, 3, 1, 2, 1]);
+        assert_eq!(burst_counts(&readings, 10.0), vec![4, 4, 1, 4, 4]);
+    }
 }
