@@ -100,7 +100,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let _ = writeln!(md, "### The sensor model's knobs\n");
     let _ = writeln!(
         md,
-        "The same runs with a 40 ms time-stamp lag (`--lag 0.04`, about what the calibration finds), with other velocity noise (`--velocity-sigma 0.02,2`, and 1.5 times the measured: `--velocity-sigma {sv:.4},{sw:.2}`), without the speed-scale estimate (`--estimate-speed none`), with a scale per robot (`--estimate-speed robot`), with the commands' speeds multiplied by the scale the truth shows instead (`--speed-scale {speed_scale:.3} --estimate-speed none`, a calibration with the truth), and with the readings of one subject by one robot within 1 s or 3 s of each other sharing one reading's information (`--burst 1`, `--burst 3`: each σ times √n for the n such readings): team position RMSE in metres and mean NEES (ideal 3) of each configuration.\n",
+        "The same runs with a 40 ms time-stamp lag (`--lag 0.04`, about what the calibration finds), with other velocity noise (`--velocity-sigma 0.02,2`, and 1.5 times the measured: `--velocity-sigma {sv:.4},{sw:.2}`), without the speed-scale estimate (`--estimate-speed none`), with a scale per robot (`--estimate-speed robot`), with the commands' speeds multiplied by the scale the truth shows instead (`--speed-scale {speed_scale:.3} --estimate-speed none`, a calibration with the truth), and with every range reading independent (`--burst 0`) or only those within 1 s sharing one reading's information (`--burst 1`; the default is 3 s: each range σ times √n for the n readings of one subject by one robot within the window): team position RMSE in metres and mean NEES (ideal 3) of each configuration.\n",
     );
     struct Variant {
         name: String,
@@ -112,7 +112,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     }
     let variant = |name: &str, lag_s, velocity, speed, speed_scale| Variant {
         name: name.to_owned(),
-        burst_s: 0.0,
+        burst_s: o.build.burst_s,
         lag_s,
         velocity,
         speed,
@@ -157,12 +157,12 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
             speed_scale,
         ),
         Variant {
-            burst_s: 1.0,
-            ..variant("readings in 1 s bursts as one", 0.0, None, team, 1.0)
+            burst_s: 0.0,
+            ..variant("every range reading independent", 0.0, None, team, 1.0)
         },
         Variant {
-            burst_s: 3.0,
-            ..variant("readings in 3 s bursts as one", 0.0, None, team, 1.0)
+            burst_s: 1.0,
+            ..variant("range readings in 1 s bursts as one", 0.0, None, team, 1.0)
         },
     ];
     let cell = |c: &twobot_mrclam::ConfigResult| {
@@ -221,7 +221,8 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
                 )
             })
     };
-    let (burst_lm, burst_nees) = knob_lm(7);
+    let (free_lm, free_nees) = knob_lm(6);
+    let burst = o.build.burst_s;
     let lm_nees = results
         .iter()
         .find(|c| c.sources == Sources::Landmarks && c.mode == twobot_mrclam::Mode::Smoother)
@@ -256,7 +257,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let _ = writeln!(md, "### Reading\n");
     let _ = writeln!(
         md,
-        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). With the speed scale estimated, the robot-to-robot smoother's covariance fits its errors (mean NEES {rr_nees:.2}, ideal 3). The other fused covariances are overconfident: the filters run on the commands as given, whose speed is biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows); bearing errors are heavy-tailed while a robot turns; the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds; and in the landmark runs thousands of readings of the same landmarks with errors correlated in time count as independent: counting a robot's readings of one subject within 3 s as one reading's worth lowers the landmark smoother's mean NEES from {lm_nees:.1} to {burst_nees:.1} and its error to {burst_lm:.3} m (the knob table; the window is a model of that correlation, not measured, so it is not the default). More velocity noise brings dead reckoning near its bounds at a price in accuracy (the knob table).\n",
+        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). With the speed scale estimated, the robot-to-robot smoother's covariance is no longer too small for its errors (mean NEES {rr_nees:.2}, ideal 3; the verdict in the first table). The other fused covariances are overconfident: the filters run on the commands as given, whose speed is biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows); bearing errors are heavy-tailed while a robot turns; the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds; and in the landmark runs thousands of readings of the same landmarks with errors correlated in time count as independent: the range errors last for seconds (the correlation table), so a robot's range readings of one subject within {burst:.0} s count as one reading's worth, which lowers the landmark smoother's mean NEES from {free_nees:.1} (every reading independent, the knob table) to {lm_nees:.1} and its error from {free_lm:.3} m to {lm:.3} m. More velocity noise brings dead reckoning near its bounds at a price in accuracy (the knob table).\n",
         thesis.map_or(f64::NAN, |r| r.stats.nees_position),
         given.map_or(f64::NAN, |r| r.stats.nees_position),
         calibration.as_ref().map_or(f64::NAN, |c| 1e3 * c.lag_s),

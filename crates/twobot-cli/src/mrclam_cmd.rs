@@ -109,9 +109,10 @@ pub struct Args {
     /// it; the report measures the commands against the truth).
     #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
     pub speed_scale: f64,
-    /// Readings of one subject by one robot within this many seconds share their information
-    /// (each σ × √n, n the readings of that subject within ± half of it); 0: independent.
-    #[arg(long, default_value_t = 0.0, value_name = "S")]
+    /// Range readings of one subject by one robot within this many seconds share their
+    /// information (each range σ × √n, n the readings of that subject within ± half of it;
+    /// the report measures how long range errors last); 0: independent.
+    #[arg(long, default_value_t = 3.0, value_name = "S")]
     pub burst: f64,
     /// What the smoother estimates of the commands' speed scale with the poses: one for the
     /// whole team, one per robot, or none.

@@ -111,7 +111,8 @@ impl RunOptions {
     /// ([`crate::Sensors::measured`]), no lag, nodes every 0.5 s, landmarks, Huber (k = 1.345) on
     /// the readings, a 0.999 gate, a 5-step filter window, the smoother stopped when a step
     /// lowers the cost by under 1e-6 of it, truth within 0.05 s of a node, the smoother
-    /// estimating one speed scale for the team.
+    /// estimating one speed scale for the team, range readings of one subject by one robot
+    /// within 3 s sharing one reading's information.
     pub fn recommended() -> Self {
         Self {
             build: BuildOptions {
@@ -124,7 +125,7 @@ impl RunOptions {
                 reading_lag_s: 0.0,
                 turn_offset_rad_s: 0.0,
                 speed_scale: 1.0,
-                burst_s: 0.0,
+                burst_s: 3.0,
             },
             landmarks: true,
             kernel: Kernel::Huber(1.345),

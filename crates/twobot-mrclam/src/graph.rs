@@ -75,9 +75,10 @@ pub struct BuildOptions {
     /// The speed the robot drives at for a commanded speed of 1 (the truth drives `scale · v`
     /// where `v` is commanded; [`crate::calibrate`] measures it).
     pub speed_scale: f64,
-    /// Readings of one subject by one robot less than this apart share their information:
-    /// each σ is multiplied by `√n`, `n` the robot's readings of that subject within
-    /// `± burst_s / 2` of it (their errors are correlated in time, not independent), s; 0: off.
+    /// Range readings of one subject by one robot less than this apart share their
+    /// information: each range σ is multiplied by `√n`, `n` the robot's readings of that
+    /// subject within `± burst_s / 2` of it (range errors last for seconds, bearing errors do
+    /// not: [`crate::residual_correlation`]), s; 0: off.
     pub burst_s: f64,
 }
 
@@ -233,12 +234,9 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
         initial.push((r.id, p));
     }
     let s = &o.sensors;
-    let noise = |range: f64, n: usize| {
-        let k = (n.max(1) as f64).sqrt();
-        ObservationNoise {
-            sigma_range: k * (s.range_fraction * range).max(s.range_floor_m),
-            sigma_bearing: k * s.bearing_rad,
-        }
+    let noise = |range: f64, n: usize| ObservationNoise {
+        sigma_range: (n.max(1) as f64).sqrt() * (s.range_fraction * range).max(s.range_floor_m),
+        sigma_bearing: s.bearing_rad,
     };
     let mut counts = Counts {
         unknown_barcodes: ds.unknown_barcodes.values().sum(),

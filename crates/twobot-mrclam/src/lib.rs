@@ -3,6 +3,7 @@
 #![deny(missing_docs)]
 
 mod calibration;
+mod correlation;
 mod dat;
 mod dataset;
 mod error;
@@ -13,6 +14,7 @@ mod pairs;
 mod report;
 
 pub use calibration::{Calibration, OdometryStats, SensorStats, calibrate};
+pub use correlation::{LAG_BINS_S, LagCorrelation, residual_correlation};
 pub use dataset::{Dataset, Reading, RobotLog, Subject};
 pub use error::MrclamError;
 pub use experiment::{ConfigResult, Mode, RunOptions, Sources, SpeedEstimate, Timings, run};

@@ -4,6 +4,8 @@
 
 use std::fmt::Write as _;
 
+use crate::correlation::CLIP;
+
 use twobot_geom::MeasurementNoise;
 
 use crate::{
@@ -202,6 +204,7 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
         );
     }
     speed_table(&mut md, r);
+    correlation_table(&mut md, r);
     let _ = writeln!(
         md,
         "\n### The thesis' method: mutual pairs as single steps\n\n{} ordered pairs (robot A read B and B read A within {} s): A stands at its true pose, `(r, α_s, α_t)` = (A's range, A's bearing to B, B's bearing to A) gives B's pose by eq. 23-24 with the covariance of eq. 35, against B's true pose at A's reading. NEES over position (2-D, ideal 2); ellipse fractions at χ²₂ 2.279 (68.27 %) and 6.180 (95.45 %); median and p95 are R type-8 quantiles.\n",
@@ -370,6 +373,38 @@ fn speed_table(md: &mut String, r: &Report<'_>) {
                 .map(|&id| cell(&cal.odometry.speed_scales, id))
                 .collect::<Vec<_>>()
                 .join(" | ")
+        );
+    }
+}
+
+/// How long the landmark readings' errors last, against the landmark smoother's estimate.
+fn correlation_table(md: &mut String, r: &Report<'_>) {
+    let Some(c) = r
+        .results
+        .iter()
+        .find(|c| c.sources == crate::Sources::Landmarks && c.mode == crate::Mode::Smoother)
+    else {
+        return;
+    };
+    let rows = crate::residual_correlation(r.dataset, &c.estimates, 0.5);
+    let _ = writeln!(
+        md,
+        "\n### How long a reading's error lasts\n\nThe landmark readings' residuals against the landmark smoother's poses (interpolated between its nodes; no truth), correlated between two readings of the same landmark by the same robot, by the time between them (residuals clipped at {CLIP} robust σ). Range errors that last for seconds are what `--burst` models: range readings of one subject within that window ({} s in this run) share one reading's information.\n",
+        r.options.build.burst_s
+    );
+    let _ = writeln!(
+        md,
+        "| time apart (s) | pairs | range residuals' correlation | bearing residuals' correlation |\n|---|---|---|---|"
+    );
+    for row in rows {
+        let _ = writeln!(
+            md,
+            "| {}-{} | {} | {} | {} |",
+            row.lo_s,
+            row.hi_s,
+            row.pairs,
+            f(row.range, 2),
+            f(row.bearing, 2)
         );
     }
 }

@@ -178,6 +178,31 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
         scales.iter().all(|(_, s)| (s - 0.930).abs() < 0.03),
         "{scales:?}"
     );
+    // The landmark residuals against that smoother's poses, as the independent NumPy script
+    // xtask/scripts/mrclam_correlation.py computes them from its poses CSV: pairs and
+    // correlations (range, bearing) per lag bin.
+    let smoothed = &results
+        .iter()
+        .find(|c| c.sources == Sources::RobotToRobot && c.mode == Mode::Smoother)
+        .expect("smoother")
+        .estimates;
+    let expected = [
+        (16285, 0.975, 0.959),
+        (15338, 0.934, 0.906),
+        (28014, 0.884, 0.872),
+        (49097, 0.789, 0.829),
+        (78359, 0.652, 0.736),
+        (110476, 0.528, 0.524),
+    ];
+    let got = twobot_mrclam::residual_correlation(&ds, smoothed, 0.5);
+    assert_eq!(got.len(), expected.len());
+    for (g, (pairs, range, bearing)) in got.iter().zip(expected) {
+        assert_eq!(g.pairs, pairs, "{g:?}");
+        assert!(
+            (g.range - range).abs() < 0.002 && (g.bearing - bearing).abs() < 0.002,
+            "{g:?} vs {range}, {bearing}"
+        );
+    }
     // GTSAM's dead reckoning over the whole dataset: 2.83 m team position RMSE.
     let o = RunOptions {
         landmarks: false,
