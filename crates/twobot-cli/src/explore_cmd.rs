@@ -95,6 +95,9 @@ struct Summary {
     closes_at_y_m: Option<f64>,
     /// Steps driven back out of dead ends (the thesis' policy never backtracks).
     backtracks: usize,
+    /// Dead ends whose way back could not be planned (the search went on from where the
+    /// robots stood).
+    unreturned: usize,
     /// Planner calls, the driven steps' included.
     plans: usize,
     failure: Option<String>,
@@ -349,6 +352,7 @@ pub fn run(a: &Args) -> Result<()> {
         passable: verdict.passable,
         closes_at_y_m: (!verdict.passable).then_some(verdict.reached_y_m),
         backtracks: run.backtracks,
+        unreturned: run.unreturned,
         plans: run.plans,
         status: if run.reached_end {
             "reached_end"

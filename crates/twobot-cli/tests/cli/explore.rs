@@ -57,6 +57,7 @@ fn explore_a_short_tunnel_to_its_end() {
     assert_eq!(summary["policy"], "search");
     assert_eq!(summary["passable"], true);
     assert_eq!(summary["backtracks"], 0);
+    assert_eq!(summary["unreturned"], 0);
     let steps = summary["steps"].as_u64().unwrap() as usize;
     assert!(steps >= 2, "{summary}");
     let final_y = summary["final_y_m"].as_array().unwrap();
