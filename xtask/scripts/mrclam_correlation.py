@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
-"""Independent check of twobot-mrclam's `residual_correlation`: landmark readings' residuals
-against a poses CSV (interpolated between its samples, heading unwrapped), correlated between
-two readings of the same landmark by the same robot by the time between them, residuals
-clipped at 4 robust sigma.
+"""Independent check of twobot-mrclam's `residual_correlation` and `lag_from_residuals`:
+landmark readings' residuals against a poses CSV (interpolated between its samples, heading
+unwrapped), correlated between two readings of the same landmark by the same robot by the
+time between them, residuals clipped at 4 robust sigma; and the least-squares slope of the
+(clipped) bearing residuals on the observer's commanded turn rate, the time-stamp lag.
 
     pip install numpy
     twobot mrclam shared/data/mrclam/MRCLAM_Dataset6 --out DIR
@@ -39,7 +40,9 @@ def main(dataset, poses):
             (float(r["t_s"]), float(r["x_m"]), float(r["y_m"]), np.radians(float(r["theta_deg"])))
         )
     series = collections.defaultdict(list)
+    turn = []
     for robot, e in est.items():
+        odo = np.loadtxt(f"{dataset}/Robot{robot}_Odometry.dat", comments="#")
         e = np.array(e)
         heading = np.unwrap(e[:, 3])
         for t, b, rng, bearing in np.loadtxt(f"{dataset}/Robot{robot}_Measurement.dat", comments="#"):
@@ -51,6 +54,9 @@ def main(dataset, poses):
             dx, dy = landmark[s][0] - x, landmark[s][1] - y
             eb = (bearing - (np.arctan2(dy, dx) - h) + np.pi) % (2 * np.pi) - np.pi
             series[(robot, s)].append((t, rng / np.hypot(dx, dy) - 1, eb))
+            k = np.searchsorted(odo[:, 0], t, side="right") - 1
+            if k >= 0:
+                turn.append((odo[k, 2], eb))
     for k, name in [(1, "range"), (2, "bearing")]:
         v = np.concatenate([np.array(s)[:, k] for s in series.values()])
         m = np.median(v)
@@ -68,6 +74,12 @@ def main(dataset, poses):
                     b.extend(z[j0:j1])
             cells.append(f"{lo}-{hi} s: {np.corrcoef(a, b)[0, 1]:.3f} ({len(a)} pairs)")
         print(name, "; ".join(cells))
+    w, eb = np.array(turn).T
+    m = np.median(eb)
+    sd = 1.4826 * np.median(abs(eb - m))
+    y = m + np.clip(eb - m, -4 * sd, 4 * sd)
+    slope = np.sum((w - w.mean()) * (y - y.mean())) / np.sum((w - w.mean()) ** 2)
+    print(f"lag {1e3 * slope:.3f} ms from {len(w)} readings")
 
 
 if __name__ == "__main__":

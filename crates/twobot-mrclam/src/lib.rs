@@ -10,6 +10,7 @@ mod error;
 mod experiment;
 mod figures;
 mod graph;
+mod lag;
 mod pairs;
 mod report;
 
@@ -23,5 +24,6 @@ pub use graph::{
     BuildOptions, Built, Counts, MAX_NODES, MEASURED_BEARING_DEG, MEASURED_RANGE_FRACTION, Sensors,
     VELOCITY_SIGMA_V_M, VELOCITY_SIGMA_W_DEG, build,
 };
+pub use lag::{LagEstimate, lag_from_residuals};
 pub use pairs::{MutualPair, SingleStepStats, mutual_pairs, single_steps};
 pub use report::{Report, SingleStepRow, markdown, single_step_table};

@@ -407,4 +407,17 @@ fn correlation_table(md: &mut String, r: &Report<'_>) {
             f(row.bearing, 2)
         );
     }
+    if let Some(l) = crate::lag_from_residuals(r.dataset, &c.estimates, 0.5) {
+        let _ = writeln!(
+            md,
+            "\nThe same residuals give the camera's time-stamp lag: a reading taken `lag` before its stamp saw a landmark from the heading of `lag` earlier, so its bearing residual is `ω·lag`; the landmark bearings' residuals regress on the observer's commanded turn rate with slope {:.1} ± {:.1} ms ({} readings){}.\n",
+            1e3 * l.lag_s,
+            1e3 * l.sigma_s,
+            l.n,
+            r.calibration.as_ref().map_or(String::new(), |c| format!(
+                "; the calibration against the truth below finds {:.0} ms",
+                1e3 * c.lag_s
+            ))
+        );
+    }
 }

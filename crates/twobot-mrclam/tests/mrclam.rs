@@ -203,6 +203,11 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
             "{g:?} vs {range}, {bearing}"
         );
     }
+    // The same script's lag, the bearing residuals' slope on the commanded turn rate (against
+    // this smoother, whose pose errors it also holds): 113.647 ms from 15377 readings.
+    let lag = twobot_mrclam::lag_from_residuals(&ds, smoothed, 0.5).expect("lag");
+    assert_eq!(lag.n, 15377);
+    assert!((lag.lag_s - 0.113647).abs() < 2e-6, "{lag:?}");
     // GTSAM's dead reckoning over the whole dataset: 2.83 m team position RMSE.
     let o = RunOptions {
         landmarks: false,
