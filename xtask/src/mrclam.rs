@@ -26,6 +26,15 @@ fn team_rmse(results: &[twobot_mrclam::ConfigResult], s: Sources, smoother: bool
         .map_or(f64::NAN, |c| c.evaluation.team.position_m.rmse)
 }
 
+/// The team's mean NEES of the smoother fusing `s`.
+fn smoother_nees(results: &[twobot_mrclam::ConfigResult], s: Sources) -> f64 {
+    results
+        .iter()
+        .find(|c| c.sources == s && c.mode == twobot_mrclam::Mode::Smoother)
+        .and_then(|c| c.evaluation.team.nees)
+        .map_or(f64::NAN, |n| n.mean)
+}
+
 /// `ours` against `theirs` in words: "12 % below", "3 % above".
 fn versus(ours: f64, theirs: f64) -> String {
     let pct = 100.0 * (ours / theirs - 1.0);
@@ -209,34 +218,18 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     }
     // The robot-to-robot smoother's RMSE in knob row `k`.
     let knob_rr = |k: usize| team_rmse(&knobs[k], Sources::RobotToRobot, true);
-    // The landmark smoother's (RMSE, mean NEES) in knob row `k`.
-    let knob_lm = |k: usize| {
-        knobs[k]
-            .iter()
-            .find(|c| c.sources == Sources::Landmarks && c.mode == twobot_mrclam::Mode::Smoother)
-            .map_or((f64::NAN, f64::NAN), |c| {
-                (
-                    c.evaluation.team.position_m.rmse,
-                    c.evaluation.team.nees.map_or(f64::NAN, |n| n.mean),
-                )
-            })
-    };
-    let (free_lm, free_nees) = knob_lm(6);
+    // The landmark smoother in the knob row that treats every range reading as independent.
+    let (free_lm, free_nees) = (
+        team_rmse(&knobs[6], Sources::Landmarks, true),
+        smoother_nees(&knobs[6], Sources::Landmarks),
+    );
     let burst = o.build.burst_s;
-    let lm_nees = results
-        .iter()
-        .find(|c| c.sources == Sources::Landmarks && c.mode == twobot_mrclam::Mode::Smoother)
-        .and_then(|c| c.evaluation.team.nees)
-        .map_or(f64::NAN, |n| n.mean);
+    let lm_nees = smoother_nees(&results, Sources::Landmarks);
     let team_scale = results
         .iter()
         .find(|c| c.sources == Sources::RobotToRobot && !c.speed_scales.0.is_empty())
         .map_or(f64::NAN, |c| c.speed_scales.0[0].1);
-    let rr_nees = results
-        .iter()
-        .find(|c| c.sources == Sources::RobotToRobot && c.mode == twobot_mrclam::Mode::Smoother)
-        .and_then(|c| c.evaluation.team.nees)
-        .map_or(f64::NAN, |n| n.mean);
+    let rr_nees = smoother_nees(&results, Sources::RobotToRobot);
     let _ = writeln!(md);
     let _ = writeln!(
         md,

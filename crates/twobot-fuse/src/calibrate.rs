@@ -96,19 +96,20 @@ impl StepLog {
             .collect();
         robots.sort_unstable();
         robots.dedup();
-        let mut scales: Vec<(u32, f64)> = robots.iter().map(|&r| (r, 1.0)).collect();
+        let mut scales: Vec<(u32, f64)> = robots.into_iter().map(|r| (r, 1.0)).collect();
         // Per robot: the previous scale and its residual, for the secant step.
-        let mut previous: Vec<Option<(f64, f64)>> = vec![None; robots.len()];
+        let mut previous: Vec<Option<(f64, f64)>> = vec![None; scales.len()];
         let mut start = start.to_vec();
         let mut iterations = 0;
         let mut round = 0;
         loop {
             round += 1;
+            let used = scales.clone();
             let sm = self
-                .with_speed_scales(&scales)
+                .with_speed_scales(&used)
                 .smooth_from(&start, gated, o)?;
             iterations += sm.solution.iterations;
-            let fits = best_scales(&sm, &scales, so.per_robot);
+            let fits = best_scales(&sm, &used, so.per_robot);
             let mut residual: f64 = 0.0;
             for (i, (_, s)) in scales.iter_mut().enumerate() {
                 let Some(f) = fits[i] else { continue };
@@ -122,12 +123,7 @@ impl StepLog {
                 *s = next.clamp(SCALE_RANGE.0, SCALE_RANGE.1);
             }
             if residual <= so.tolerance || round == so.max_rounds {
-                // Report the scales the returned solve used.
-                let used: Vec<(u32, f64)> = robots
-                    .iter()
-                    .zip(&previous)
-                    .map(|(&r, p)| (r, p.map_or(1.0, |(s, _)| s)))
-                    .collect();
+                // The scales the returned solve used.
                 return Ok((
                     sm,
                     SpeedScales {

@@ -5,9 +5,9 @@
 //! a user passes its figures as flags.
 
 use statrs::statistics::{Data, OrderStatistics};
-use twobot_geom::wrap_angle;
+use twobot_geom::{Se2, wrap_angle};
 
-use crate::{Dataset, Subject};
+use crate::{Dataset, Reading, Subject};
 
 /// Errors of one kind of reading.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -70,10 +70,24 @@ fn median(v: &[f64]) -> f64 {
     Data::new(v.to_vec()).median()
 }
 
-fn robust_sigma(v: &[f64]) -> (f64, f64) {
+/// Median and robust σ (1.4826 × median absolute deviation).
+pub(crate) fn robust_sigma(v: &[f64]) -> (f64, f64) {
     let m = median(v);
     let dev: Vec<f64> = v.iter().map(|x| (x - m).abs()).collect();
     (m, 1.4826 * median(&dev))
+}
+
+/// A reading's relative range error and bearing error (rad) seen from pose `p` of a subject at
+/// `q` (world m); `None` when the two coincide.
+pub(crate) fn reading_error(m: &Reading, p: &Se2, q: [f64; 2]) -> Option<(f64, f64)> {
+    let (dx, dy) = (q[0] - p.x, q[1] - p.y);
+    let range = dx.hypot(dy);
+    (range >= 1e-6).then(|| {
+        (
+            m.range_m / range - 1.0,
+            wrap_angle(m.bearing_rad - (dy.atan2(dx) - p.theta)),
+        )
+    })
 }
 
 /// Range (relative) and bearing errors of the readings of one kind at `lag`.
@@ -93,13 +107,10 @@ fn errors(ds: &Dataset, lag: f64, landmarks: bool) -> (Vec<f64>, Vec<f64>) {
             let (Some(q), Some((p, _))) = (target, r.truth.at(t, 0.1)) else {
                 continue;
             };
-            let (dx, dy) = (q[0] - p.x, q[1] - p.y);
-            let range = dx.hypot(dy);
-            if range < 1e-6 {
-                continue;
+            if let Some((r_err, b_err)) = reading_error(m, &p, q) {
+                er.push(r_err);
+                eb.push(b_err);
             }
-            er.push(m.range_m / range - 1.0);
-            eb.push(wrap_angle(m.bearing_rad - (dy.atan2(dx) - p.theta)));
         }
     }
     (er, eb)

@@ -4,8 +4,8 @@
 //! fusion's own.
 
 use twobot_eval::Trajectory;
-use twobot_geom::wrap_angle;
 
+use crate::calibration::{reading_error, robust_sigma};
 use crate::{Dataset, Subject};
 
 /// Correlation of the residuals of pairs of readings `lo_s < Δt ≤ hi_s` apart.
@@ -47,15 +47,53 @@ fn pearson(pairs: &[(f64, f64)]) -> f64 {
     sab / (saa * sbb).sqrt()
 }
 
-/// Median and robust σ (1.4826 × median absolute deviation).
-fn robust(v: &[f64]) -> (f64, f64) {
-    let median = |x: &mut Vec<f64>| {
-        x.sort_by(f64::total_cmp);
-        x.get(x.len() / 2).copied().unwrap_or(f64::NAN)
-    };
-    let m = median(&mut v.to_vec());
-    let s = 1.4826 * median(&mut v.iter().map(|x| (x - m).abs()).collect());
-    (m, s)
+/// A landmark reading's residuals against an estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LandmarkResidual {
+    /// The observing robot.
+    pub robot: u32,
+    /// The landmark.
+    pub landmark: u32,
+    /// The reading's time, s.
+    pub t_s: f64,
+    /// Relative range residual.
+    pub range: f64,
+    /// Bearing residual, rad.
+    pub bearing: f64,
+}
+
+/// Every landmark reading's residuals against `estimates` (one trajectory per robot; poses
+/// interpolated between samples at most `max_dt_s` from a reading), robot by robot in time
+/// order.
+pub(crate) fn landmark_residuals(
+    ds: &Dataset,
+    estimates: &[Trajectory],
+    max_dt_s: f64,
+) -> Vec<LandmarkResidual> {
+    let mut out = Vec::new();
+    for r in &ds.robots {
+        let Some(est) = estimates.iter().find(|e| e.robot() == r.id) else {
+            continue;
+        };
+        for m in &r.readings {
+            let Some(Subject::Landmark(l)) = ds.subject(m.barcode) else {
+                continue;
+            };
+            let (Some(q), Some((p, _))) = (ds.landmarks.get(&l), est.at(m.t_s, max_dt_s)) else {
+                continue;
+            };
+            if let Some((range, bearing)) = reading_error(m, &p, *q) {
+                out.push(LandmarkResidual {
+                    robot: r.id,
+                    landmark: l,
+                    t_s: m.t_s,
+                    range,
+                    bearing,
+                });
+            }
+        }
+    }
+    out
 }
 
 /// The landmark readings' residual correlation against `estimates` (one trajectory per robot)
@@ -66,55 +104,28 @@ pub fn residual_correlation(
     estimates: &[Trajectory],
     max_dt_s: f64,
 ) -> Vec<LagCorrelation> {
-    // Per (robot, landmark): time-ordered (t, range residual, bearing residual).
-    let mut series: Vec<Vec<(f64, f64, f64)>> = Vec::new();
-    for r in &ds.robots {
-        let Some(est) = estimates.iter().find(|e| e.robot() == r.id) else {
-            continue;
-        };
-        let mut by_landmark: std::collections::BTreeMap<u32, Vec<(f64, f64, f64)>> =
-            Default::default();
-        for m in &r.readings {
-            let Some(Subject::Landmark(l)) = ds.subject(m.barcode) else {
-                continue;
-            };
-            let (Some(q), Some((p, _))) = (ds.landmarks.get(&l), est.at(m.t_s, max_dt_s)) else {
-                continue;
-            };
-            let (dx, dy) = (q[0] - p.x, q[1] - p.y);
-            let range = dx.hypot(dy);
-            if range < 1e-6 {
-                continue;
-            }
-            by_landmark.entry(l).or_default().push((
-                m.t_s,
-                m.range_m / range - 1.0,
-                wrap_angle(m.bearing_rad - (dy.atan2(dx) - p.theta)),
-            ));
-        }
-        series.extend(by_landmark.into_values());
+    let residuals = landmark_residuals(ds, estimates, max_dt_s);
+    // Per (robot, landmark), in time order.
+    let mut series: std::collections::BTreeMap<(u32, u32), Vec<LandmarkResidual>> =
+        Default::default();
+    for e in &residuals {
+        series.entry((e.robot, e.landmark)).or_default().push(*e);
     }
-    let all = |k: usize| -> Vec<f64> {
-        series
-            .iter()
-            .flatten()
-            .map(|v| if k == 0 { v.1 } else { v.2 })
-            .collect()
-    };
-    let (rm, rs) = robust(&all(0));
-    let (bm, bs) = robust(&all(1));
+    let all = |f: fn(&LandmarkResidual) -> f64| -> Vec<f64> { residuals.iter().map(f).collect() };
+    let (rm, rs) = robust_sigma(&all(|e| e.range));
+    let (bm, bs) = robust_sigma(&all(|e| e.bearing));
     let z = |v: f64, m: f64, s: f64| ((v - m) / s).clamp(-CLIP, CLIP);
     LAG_BINS_S
         .windows(2)
         .map(|w| {
             let (lo, hi) = (w[0], w[1]);
             let (mut range, mut bearing) = (Vec::new(), Vec::new());
-            for s in &series {
+            for s in series.values() {
                 for (i, a) in s.iter().enumerate() {
-                    for b in s[i + 1..].iter().take_while(|b| b.0 - a.0 <= hi) {
-                        if b.0 - a.0 > lo {
-                            range.push((z(a.1, rm, rs), z(b.1, rm, rs)));
-                            bearing.push((z(a.2, bm, bs), z(b.2, bm, bs)));
+                    for b in s[i + 1..].iter().take_while(|b| b.t_s - a.t_s <= hi) {
+                        if b.t_s - a.t_s > lo {
+                            range.push((z(a.range, rm, rs), z(b.range, rm, rs)));
+                            bearing.push((z(a.bearing, bm, bs), z(b.bearing, bm, bs)));
                         }
                     }
                 }

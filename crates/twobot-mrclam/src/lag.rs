@@ -5,12 +5,10 @@
 //! turn rate is the lag. No truth enters.
 
 use twobot_eval::Trajectory;
-use twobot_geom::wrap_angle;
 
-use crate::{Dataset, Subject};
-
-/// Residuals beyond this many robust σ are clipped.
-const CLIP: f64 = 4.0;
+use crate::Dataset;
+use crate::calibration::robust_sigma;
+use crate::correlation::{CLIP, landmark_residuals};
 
 /// The lag estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,38 +29,19 @@ pub fn lag_from_residuals(
     estimates: &[Trajectory],
     max_dt_s: f64,
 ) -> Option<LagEstimate> {
-    let mut pts: Vec<(f64, f64)> = Vec::new();
-    for r in &ds.robots {
-        let Some(est) = estimates.iter().find(|e| e.robot() == r.id) else {
-            continue;
-        };
-        for m in &r.readings {
-            let Some(Subject::Landmark(l)) = ds.subject(m.barcode) else {
-                continue;
-            };
-            let (Some(q), Some((p, _))) = (ds.landmarks.get(&l), est.at(m.t_s, max_dt_s)) else {
-                continue;
-            };
-            let k = r.odometry.partition_point(|c| c.t_s <= m.t_s);
-            let Some(cmd) = k.checked_sub(1).map(|i| r.odometry[i]) else {
-                continue;
-            };
-            let (dx, dy) = (q[0] - p.x, q[1] - p.y);
-            pts.push((
-                cmd.w_rad_s,
-                wrap_angle(m.bearing_rad - (dy.atan2(dx) - p.theta)),
-            ));
-        }
-    }
+    // (commanded turn rate, bearing residual) of every landmark reading under a command.
+    let pts: Vec<(f64, f64)> = landmark_residuals(ds, estimates, max_dt_s)
+        .iter()
+        .filter_map(|e| {
+            let cmds = &ds.robot(e.robot)?.odometry;
+            let k = cmds.partition_point(|c| c.t_s <= e.t_s).checked_sub(1)?;
+            Some((cmds[k].w_rad_s, e.bearing))
+        })
+        .collect();
     if pts.len() < 10 {
         return None;
     }
-    let mut res: Vec<f64> = pts.iter().map(|p| p.1).collect();
-    res.sort_by(f64::total_cmp);
-    let med = res[res.len() / 2];
-    let mut dev: Vec<f64> = res.iter().map(|v| (v - med).abs()).collect();
-    dev.sort_by(f64::total_cmp);
-    let s = 1.4826 * dev[dev.len() / 2];
+    let (med, s) = robust_sigma(&pts.iter().map(|p| p.1).collect::<Vec<_>>());
     let n = pts.len() as f64;
     let ys: Vec<f64> = pts
         .iter()
