@@ -127,7 +127,7 @@ pub enum Factor {
 }
 
 /// A factor linearized at a point: whitened residual `e` (first `dim` rows used) and whitened
-/// Jacobians with respect to up to two poses.
+/// Jacobians with respect to up to two poses (rows past `dim` zero, in `e` and the Jacobians).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Linearized {
     pub dim: usize,

@@ -6,7 +6,6 @@ use nalgebra::{Matrix3, Matrix6};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 use twobot_geom::{Se2, wrap_angle};
 
-use crate::factor::Linearized;
 use crate::sparse::{Numeric, SelectedInverse, Structure};
 use crate::{FuseError, Graph, Kernel, PoseKey};
 
@@ -186,43 +185,31 @@ fn retract(x: &mut [Se2], structure: &Structure, delta: &[f64]) {
     }
 }
 
-/// Linearizes the active factors with their robust weights; returns them and the cost.
-fn linearize(
+/// The normal equations of the active factors at `x`, with their robust weights, into `h`, `g`
+/// (their storage reused); returns the cost.
+fn normal_equations(
     graph: &Graph,
+    structure: &Structure,
     active: &[bool],
     x: &[Se2],
     kernel: Kernel,
-) -> (Vec<(usize, Linearized, f64)>, f64) {
-    let mut lins = Vec::new();
-    let cost = linearize_into(graph, active, x, kernel, &mut lins);
-    (lins, cost)
-}
-
-/// [`linearize`] into `lins` (its storage reused across iterations); returns the cost.
-fn linearize_into(
-    graph: &Graph,
-    active: &[bool],
-    x: &[Se2],
-    kernel: Kernel,
-    lins: &mut Vec<(usize, Linearized, f64)>,
+    (h, g): (&mut Vec<f64>, &mut Vec<f64>),
 ) -> f64 {
+    structure.zero(h, g);
     let mut cost = 0.0;
-    lins.clear();
-    lins.extend(
-        graph
-            .entries
-            .iter()
-            .zip(active)
-            .enumerate()
-            .filter(|(_, (_, a))| **a)
-            .map(|(i, (e, _))| {
-                let lin = e.factor.linearize_with(x, e.w.as_ref());
-                let s = lin.e.rows(0, lin.dim).norm_squared();
-                let k = kernel.on(&e.factor);
-                cost += 0.5 * k.cost(s);
-                (i, lin, k.weight(s))
-            }),
-    );
+    for (i, (e, _)) in graph
+        .entries
+        .iter()
+        .zip(active)
+        .enumerate()
+        .filter(|(_, (_, a))| **a)
+    {
+        let lin = e.factor.linearize_with(x, e.w.as_ref());
+        let s = lin.e.rows(0, lin.dim).norm_squared();
+        let k = kernel.on(&e.factor);
+        cost += 0.5 * k.cost(s);
+        structure.accumulate(i, &lin, k.weight(s), h, g);
+    }
     cost
 }
 
@@ -272,13 +259,21 @@ fn optimize(
     // covariance without factoring again (the last step is below the tolerance).
     let mut last: Option<Numeric> = None;
     let mut decrease = f64::INFINITY;
+    // The normal equations at `x` and at the trial point (a trial is judged by its cost, which
+    // its linearization gives; an accepted trial's linearization is the next iteration's).
     // Buffers reused across iterations (fresh ones would be fresh pages every time).
-    let (mut lins, mut h, mut g) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut h, mut g) = (Vec::new(), Vec::new());
+    let (mut trial_h, mut trial_g) = (Vec::new(), Vec::new());
+    let mut cost = normal_equations(graph, structure, active, x, o.kernel, (&mut h, &mut g));
+    // False after a step taken without its linearization (a step the cost cannot judge).
+    let mut fresh = true;
     let mut trial = x.to_vec();
     let mut delta = vec![0.0; structure.dim()];
     for it in 1..=o.max_iterations {
-        let cost = linearize_into(graph, active, x, o.kernel, &mut lins);
-        structure.assemble_into(&lins, &mut h, &mut g);
+        if !fresh {
+            cost = normal_equations(graph, structure, active, x, o.kernel, (&mut h, &mut g));
+            fresh = true;
+        }
         let diag = structure.diagonal(&h);
         loop {
             let damping: Option<Vec<f64>> =
@@ -318,11 +313,25 @@ fn optimize(
             let trial_cost = if small && o.cost_tolerance == 0.0 {
                 f64::NAN
             } else {
-                cost_at(graph, active, &trial, o.kernel)
+                normal_equations(
+                    graph,
+                    structure,
+                    active,
+                    &trial,
+                    o.kernel,
+                    (&mut trial_h, &mut trial_g),
+                )
             };
             if small || trial_cost <= cost * (1.0 + 1e-12) + 1e-300 {
                 decrease = cost - trial_cost;
                 x.copy_from_slice(&trial);
+                if trial_cost.is_nan() {
+                    fresh = false;
+                } else {
+                    std::mem::swap(&mut h, &mut trial_h);
+                    std::mem::swap(&mut g, &mut trial_g);
+                    cost = trial_cost;
+                }
                 step_norm = norm;
                 lambda = if lambda > 1e-9 { lambda / 10.0 } else { 0.0 };
                 if let Some(old) = last.take() {
@@ -346,7 +355,7 @@ fn optimize(
         if step_norm <= o.tolerance * (1.0 + scale_of(x, structure))
             || (o.cost_tolerance > 0.0
                 && last.is_some()
-                && decrease.abs() <= o.cost_tolerance * (1.0 + cost_at(graph, active, x, o.kernel)))
+                && decrease.abs() <= o.cost_tolerance * (1.0 + cost))
         {
             return Ok((it, step_norm, last));
         }
@@ -410,8 +419,8 @@ pub fn solve_from(graph: &Graph, mut x: Vec<Se2>, o: &SolveOptions) -> Result<So
     let numeric = match last {
         Some(n) => n,
         None => {
-            let (lins, _) = linearize(graph, &active, &x, o.kernel);
-            let (h, _) = structure.assemble(&lins);
+            let (mut h, mut g) = (Vec::new(), Vec::new());
+            normal_equations(graph, &structure, &active, &x, o.kernel, (&mut h, &mut g));
             structure
                 .factor(&h, None)
                 .map_err(|k| undetermined(graph, &structure, k))?

@@ -7,7 +7,6 @@ use std::sync::Mutex;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
-use faer::perm::PermRef;
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::amd;
 use faer::sparse::linalg::cholesky::{
@@ -29,7 +28,7 @@ pub(crate) struct Structure {
     pub var_of: Vec<Option<usize>>,
     /// Variable → pose.
     pub pose_of: Vec<usize>,
-    /// Pattern of the lower triangle of `H`.
+    /// Pattern of the upper triangle of `H`, in the factorization's order.
     pattern: SymbolicSparseColMat<usize>,
     /// Where each factor's contributions go, in the factors' order.
     factor_blocks: Vec<FactorBlocks>,
@@ -61,26 +60,16 @@ struct FactorBlocks {
     off: Option<[usize; 9]>,
 }
 
-/// Adds `w · Jaᵀ Jb` (first `d` rows) at the block positions `pos`.
-fn add_block(
-    h: &mut [f64],
-    pos: &[usize; 9],
-    ja: &Matrix3<f64>,
-    jb: &Matrix3<f64>,
-    d: usize,
-    w: f64,
-) {
+/// Adds `w · Jaᵀ Jb` at the block positions `pos` (rows of the Jacobians past the factor's
+/// dimension are zero).
+fn add_block(h: &mut [f64], pos: &[usize; 9], ja: &Matrix3<f64>, jb: &Matrix3<f64>, w: f64) {
+    let m = ja.tr_mul(jb) * w;
     for i in 0..3 {
         for j in 0..3 {
             let p = pos[3 * i + j];
-            if p == usize::MAX {
-                continue;
+            if p != usize::MAX {
+                h[p] += m[(i, j)];
             }
-            let mut s = 0.0;
-            for r in 0..d {
-                s += ja[(r, i)] * jb[(r, j)];
-            }
-            h[p] += w * s;
         }
     }
 }
@@ -119,85 +108,100 @@ fn block_amd(nv: usize, below: &[Vec<usize>]) -> Result<Vec<usize>, FuseError> {
     Ok(perm)
 }
 
+/// For each variable `k`, the distinct other variables it shares a factor with on one side:
+/// `side(a, b)` returns `(k, other)` for a factor between `a` and `b`. Sorted.
+fn neighbours(
+    nv: usize,
+    pairs: &[[Option<usize>; 2]],
+    side: impl Fn(usize, usize) -> (usize, usize),
+) -> Vec<Vec<usize>> {
+    let mut out: Vec<Vec<usize>> = vec![Vec::new(); nv];
+    for [a, b] in pairs {
+        if let (Some(a), Some(b)) = (a, b)
+            && a != b
+        {
+            let (k, other) = side(*a, *b);
+            out[k].push(other);
+        }
+    }
+    for rows in &mut out {
+        rows.sort_unstable();
+        rows.dedup();
+    }
+    out
+}
+
 impl Structure {
     /// The structure for poses `fixed[i]` (not estimated) and factors touching `pairs` of poses.
+    ///
+    /// Variables are numbered in the fill-reducing order (AMD on the pose graph, each pose's
+    /// three unknowns kept together), so `H` is assembled already permuted and the
+    /// factorization reads it in place, with no permuted copy per iteration.
     pub fn new(
         fixed: &[bool],
         pairs: impl Iterator<Item = [Option<usize>; 2]>,
     ) -> Result<Self, FuseError> {
-        let mut var_of = vec![None; fixed.len()];
-        let mut pose_of = Vec::new();
-        for (p, f) in fixed.iter().enumerate() {
-            if !f {
-                var_of[p] = Some(pose_of.len());
-                pose_of.push(p);
-            }
+        let estimated: Vec<usize> = (0..fixed.len()).filter(|&p| !fixed[p]).collect();
+        let nv = estimated.len();
+        let mut first = vec![None; fixed.len()];
+        for (b, &p) in estimated.iter().enumerate() {
+            first[p] = Some(b);
         }
-        let nv = pose_of.len();
+        let pairs: Vec<[Option<usize>; 2]> = pairs
+            .map(|[a, b]| [a.and_then(|p| first[p]), b.and_then(|p| first[p])])
+            .collect();
+        // The fill-reducing order of the pose graph (AMD on nv nodes, not 3 nv).
+        let order = block_amd(nv, &neighbours(nv, &pairs, |a, b| (a.min(b), a.max(b))))?;
+        let mut position = vec![0; nv];
+        for (k, &b) in order.iter().enumerate() {
+            position[b] = k;
+        }
+        let pose_of: Vec<usize> = order.iter().map(|&b| estimated[b]).collect();
+        let var_of: Vec<Option<usize>> = first.iter().map(|b| b.map(|b| position[b])).collect();
         let factor_vars: Vec<[Option<usize>; 2]> = pairs
-            .map(|[a, b]| [a.and_then(|p| var_of[p]), b.and_then(|p| var_of[p])])
-            .collect();
-        // Block rows below the diagonal of each block column, sorted.
-        let mut below: Vec<Vec<usize>> = vec![Vec::new(); nv];
-        for [a, b] in &factor_vars {
-            if let (Some(a), Some(b)) = (a, b)
-                && a != b
-            {
-                below[*a.min(b)].push(*a.max(b));
-            }
-        }
-        for rows in &mut below {
-            rows.sort_unstable();
-            rows.dedup();
-        }
-        // The fill-reducing order of the pose graph (AMD on nv nodes, not 3 nv), each pose's
-        // three unknowns kept together.
-        let block_perm = block_amd(nv, &below)?;
-        let n = 3 * nv;
-        let fwd: Vec<usize> = block_perm
             .iter()
-            .flat_map(|&b| [3 * b, 3 * b + 1, 3 * b + 2])
+            .map(|vars| vars.map(|v| v.map(|v| position[v])))
             .collect();
-        let mut inv = vec![0; n];
-        for (k, &o) in fwd.iter().enumerate() {
-            inv[o] = k;
-        }
-        // The lower triangle's pattern, written directly: scalar column 3b + j holds the
-        // diagonal block's rows 3b + j..3b + 2, then three rows per block below.
+        // The upper triangle's pattern (what the simplicial factorization reads), written
+        // directly: scalar column 3b + j holds three rows per block above, then the diagonal
+        // block's rows 3b..=3b + j.
+        let above = neighbours(nv, &factor_vars, |a, b| (a.max(b), a.min(b)));
+        let n = 3 * nv;
         let mut col_ptr = Vec::with_capacity(n + 1);
         let mut row_idx = Vec::new();
         col_ptr.push(0);
-        for (b, rows) in below.iter().enumerate() {
+        for (b, rows) in above.iter().enumerate() {
             for j in 0..3 {
-                row_idx.extend((j..3).map(|i| 3 * b + i));
                 for &a in rows {
                     row_idx.extend([3 * a, 3 * a + 1, 3 * a + 2]);
                 }
+                row_idx.extend((0..=j).map(|i| 3 * b + i));
                 col_ptr.push(row_idx.len());
             }
         }
         let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
         let ptr = pattern.col_ptr();
+        // Entry (i, j) of the lower-triangle block (max, min) of H, i.e. upper entry
+        // (3 min + j, 3 max + i).
         let block = |a: usize, b: usize| -> [usize; 9] {
-            let (a, b) = (a.max(b), a.min(b));
+            let (hi, lo) = (a.max(b), a.min(b));
+            let rows = &above[hi];
+            let k = if hi == lo {
+                Some(rows.len())
+            } else {
+                rows.binary_search(&lo).ok()
+            };
             let mut pos = [usize::MAX; 9];
-            let k = below[b].binary_search(&a).ok();
             for i in 0..3 {
                 for j in 0..3 {
-                    pos[3 * i + j] = if a == b {
-                        if i >= j {
-                            ptr[3 * b + j] + (i - j)
-                        } else {
-                            usize::MAX
-                        }
-                    } else {
-                        k.map_or(usize::MAX, |k| ptr[3 * b + j] + (3 - j) + 3 * k + i)
-                    };
+                    if hi != lo || i >= j {
+                        pos[3 * i + j] = k.map_or(usize::MAX, |k| ptr[3 * hi + i] + 3 * k + j);
+                    }
                 }
             }
             pos
         };
-        let diag: Vec<usize> = (0..n).map(|k| ptr[k]).collect();
+        let diag: Vec<usize> = (0..n).map(|k| ptr[k + 1] - 1).collect();
         let factor_blocks = factor_vars
             .iter()
             .map(|vars| FactorBlocks {
@@ -211,8 +215,8 @@ impl Structure {
             .collect();
         let symbolic = factorize_symbolic_cholesky(
             pattern.as_ref(),
-            Side::Lower,
-            SymmetricOrdering::Custom(PermRef::new_checked(&fwd, &inv, n)),
+            Side::Upper,
+            SymmetricOrdering::Identity,
             CholeskySymbolicParams {
                 supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
                 ..Default::default()
@@ -236,47 +240,33 @@ impl Structure {
         3 * self.nv
     }
 
-    /// `H = Σ wᵢ Jᵢᵀ Jᵢ` (lower triangle, as pattern values) and `g = Σ wᵢ Jᵢᵀ eᵢ` of the
-    /// whitened linearizations `(factor index, linearization, robust weight)`.
-    pub fn assemble(&self, lins: &[(usize, Linearized, f64)]) -> (Vec<f64>, Vec<f64>) {
-        let (mut h, mut g) = (Vec::new(), Vec::new());
-        self.assemble_into(lins, &mut h, &mut g);
-        (h, g)
-    }
-
-    /// [`Structure::assemble`] into given buffers (their storage reused across iterations).
-    pub fn assemble_into(
-        &self,
-        lins: &[(usize, Linearized, f64)],
-        h: &mut Vec<f64>,
-        g: &mut Vec<f64>,
-    ) {
+    /// Zeroed `H` (as pattern values) and `g`, their storage reused.
+    pub fn zero(&self, h: &mut Vec<f64>, g: &mut Vec<f64>) {
         h.clear();
         h.resize(self.pattern.compute_nnz(), 0.0);
         g.clear();
         g.resize(self.dim(), 0.0);
-        for (f, lin, w) in lins {
-            let fb = &self.factor_blocks[*f];
-            let d = lin.dim;
-            let jac = |slot: usize| lin.jac[slot].as_ref().map(|(_, j)| j);
-            for slot in 0..2 {
-                let (Some(v), Some(j)) = (fb.vars[slot], jac(slot)) else {
-                    continue;
-                };
-                for c in 0..3 {
-                    let mut s = 0.0;
-                    for r in 0..d {
-                        s += j[(r, c)] * lin.e[r];
-                    }
-                    g[3 * v + c] += w * s;
-                }
-                add_block(h, &fb.diag[slot], j, j, d, *w);
+    }
+
+    /// Adds factor `f`'s whitened linearization with robust weight `w` to
+    /// `H = Σ wᵢ Jᵢᵀ Jᵢ` (upper triangle, as pattern values) and `g = Σ wᵢ Jᵢᵀ eᵢ`.
+    pub fn accumulate(&self, f: usize, lin: &Linearized, w: f64, h: &mut [f64], g: &mut [f64]) {
+        let fb = &self.factor_blocks[f];
+        let jac = |slot: usize| lin.jac[slot].as_ref().map(|(_, j)| j);
+        for slot in 0..2 {
+            let (Some(v), Some(j)) = (fb.vars[slot], jac(slot)) else {
+                continue;
+            };
+            let jte = j.tr_mul(&lin.e) * w;
+            for c in 0..3 {
+                g[3 * v + c] += jte[c];
             }
-            if let (Some(pos), [Some(a), Some(b)]) = (&fb.off, fb.vars) {
-                let (hi, lo) = if a > b { (0, 1) } else { (1, 0) };
-                if let (Some(jh), Some(jl)) = (jac(hi), jac(lo)) {
-                    add_block(h, pos, jh, jl, d, *w);
-                }
+            add_block(h, &fb.diag[slot], j, j, w);
+        }
+        if let (Some(pos), [Some(a), Some(b)]) = (&fb.off, fb.vars) {
+            let (hi, lo) = if a > b { (0, 1) } else { (1, 0) };
+            if let (Some(jh), Some(jl)) = (jac(hi), jac(lo)) {
+                add_block(h, pos, jh, jl, w);
             }
         }
     }
@@ -314,7 +304,7 @@ impl Structure {
         let res = self.symbolic.factorize_numeric_ldlt(
             &mut l_values,
             a,
-            Side::Lower,
+            Side::Upper,
             LdltRegularization::default(),
             Par::Seq,
             MemStack::new(mem),
@@ -478,6 +468,15 @@ mod tests {
     use rand_xoshiro::Xoshiro256PlusPlus;
     use rand_xoshiro::rand_core::SeedableRng;
 
+    fn assemble(s: &Structure, lins: &[(usize, Linearized, f64)]) -> (Vec<f64>, Vec<f64>) {
+        let (mut h, mut g) = (Vec::new(), Vec::new());
+        s.zero(&mut h, &mut g);
+        for (f, lin, w) in lins {
+            s.accumulate(*f, lin, *w, &mut h, &mut g);
+        }
+        (h, g)
+    }
+
     /// A chain of random factors between consecutive variables plus a few long links.
     fn random_system(nv: usize) -> (Structure, Vec<(usize, Linearized, f64)>) {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(12345);
@@ -520,7 +519,7 @@ mod tests {
     #[test]
     fn solve_and_selected_inverse_match_dense_linear_algebra() {
         let (s, lins) = random_system(12);
-        let (h, g) = s.assemble(&lins);
+        let (h, g) = assemble(&s, &lins);
         let n = s.dim();
         let mut dense = DMatrix::zeros(n, n);
         let (ptr, idx) = (s.pattern.col_ptr(), s.pattern.row_idx());
@@ -581,7 +580,7 @@ mod tests {
             },
             1.0,
         )];
-        let (h, _) = s.assemble(&lins);
+        let (h, _) = assemble(&s, &lins);
         assert_eq!(s.factor(&h, None).err(), Some(2));
     }
 }
