@@ -191,7 +191,7 @@ def main():
             runs.append((t, solve.last))
         best = min(runs)
         print(f"gtsam: {steps} steps x {n} robots, {len(rows)} range-bearing + {len(odo_rows)} odometry factors, "
-              f"smoother with all marginals: {best[0] * 1e3:.1f} ms (best of {a.runs}; optimize {best[1][0] * 1e3:.1f} ms "
+              f"smoother with all marginals: {best[0] * 1e3:.1f} ms (best of {a.runs}, the first {runs[0][0] * 1e3:.1f} ms; optimize {best[1][0] * 1e3:.1f} ms "
               f"in {best[1][2]} iterations, marginals {best[1][1] * 1e3:.1f} ms)")
         return
     write_case("three_robots", 3, 24, 7)

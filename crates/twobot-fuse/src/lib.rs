@@ -8,6 +8,7 @@ mod factor;
 mod filter;
 mod graph;
 mod init;
+mod ldlt;
 mod log;
 mod montecarlo;
 pub mod odometry;

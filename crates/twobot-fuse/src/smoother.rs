@@ -6,7 +6,8 @@ use nalgebra::{Matrix3, Matrix6};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 use twobot_geom::{Se2, wrap_angle};
 
-use crate::sparse::{Numeric, SelectedInverse, Structure};
+use crate::ldlt::{Numeric, SelectedInverse};
+use crate::sparse::Structure;
 use crate::{FuseError, Graph, Kernel, PoseKey};
 
 /// Options of a solve.
@@ -97,8 +98,8 @@ impl Marginals {
         match self.structure.var_of.get(p).copied().flatten() {
             None => Matrix3::zeros(),
             Some(v) => self
-                .inverse
-                .block(v, v)
+                .structure
+                .inverse_block(&self.inverse, v, v)
                 .map_or_else(|| self.solve_block(v, v), |m| (m + m.transpose()) * 0.5),
         }
     }
@@ -116,8 +117,8 @@ impl Marginals {
             .copy_from(&self.covariance(b));
         if let (Some(va), Some(vb)) = (va, vb) {
             let ab = self
-                .inverse
-                .block(va, vb)
+                .structure
+                .inverse_block(&self.inverse, va, vb)
                 .unwrap_or_else(|| self.solve_block(va, vb));
             m.fixed_view_mut::<3, 3>(0, 3).copy_from(&ab);
             m.fixed_view_mut::<3, 3>(3, 0).copy_from(&ab.transpose());
@@ -185,32 +186,57 @@ fn retract(x: &mut [Se2], structure: &Structure, delta: &[f64]) {
     }
 }
 
-/// The normal equations of the active factors at `x`, with their robust weights, into `h`, `g`
-/// (their storage reused); returns the cost.
+/// Storage of the normal equations at one point: `H`, `g`, and the second half's partial sums.
+#[derive(Default)]
+struct Normal {
+    h: Vec<Matrix3<f64>>,
+    g: Vec<f64>,
+    half: (Vec<Matrix3<f64>>, Vec<f64>),
+}
+
+/// The normal equations of the active factors at `x`, with their robust weights, into `n`
+/// (its storage reused); returns the cost. The factors are linearized in two halves, on two
+/// threads when the pool has them; the halves are always summed the same way, so the result
+/// does not depend on the thread count.
 fn normal_equations(
     graph: &Graph,
     structure: &Structure,
     active: &[bool],
     x: &[Se2],
     kernel: Kernel,
-    (h, g): (&mut Vec<f64>, &mut Vec<f64>),
+    n: &mut Normal,
 ) -> f64 {
-    structure.zero(h, g);
-    let mut cost = 0.0;
-    for (i, (e, _)) in graph
-        .entries
-        .iter()
-        .zip(active)
-        .enumerate()
-        .filter(|(_, (_, a))| **a)
-    {
-        let lin = e.factor.linearize_with(x, e.w.as_ref());
-        let s = lin.e.rows(0, lin.dim).norm_squared();
-        let k = kernel.on(&e.factor);
-        cost += 0.5 * k.cost(s);
-        structure.accumulate(i, &lin, k.weight(s), h, g);
+    let half = |range: std::ops::Range<usize>, h: &mut Vec<Matrix3<f64>>, g: &mut Vec<f64>| {
+        structure.zero(h, g);
+        let mut cost = 0.0;
+        for i in range.filter(|&i| active[i]) {
+            let e = &graph.entries[i];
+            let lin = e.factor.linearize_with(x, e.w.as_ref());
+            let s = lin.e.rows(0, lin.dim).norm_squared();
+            let k = kernel.on(&e.factor);
+            cost += 0.5 * k.cost(s);
+            structure.accumulate(i, &lin, k.weight(s), h, g);
+        }
+        cost
+    };
+    let (all, mid) = (graph.entries.len(), graph.entries.len() / 2);
+    let Normal {
+        h,
+        g,
+        half: (h2, g2),
+    } = n;
+    let (first, second) = if rayon::current_num_threads() > 1 {
+        rayon::join(|| half(0..mid, h, g), || half(mid..all, h2, g2))
+    } else {
+        (half(0..mid, h, g), half(mid..all, h2, g2))
+    };
+    for (a, b) in h.iter_mut().zip(h2.iter()) {
+        *a += b;
     }
-    cost
+    for (a, b) in g.iter_mut().zip(g2.iter()) {
+        *a += b;
+    }
+    first + second
 }
 
 fn cost_at(graph: &Graph, active: &[bool], x: &[Se2], kernel: Kernel) -> f64 {
@@ -262,23 +288,22 @@ fn optimize(
     // The normal equations at `x` and at the trial point (a trial is judged by its cost, which
     // its linearization gives; an accepted trial's linearization is the next iteration's).
     // Buffers reused across iterations (fresh ones would be fresh pages every time).
-    let (mut h, mut g) = (Vec::new(), Vec::new());
-    let (mut trial_h, mut trial_g) = (Vec::new(), Vec::new());
-    let mut cost = normal_equations(graph, structure, active, x, o.kernel, (&mut h, &mut g));
+    let (mut now, mut next) = (Normal::default(), Normal::default());
+    let mut cost = normal_equations(graph, structure, active, x, o.kernel, &mut now);
     // False after a step taken without its linearization (a step the cost cannot judge).
     let mut fresh = true;
     let mut trial = x.to_vec();
     let mut delta = vec![0.0; structure.dim()];
     for it in 1..=o.max_iterations {
         if !fresh {
-            cost = normal_equations(graph, structure, active, x, o.kernel, (&mut h, &mut g));
+            cost = normal_equations(graph, structure, active, x, o.kernel, &mut now);
             fresh = true;
         }
-        let diag = structure.diagonal(&h);
+        let diag = structure.diagonal(&now.h);
         loop {
             let damping: Option<Vec<f64>> =
                 (lambda > 0.0).then(|| diag.iter().map(|d| lambda * d.max(1e-12)).collect());
-            let num = match structure.factor(&h, damping.as_deref()) {
+            let num = match structure.factor(&now.h, damping.as_deref()) {
                 Ok(n) => n,
                 Err(k) if lambda == 0.0 && it == 1 => {
                     return Err(undetermined(graph, structure, k));
@@ -294,7 +319,7 @@ fn optimize(
                     continue;
                 }
             };
-            for (d, v) in delta.iter_mut().zip(&g) {
+            for (d, v) in delta.iter_mut().zip(&now.g) {
                 *d = -v;
             }
             structure.solve(&num, &mut delta);
@@ -306,21 +331,14 @@ fn optimize(
             // rounding); others must not raise the cost.
             // Near the optimum (the model's predicted decrease below 1e-10 of the cost) the
             // cost cannot tell a good step from rounding either.
-            let predicted: f64 = -0.5 * g.iter().zip(&delta).map(|(a, b)| a * b).sum::<f64>();
+            let predicted: f64 = -0.5 * now.g.iter().zip(&delta).map(|(a, b)| a * b).sum::<f64>();
             let small = norm <= o.tolerance * (1.0 + scale_of(x, structure))
                 || (lambda == 0.0 && predicted <= 1e-10 * (1.0 + cost));
             // The trial's cost only where it decides something.
             let trial_cost = if small && o.cost_tolerance == 0.0 {
                 f64::NAN
             } else {
-                normal_equations(
-                    graph,
-                    structure,
-                    active,
-                    &trial,
-                    o.kernel,
-                    (&mut trial_h, &mut trial_g),
-                )
+                normal_equations(graph, structure, active, &trial, o.kernel, &mut next)
             };
             if small || trial_cost <= cost * (1.0 + 1e-12) + 1e-300 {
                 decrease = cost - trial_cost;
@@ -328,8 +346,7 @@ fn optimize(
                 if trial_cost.is_nan() {
                     fresh = false;
                 } else {
-                    std::mem::swap(&mut h, &mut trial_h);
-                    std::mem::swap(&mut g, &mut trial_g);
+                    std::mem::swap(&mut now, &mut next);
                     cost = trial_cost;
                 }
                 step_norm = norm;
@@ -419,10 +436,10 @@ pub fn solve_from(graph: &Graph, mut x: Vec<Se2>, o: &SolveOptions) -> Result<So
     let numeric = match last {
         Some(n) => n,
         None => {
-            let (mut h, mut g) = (Vec::new(), Vec::new());
-            normal_equations(graph, &structure, &active, &x, o.kernel, (&mut h, &mut g));
+            let mut n = Normal::default();
+            normal_equations(graph, &structure, &active, &x, o.kernel, &mut n);
             structure
-                .factor(&h, None)
+                .factor(&n.h, None)
                 .map_err(|k| undetermined(graph, &structure, k))?
         }
     };

@@ -5,3 +5,4 @@ mod filter;
 mod gtsam;
 mod realdata;
 mod speed;
+mod threads;
