@@ -144,13 +144,16 @@ fn edge_points(
     (out, valid)
 }
 
-/// The aspect `r_u/r_v` of a ball's image centred at `(u, v)`: `(f_x/f_y) cos²e / cos α` (the
-/// horizontal tangent planes stretch by `sec²α`, the vertical tangents in the column plane by
-/// `sec²e / cos α`).
+/// The aspect `r_u/r_v` of a ball's image centred at `(u, v)` (bearing `α`, elevation `e` in
+/// the column's vertical plane), to first order in its angular size: `(f_x/f_y) cos e / cos α`.
+/// The vertical planes tangent to a ball of radius `r` at horizontal distance `R` lie at
+/// bearings `α ± r/R`, `r/R · f_x sec²α` apart; in the vertical plane through its centre the
+/// tangent rays lie at elevations `e ± r cos e / R` (the ball is `R / cos e` away), and a row is
+/// `c_y + f_y tan(el) / cos α`, so they are `r cos e / R · f_y sec²e / cos α` apart.
 pub(crate) fn predicted_aspect(camera: &Camera, u: f64, v: f64) -> f64 {
     let alpha = camera.bearing_of_column(u);
     let e = ((v - camera.cy) * alpha.cos() / camera.fy).atan();
-    camera.fx / camera.fy * e.cos().powi(2) / alpha.cos()
+    camera.fx / camera.fy * e.cos() / alpha.cos()
 }
 
 /// Sub-pixel ball fit from a coarse candidate: three passes of ray edges and a RANSAC ellipse,
@@ -248,4 +251,38 @@ pub(crate) fn refine_ball(
         best = Some(fit);
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Target;
+    use crate::synth::ideal_features;
+
+    /// Against the exact tangent planes and rays of `synth::ideal_features` (an independent
+    /// computation of the silhouette), over the frame: off-axis in both directions, near and far.
+    #[test]
+    fn predicted_aspect_matches_the_exact_silhouette() {
+        let camera = Camera::thesis();
+        let target = Target::default();
+        let mut worst: f64 = 0.0;
+        for range_m in [0.5, 1.0, 3.0, 11.0] {
+            for bearing_deg in [-18.0, -9.0, 0.0, 9.0, 18.0] {
+                for height_m in [-0.4, -0.1, 0.0, 0.1, 0.4] {
+                    let f = ideal_features(
+                        &camera,
+                        &target,
+                        range_m,
+                        f64::to_radians(bearing_deg),
+                        height_m * range_m,
+                    );
+                    let truth = f.radius_u / f.radius_v;
+                    let predicted = predicted_aspect(&camera, f.center_u, f.center_v);
+                    worst = worst.max((predicted / truth - 1.0).abs());
+                }
+            }
+        }
+        // First order in the ball's angular size: at 0.5 m (3.6°) within a few 1e-4.
+        assert!(worst < 1e-3, "worst relative error {worst}");
+    }
 }
