@@ -10,7 +10,7 @@
 //!    crossing that stays outside for a tenth of the radius, interpolated to sub-pixel.
 //! 3. RANSAC then least squares of an axis-aligned ellipse `((u−u_c)/r_u)² + ((v−v_c)/r_v)² = 1`
 //!    to the crossings (rays cut by an occluder or the frame border are outliers or dropped);
-//!    three passes, each from the last fit. Balls under 8 px are then refined by the blur-aware
+//!    three passes, each from the last fit. Balls under 4 px are then refined by the blur-aware
 //!    model fit of `ball_model`.
 //! 4. The body's top surface: in two bands beside the stick, below the ball, the row that best
 //!    separates background above from a dark body below (mean linear luminance), refined to the
@@ -120,8 +120,13 @@ impl RustDetector {
     }
 }
 
-/// Balls smaller than this radius (px) are refined by the blur-aware model fit.
-const SMALL_BALL_PX: f64 = 8.0;
+/// Balls whose ray fit is smaller than this radius (px) are refined by the blur-aware model
+/// fit. Above it the ray edges are the better estimate (seeded synthetic sets, 200 frames per
+/// class, balls under 8 px: mean |range error| medium 0.33 % by rays, 0.43 % by the model, hard
+/// 0.44 % and 0.62 %); below it, on a blurred
+/// JPEG ball a few pixels across, the rays fit too small (the development set's `dev_003`:
+/// −6.4 % by rays, −1.2 % by the model).
+const SMALL_BALL_PX: f64 = 4.0;
 
 /// One fitted ball as a detection: radius range (when `check_radius`), body below, confidence
 /// above the minimum; or why not.
