@@ -350,36 +350,26 @@ mod tests {
 
     #[test]
     fn a_free_direction_is_reported() {
-        // One variable, constrained in x and y only.
+        // One variable and one factor on it with Jacobian `j`.
         let s = Structure::new(&[false], std::iter::once([Some(0), None])).unwrap();
-        let mut j = Matrix3::identity();
-        j[(2, 2)] = 0.0;
-        let lins = [(
-            0,
-            Linearized {
+        let free = |j: Matrix3<f64>| {
+            let lin = Linearized {
                 dim: 3,
                 e: Vector3::zeros(),
                 jac: [Some((0, j)), None],
-            },
-            1.0,
-        )];
-        let (h, _) = assemble(&s, &lins);
-        assert_eq!(s.factor(&h, None).err(), Some(2));
-        // A direction free only in combination: x and y tied together, θ constrained.
-        let mut j = Matrix3::zeros();
-        j[(0, 0)] = 1.0;
-        j[(0, 1)] = 1.0;
-        j[(2, 2)] = 1.0;
-        let lins = [(
-            0,
-            Linearized {
-                dim: 3,
-                e: Vector3::zeros(),
-                jac: [Some((0, j)), None],
-            },
-            1.0,
-        )];
-        let (h, _) = assemble(&s, &lins);
-        assert_eq!(s.factor(&h, None).err(), Some(1));
+            };
+            let (h, _) = assemble(&s, &[(0, lin, 1.0)]);
+            s.factor(&h, None).err()
+        };
+        // Constrained in x and y only.
+        assert_eq!(
+            free(Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, 0.0))),
+            Some(2)
+        );
+        // Free only in combination: x and y tied together, θ constrained.
+        assert_eq!(
+            free(Matrix3::new(1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)),
+            Some(1)
+        );
     }
 }

@@ -69,20 +69,40 @@ pub(crate) struct Structure {
     pub pool: Mutex<Vec<Numeric>>,
 }
 
+/// The position of block `(max(a, b), min(a, b))` in the pattern `(col_ptr, row)` (rows sorted
+/// within a column), if it lies on it.
+fn block_position(col_ptr: &[usize], row: &[usize], a: usize, b: usize) -> Option<usize> {
+    let (hi, lo) = (a.max(b), a.min(b));
+    let (start, end) = (*col_ptr.get(lo)?, *col_ptr.get(lo + 1)?);
+    row[start..end].binary_search(&hi).ok().map(|k| start + k)
+}
+
+/// The column pointers and row indices of the block graph whose column `j` holds `lists[j]`
+/// and the diagonal (first, or last when `diagonal_last`).
+fn columns(lists: &[Vec<usize>], diagonal_last: bool) -> (Vec<usize>, Vec<usize>) {
+    let mut col_ptr = Vec::with_capacity(lists.len() + 1);
+    let mut row_idx = Vec::new();
+    col_ptr.push(0);
+    for (j, rows) in lists.iter().enumerate() {
+        if !diagonal_last {
+            row_idx.push(j);
+        }
+        row_idx.extend_from_slice(rows);
+        if diagonal_last {
+            row_idx.push(j);
+        }
+        col_ptr.push(row_idx.len());
+    }
+    (col_ptr, row_idx)
+}
+
 /// AMD on the block graph: `below[b]` are the blocks below the diagonal in block column `b`.
 /// Returns `perm`, the original block at each position.
 fn block_amd(nv: usize, below: &[Vec<usize>]) -> Result<Vec<usize>, FuseError> {
     if nv == 0 {
         return Ok(Vec::new());
     }
-    let mut col_ptr = Vec::with_capacity(nv + 1);
-    let mut row_idx = Vec::new();
-    col_ptr.push(0);
-    for (b, rows) in below.iter().enumerate() {
-        row_idx.push(b);
-        row_idx.extend_from_slice(rows);
-        col_ptr.push(row_idx.len());
-    }
+    let (col_ptr, row_idx) = columns(below, false);
     let nnz = row_idx.len();
     let graph = SymbolicSparseColMatRef::new_checked(nv, nv, &col_ptr, None, &row_idx);
     let (mut perm, mut perm_inv) = (vec![0usize; nv], vec![0usize; nv]);
@@ -129,14 +149,7 @@ fn factor_pattern(above: &[Vec<usize>]) -> Result<(Vec<usize>, Vec<usize>), Fuse
     if nv == 0 {
         return Ok((vec![0], Vec::new()));
     }
-    let mut col_ptr = Vec::with_capacity(nv + 1);
-    let mut row_idx = Vec::new();
-    col_ptr.push(0);
-    for (j, rows) in above.iter().enumerate() {
-        row_idx.extend_from_slice(rows);
-        row_idx.push(j);
-        col_ptr.push(row_idx.len());
-    }
+    let (col_ptr, row_idx) = columns(above, true);
     let upper = SymbolicSparseColMatRef::new_checked(nv, nv, &col_ptr, None, &row_idx);
     let mut etree = vec![0isize; nv];
     let mut counts = vec![0usize; nv];
@@ -227,20 +240,16 @@ impl Structure {
         let above = neighbours(nv, &factor_vars, |a, b| (a.max(b), a.min(b)));
         let (col_ptr, row) = factor_pattern(&above)?;
         let (update_ptr, updates) = update_plan(&col_ptr, &row)?;
-        let find = |hi: usize, lo: usize| -> Result<usize, FuseError> {
-            let (start, end) = (col_ptr[lo], col_ptr[lo + 1]);
-            row[start..end]
-                .binary_search(&hi)
-                .map(|k| start + k)
-                .map_err(|_| FuseError::Linear(format!("block ({hi}, {lo}) is off the pattern")))
+        let find = |a: usize, b: usize| {
+            block_position(&col_ptr, &row, a, b).ok_or_else(|| {
+                FuseError::Linear(format!("block ({a}, {b}) is off the factor's pattern"))
+            })
         };
         let factor_blocks = factor_vars
             .iter()
             .map(|vars| {
                 let (off, hi) = match vars {
-                    [Some(a), Some(b)] if a != b => {
-                        (find(*a.max(b), *a.min(b))?, usize::from(b > a))
-                    }
+                    [Some(a), Some(b)] if a != b => (find(*a, *b)?, usize::from(b > a)),
                     _ => (usize::MAX, 0),
                 };
                 Ok(FactorBlocks {
@@ -271,12 +280,7 @@ impl Structure {
 
     /// The position of block `(max(a, b), min(a, b))` in the pattern, if it lies on it.
     pub fn position(&self, a: usize, b: usize) -> Option<usize> {
-        let (hi, lo) = (a.max(b), a.min(b));
-        let (start, end) = (*self.col_ptr.get(lo)?, *self.col_ptr.get(lo + 1)?);
-        self.row[start..end]
-            .binary_search(&hi)
-            .ok()
-            .map(|k| start + k)
+        block_position(&self.col_ptr, &self.row, a, b)
     }
 
     /// Zeroed `H` (on the pattern) and `g`, their storage reused.
