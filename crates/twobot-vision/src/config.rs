@@ -159,7 +159,7 @@ pub struct DetectorSpec {
 impl Default for DetectorSpec {
     fn default() -> Self {
         Self {
-            min_radius_px: 3.0,
+            min_radius_px: 2.5,
             max_radius_px: 260.0,
             min_confidence: 0.5,
             min_chroma: 0.4,

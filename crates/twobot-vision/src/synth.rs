@@ -119,6 +119,11 @@ pub struct Scene {
     pub cast: Linear,
     /// Gaussian optical blur, px (0 = none).
     pub blur_px: f64,
+    /// Linear motion blur: the length of the camera's sweep across the image during the
+    /// exposure, px (0 = none), applied after the optical blur.
+    pub motion_blur_px: f64,
+    /// Direction of the motion blur (image angle, rad, 0 = +u).
+    pub motion_blur_direction: f64,
     /// Sensor noise, standard deviation in 8-bit sRGB units.
     pub noise: f64,
     /// JPEG quality (1-100) of a compression round trip, `None` for none.
@@ -146,6 +151,8 @@ impl Scene {
             gain: 1.0,
             cast: [1.0; 3],
             blur_px: 0.0,
+            motion_blur_px: 0.0,
+            motion_blur_direction: 0.0,
             noise: 0.0,
             jpeg_quality: None,
             seed: 0,
@@ -355,6 +362,49 @@ impl Buffer {
                     }
                 }
                 self.px[v * self.w + u] = acc.map(|a| a / n);
+            }
+        }
+    }
+
+    /// A box blur along a segment of `length` px in direction `angle`: the mean of the image
+    /// sampled (bilinearly) at points every 0.25 px along the segment centred on each pixel.
+    fn motion_blur(&mut self, length: f64, angle: f64) {
+        let n = ((length / 0.25).ceil() as usize).max(1) + 1;
+        let (du, dv) = (angle.cos(), angle.sin());
+        let offsets: Vec<(f64, f64)> = (0..n)
+            .map(|i| {
+                let t = length * (i as f64 / (n - 1) as f64 - 0.5);
+                (t * du, t * dv)
+            })
+            .collect();
+        let (w, h) = (self.w, self.h);
+        let at = |px: &[Linear], u: f64, v: f64| -> Linear {
+            let u = u.clamp(0.0, (w - 1) as f64);
+            let v = v.clamp(0.0, (h - 1) as f64);
+            let (u0, v0) = (u.floor() as usize, v.floor() as usize);
+            let (u1, v1) = ((u0 + 1).min(w - 1), (v0 + 1).min(h - 1));
+            let (fu, fv) = ((u - u0 as f64) as f32, (v - v0 as f64) as f32);
+            let (a, b, c, d) = (
+                px[v0 * w + u0],
+                px[v0 * w + u1],
+                px[v1 * w + u0],
+                px[v1 * w + u1],
+            );
+            std::array::from_fn(|k| {
+                (a[k] * (1.0 - fu) + b[k] * fu) * (1.0 - fv) + (c[k] * (1.0 - fu) + d[k] * fu) * fv
+            })
+        };
+        let src = self.px.clone();
+        for v in 0..h {
+            for u in 0..w {
+                let mut acc = [0f32; 3];
+                for &(ou, ov) in &offsets {
+                    let p = at(&src, u as f64 + ou, v as f64 + ov);
+                    for c in 0..3 {
+                        acc[c] += p[c];
+                    }
+                }
+                self.px[v * w + u] = acc.map(|x| x / n as f32);
             }
         }
     }
@@ -623,6 +673,9 @@ pub fn render(scene: &Scene) -> Result<(RgbImage, GroundTruth), VisionError> {
     }
     if scene.blur_px > 0.05 {
         buf.blur(scene.blur_px);
+    }
+    if scene.motion_blur_px > 0.05 {
+        buf.motion_blur(scene.motion_blur_px, scene.motion_blur_direction);
     }
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(scene.seed);
     let normal =

@@ -368,3 +368,83 @@ fn development_set_bars() {
         }
     }
 }
+
+/// One hardship at a time across the ball sizes the detector is built for (6-60 px across):
+/// none, motion blur of 4 px in three directions, and 30 % of the ball covered from the left,
+/// the right or above. Textured background, sensor noise, JPEG q90. Bars: the hard class's of
+/// the development set (found, bearing within 0.5°, range within 3 %). A 6-px ball under 4 px
+/// of blur or covered from above is a known limit (docs/vision.md) and not asserted.
+#[test]
+fn hardships_across_ball_sizes() {
+    use twobot_vision::synth::{Background, Occluder, encode_jpeg};
+    let config = VisionConfig::default();
+    let camera = Camera::thesis();
+    let target = Target::default();
+    let mut rows = Vec::new();
+    let detectors = detectors(&config);
+    for diameter_px in [6.0, 9.0, 14.0, 30.0, 60.0] {
+        let range_m = target.ball_diameter_m * camera.fx / diameter_px;
+        let full = diameter_px > 6.0;
+        let mut variants: Vec<(String, Scene)> = vec![(
+            "no hardship".into(),
+            Scene::clean(range_m, 2f64.to_radians()),
+        )];
+        for (i, direction) in [0.0f64, 45.0, 90.0]
+            .into_iter()
+            .enumerate()
+            .filter(|_| full)
+        {
+            let mut s = Scene::clean(range_m, (-3.0f64).to_radians());
+            s.motion_blur_px = 4.0;
+            s.motion_blur_direction = direction.to_radians();
+            s.seed = i as u64;
+            variants.push((format!("motion blur 4 px at {direction}°"), s));
+        }
+        for (name, direction) in [
+            ("left", std::f64::consts::PI),
+            ("right", 0.0),
+            ("above", -std::f64::consts::FRAC_PI_2),
+        ]
+        .into_iter()
+        .filter(|(name, _)| full || *name != "above")
+        {
+            let mut s = Scene::clean(range_m, 4f64.to_radians());
+            s.occluder = Some(Occluder {
+                direction,
+                fraction: 0.3,
+                color: [0.30, 0.18, 0.12],
+            });
+            variants.push((format!("30 % occluded from {name}"), s));
+        }
+        for (name, mut s) in variants {
+            s.background = Background::Texture {
+                seed: 5,
+                scale_px: 40.0,
+            };
+            s.noise = 2.0;
+            let (img, truth) = render(&s).unwrap();
+            let img = decode(&encode_jpeg(&img, 90).unwrap()).unwrap();
+            for det in &detectors {
+                let label = format!("{} {diameter_px} px, {name}", det.name());
+                match measure(det.as_ref(), &config, RangeModel::Pinhole, &img) {
+                    Ok(m) => {
+                        let bearing_err = (m.alpha_image - truth.bearing).to_degrees();
+                        let range_err = m.range_m / truth.range_m - 1.0;
+                        eprintln!(
+                            "{label}: bearing {bearing_err:+.4}°, range {:+.3} %",
+                            100.0 * range_err
+                        );
+                        if bearing_err.abs() > 0.5 || range_err.abs() > 0.03 {
+                            rows.push(format!(
+                                "{label}: bearing {bearing_err:+.3}°, range {:+.2} %",
+                                100.0 * range_err
+                            ));
+                        }
+                    }
+                    Err(e) => rows.push(format!("{label}: {e}")),
+                }
+            }
+        }
+    }
+    assert!(rows.is_empty(), "{}", rows.join("\n"));
+}

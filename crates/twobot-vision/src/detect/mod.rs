@@ -6,8 +6,10 @@
 //!    means, connected components → candidate blobs.
 //! 2. For each candidate, rays from its centre; on each ray the colours just inside and just
 //!    beyond the nominal edge (linear light: a mixed edge pixel is a linear mix of both colours
-//!    only there), every sample projected on the segment between them, and the first 50 %
-//!    crossing that stays outside for a tenth of the radius, interpolated to sub-pixel.
+//!    only there) and the edge's width; every sample projected on the segment from the inside
+//!    colour to the colour a little beyond it (so a third colour past the edge does not move the
+//!    crossing), and the first 50 % crossing that stays outside for a tenth of the radius,
+//!    interpolated to sub-pixel.
 //! 3. RANSAC then least squares of an axis-aligned ellipse `((u−u_c)/r_u)² + ((v−v_c)/r_v)² = 1`
 //!    to the crossings (rays cut by an occluder or the frame border are outliers or dropped);
 //!    three passes, each from the last fit. Balls under 4 px are then refined by the blur-aware

@@ -1,5 +1,6 @@
-//! The sub-pixel ball stage: edge crossings along rays (colour projected between the inside and
-//! outside colours), RANSAC and least-squares ellipses over three passes.
+//! The sub-pixel ball stage: edge crossings along rays (each sample's colour projected between
+//! the inside colour and the colour just beyond it), RANSAC and least-squares ellipses over
+//! three passes.
 
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -36,8 +37,43 @@ pub(crate) fn center_sigma(rms: f64, n: usize) -> f64 {
     rms * (2.0 / n.max(1) as f64).sqrt()
 }
 
-/// Edge crossings along rays from `(uc, vc)`: `r_lo..r_hi` are the search limits in units of
-/// the nominal radii `(ru, rv)`.
+/// The shortest distance beyond a sample at which its outside colour is read, px.
+const LOOKAHEAD_MIN_PX: f64 = 2.0;
+/// A colour within this distance of the inside colour (linear light) is no edge.
+const MIN_STEP: f32 = 0.03;
+/// A colour at least this fraction of the inside's chroma is still the ball.
+const INSIDE_CHROMA: f32 = 0.75;
+/// A sample this far off the line between the inside and outside colours (relative to their
+/// distance) is no mix of them.
+const OFF_LINE: f32 = 0.35;
+
+/// One ray's samples and the colours read on it.
+struct Ray {
+    dx: f64,
+    dy: f64,
+    colours: Vec<[f32; 3]>,
+    c_in: [f32; 3],
+    width: Option<f64>,
+}
+
+/// The first inside-to-outside crossing of level one half at or after `start` that stays
+/// outside for `run` samples: `level(j, i)` is sample `j`'s level judged as for a crossing
+/// just before `i`. Returns the sample position of the crossing (fractional).
+fn crossing(
+    len: usize,
+    start: usize,
+    run: usize,
+    level: impl Fn(usize, usize) -> f32,
+) -> Option<f64> {
+    let thr = 0.5;
+    let i = (start + 1..len)
+        .find(|&i| level(i - 1, i) >= thr && (i..(i + run).min(len)).all(|j| level(j, i) < thr))?;
+    let (p0, p1) = (level(i - 1, i), level(i, i));
+    Some((i - 1) as f64 + ((p0 - thr) / (p0 - p1)) as f64)
+}
+
+/// Edge crossings along rays from `(uc, vc)` about the nominal radii `(ru, rv)`, and the number
+/// of rays that could hold one.
 fn edge_points(
     view: &View,
     uc: f64,
@@ -47,101 +83,149 @@ fn edge_points(
     first: bool,
 ) -> (Vec<(f64, f64)>, usize) {
     let r = ru.max(rv);
-    let rays = ((std::f64::consts::TAU * r / 1.5) as usize).clamp(24, 240);
+    let n_rays = ((std::f64::consts::TAU * r / 1.5) as usize).clamp(24, 240);
     let (lo, hi) = if first { (0.35, 1.9) } else { (0.6, 1.45) };
     let step = 0.5f64.min(r / 8.0).max(0.2);
-    let mut out = Vec::with_capacity(rays);
-    let mut valid = 0;
-    let mut colours: Vec<[f32; 3]> = Vec::new();
-    let mut profile: Vec<f32> = Vec::new();
     let green = |c: &[f32; 3]| greenness(*c);
     let chroma = |c: &[f32; 3]| green(c) / c[0].max(c[1]).max(c[2]).max(1e-6);
-    for k in 0..rays {
-        let phi = std::f64::consts::TAU * (k as f64 + 0.5) / rays as f64;
+    let idx = |s: f64, len: usize| (((s - lo * r) / step).round().max(0.0) as usize).min(len - 1);
+    let s_of = |i: f64| lo * r + i * step;
+    let start = |len| idx(if r >= 10.0 { 0.62 * r } else { 0.45 * r }, len);
+    // The first crossing that stays outside for a tenth of the radius: a seam or highlight
+    // inside the ball dips below the level and comes back at once; texture beyond the
+    // silhouette may come back later.
+    let run = ((0.1 * r / step).ceil() as usize).max(2);
+    let median = |c: &[[f32; 3]]| -> [f32; 3] {
+        std::array::from_fn(|k| {
+            let mut v: Vec<f32> = c.iter().map(|x| x[k]).collect();
+            v.sort_by(f32::total_cmp);
+            v[v.len() / 2]
+        })
+    };
+    let n = (((hi - lo) * r) / step).ceil() as usize + 1;
+    let mut rays = Vec::with_capacity(n_rays);
+    for k in 0..n_rays {
+        let phi = std::f64::consts::TAU * (k as f64 + 0.5) / n_rays as f64;
         let (dx, dy) = (phi.cos() * ru / r, phi.sin() * rv / r);
         // Parametrise by s in units of r along the (elliptical) direction.
-        let n = (((hi - lo) * r) / step).ceil() as usize + 1;
-        colours.clear();
-        let mut inside_frame = true;
-        for i in 0..n {
-            let s = lo * r + i as f64 * step;
-            match view.rgb_at(uc + s * dx, vc + s * dy) {
-                Some(c) => colours.push(c),
-                None => {
-                    inside_frame = false;
-                    break;
-                }
-            }
-        }
-        if !inside_frame || colours.len() < 4 {
+        let Some(colours) = (0..n)
+            .map(|i| {
+                let s = lo * r + i as f64 * step;
+                view.rgb_at(uc + s * dx, vc + s * dy)
+            })
+            .collect::<Option<Vec<_>>>()
+        else {
+            continue;
+        };
+        if colours.len() < 4 {
             continue;
         }
-        let s_of = |i: f64| lo * r + i * step;
+        let len = colours.len();
         // Colours: inside just within the nominal edge (the greenest sample on a small ball),
         // outside just beyond it, each channel's median.
-        let idx = |s: f64| (((s - lo * r) / step).round().max(0.0) as usize).min(colours.len() - 1);
-        let median = |c: &[[f32; 3]]| -> [f32; 3] {
-            std::array::from_fn(|k| {
-                let mut v: Vec<f32> = c.iter().map(|x| x[k]).collect();
-                v.sort_by(f32::total_cmp);
-                v[v.len() / 2]
-            })
-        };
         let c_in = if r >= 10.0 {
-            median(&colours[idx(0.62 * r)..=idx(0.85 * r)])
+            median(&colours[idx(0.62 * r, len)..=idx(0.85 * r, len)])
         } else {
-            *colours[..=idx(0.75 * r)]
+            *colours[..=idx(0.75 * r, len)]
                 .iter()
                 .max_by(|a, b| green(a).total_cmp(&green(b)))
                 .unwrap_or(&colours[0])
         };
-        // Outside: the band just beyond the nominal edge — the colour an edge pixel mixes with;
-        // texture further out (a checker square of another colour) is not.
-        // The first pass starts from a blob's rough size, the later ones from a fit.
+        // Outside: the band just beyond the nominal edge. The first pass starts from a blob's
+        // rough size, the later ones from a fit.
         let out_start = if first {
             1.22 * r
         } else {
             r + (0.08 * r).max(2.5)
         };
-        let outside = &colours[idx(out_start)..=idx(out_start + (0.12 * r).max(2.0))];
-        if outside.is_empty() {
-            continue;
-        }
-        let c_out = median(outside);
-        // The edge in colour, not in one channel combination: a ball's shaded bottom can be
-        // less green than a teal wall, yet differ from it in every channel. Each sample is
-        // projected on the segment from the outside to the inside colour (linear in the mix of
-        // an edge pixel); the edge is where it reaches one half.
+        let c_out =
+            median(&colours[idx(out_start, len)..=idx(out_start + (0.12 * r).max(2.0), len)]);
         let d: [f32; 3] = std::array::from_fn(|k| c_in[k] - c_out[k]);
         let d2 = d.iter().map(|x| x * x).sum::<f32>();
         if d2 < 0.008 * 0.008 || chroma(&c_in) <= chroma(&c_out) || green(&c_in) <= 0.0 {
             continue;
         }
-        profile.clear();
-        profile.extend(
-            colours
-                .iter()
-                .map(|c| (0..3).map(|k| (c[k] - c_out[k]) * d[k]).sum::<f32>() / d2),
-        );
-        valid += 1;
-        let thr = 0.5;
-        let start = idx(if r >= 10.0 { 0.62 * r } else { 0.45 * r });
-        // The first inside-to-outside crossing that stays outside for a tenth of the radius:
-        // a seam or highlight inside the ball dips below the level and comes back at once;
-        // texture beyond the silhouette may come back later.
-        let run = ((0.1 * r / step).ceil() as usize).max(2);
-        if let Some(i) = (start + 1..profile.len()).find(|&i| {
-            profile[i - 1] >= thr
-                && profile[i..(i + run).min(profile.len())]
-                    .iter()
-                    .all(|&p| p < thr)
+        // How wide the edge is (blur, a shaded limb): the 75 % to 25 % distance of the samples
+        // projected on the segment between the two colours, about its first crossing.
+        let mut width = None;
+        let band = |j: usize| {
+            (0..3)
+                .map(|k| (colours[j][k] - c_out[k]) * d[k])
+                .sum::<f32>()
+                / d2
+        };
+        if let Some(x) = crossing(len, start(len), run, |j, _| band(j)) {
+            let i = x as usize;
+            let at = |j: usize, level: f32| {
+                j as f64 + ((band(j) - level) / (band(j) - band(j + 1))) as f64
+            };
+            let above = (0..i.min(len - 1)).rev().find(|&j| band(j) >= 0.75);
+            let below = (i..len - 1).find(|&j| band(j + 1) <= 0.25);
+            if let (Some(above), Some(below)) = (above, below) {
+                width = Some((at(below, 0.25) - at(above, 0.75)) * step);
+            }
+        }
+        rays.push(Ray {
+            dx,
+            dy,
+            colours,
+            c_in,
+            width,
+        });
+    }
+    // The outside colour is read beyond the edge's width (the median over the rays: the blur
+    // is the frame's).
+    let mut widths: Vec<f64> = rays.iter().filter_map(|ray| ray.width).collect();
+    widths.sort_by(f64::total_cmp);
+    let width = widths.get(widths.len() / 2).copied().unwrap_or(0.0);
+    let span = ((1.0 / step).ceil() as usize).max(1);
+    let mut out = Vec::with_capacity(rays.len());
+    for ray in &rays {
+        let (colours, c_in) = (&ray.colours, ray.c_in);
+        let len = colours.len();
+        let ahead =
+            ((LOOKAHEAD_MIN_PX.max(1.5 * ray.width.unwrap_or(width))) / step).round() as usize;
+        // Beyond the edge may lie a third colour (a dark line, a checker square): each sample
+        // is judged against the colour a little further out, the one an edge there would mix
+        // with; a sample off the line between the inside and that colour is outside, one that
+        // colour's chroma calls the ball is inside.
+        // Per sample: the colour ahead, its step from the inside colour, and whether it is
+        // still the ball (then no edge lies before it).
+        let ahead_colour: Vec<([f32; 3], [f32; 3], f32, bool)> = (0..len)
+            .map(|i| {
+                let j0 = (i + ahead).min(len - 1);
+                let j1 = (j0 + span).min(len);
+                let m = (j1 - j0) as f32;
+                let x: [f32; 3] =
+                    std::array::from_fn(|k| colours[j0..j1].iter().map(|c| c[k]).sum::<f32>() / m);
+                let e: [f32; 3] = std::array::from_fn(|k| c_in[k] - x[k]);
+                let e2 = e.iter().map(|v| v * v).sum::<f32>();
+                let ball = e2 < MIN_STEP * MIN_STEP || chroma(&x) >= INSIDE_CHROMA * chroma(&c_in);
+                (x, e, e2, ball)
+            })
+            .collect();
+        let mix = |c: &[f32; 3], &(x, e, e2, ball): &([f32; 3], [f32; 3], f32, bool)| -> f32 {
+            if ball {
+                return 1.0;
+            }
+            let t = (0..3).map(|k| (c[k] - x[k]) * e[k]).sum::<f32>() / e2;
+            let perp2 = (0..3)
+                .map(|k| (c[k] - x[k] - t * e[k]).powi(2))
+                .sum::<f32>();
+            if perp2 > OFF_LINE * OFF_LINE * e2 {
+                0.0
+            } else {
+                t
+            }
+        };
+        if let Some(x) = crossing(len, start(len), run, |j, i| {
+            mix(&colours[j], &ahead_colour[i - 1])
         }) {
-            let t = (profile[i - 1] - thr) / (profile[i - 1] - profile[i]);
-            let s = s_of((i - 1) as f64 + t as f64);
-            out.push((uc + s * dx, vc + s * dy));
+            let s = s_of(x);
+            out.push((uc + s * ray.dx, vc + s * ray.dy));
         }
     }
-    (out, valid)
+    (out, rays.len())
 }
 
 /// The aspect `r_u/r_v` of a ball's image centred at `(u, v)` (bearing `α`, elevation `e` in
