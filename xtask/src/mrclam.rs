@@ -28,11 +28,29 @@ fn team_rmse(results: &[twobot_mrclam::ConfigResult], s: Sources, smoother: bool
 
 /// The team's mean NEES of the smoother fusing `s`.
 fn smoother_nees(results: &[twobot_mrclam::ConfigResult], s: Sources) -> f64 {
+    smoother(results, s)
+        .and_then(|c| c.evaluation.team.nees)
+        .map_or(f64::NAN, |n| n.mean)
+}
+
+/// Configuration `s`'s smoother run.
+fn smoother(
+    results: &[twobot_mrclam::ConfigResult],
+    s: Sources,
+) -> Option<&twobot_mrclam::ConfigResult> {
     results
         .iter()
         .find(|c| c.sources == s && c.mode == twobot_mrclam::Mode::Smoother)
-        .and_then(|c| c.evaluation.team.nees)
-        .map_or(f64::NAN, |n| n.mean)
+}
+
+/// The position and heading parts of the team NEES of configuration `s`'s smoother.
+fn smoother_nees_parts(results: &[twobot_mrclam::ConfigResult], s: Sources) -> (f64, f64) {
+    let team = smoother(results, s).map(|c| &c.evaluation.team);
+    let mean = |n: Option<twobot_eval::NeesStats>| n.map_or(f64::NAN, |n| n.mean);
+    (
+        mean(team.and_then(|t| t.nees_position)),
+        mean(team.and_then(|t| t.nees_heading)),
+    )
 }
 
 /// `ours` against `theirs` in words: "12 % below", "3 % above".
@@ -81,7 +99,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     );
     let _ = writeln!(
         md,
-        "Every robot's pose at the window's start is taken from the truth (its only use before evaluation); the estimates at the nodes are compared with the truth there. Position errors are of the robots' absolute positions (no alignment); NEES is of `(x, y, θ)` against the marginal covariance, with the two-sided 95 % bounds of its mean for the number of poses (which assume independent errors: along a trajectory they are correlated, so the bounds are narrow and the fraction of poses inside χ²(3)'s 95 % interval says as much).\n"
+        "Every robot's pose at the window's start is taken from the truth (its only use before evaluation); the estimates at the nodes are compared with the truth there. Position errors are of the robots' absolute positions (no alignment); NEES is of `(x, y, θ)` against the marginal covariance (and, in the last two columns, of `(x, y)` against its position block and of `θ` alone, ideal 2 and 1), with the two-sided 95 % bounds of its mean for the number of poses (which assume independent errors: along a trajectory they are correlated, so the bounds are narrow and the fraction of poses inside χ²(3)'s 95 % interval says as much).\n"
     );
     md.push_str(&twobot_mrclam::markdown(&report, false));
     let dr = team_rmse(&results, Sources::Odometry, true);
@@ -109,7 +127,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let _ = writeln!(md, "### The sensor model's knobs\n");
     let _ = writeln!(
         md,
-        "The same runs with a 40 ms time-stamp lag (`--lag 0.04`, about what the calibration finds), with other velocity noise (`--velocity-sigma 0.02,2`, and 1.5 times the measured: `--velocity-sigma {sv:.4},{sw:.2}`), without the speed-scale estimate (`--estimate-speed none`), with a scale per robot (`--estimate-speed robot`), with the commands' speeds multiplied by the scale the truth shows instead (`--speed-scale {speed_scale:.3} --estimate-speed none`, a calibration with the truth), and with every range reading independent (`--burst 0`) or only those within 1 s sharing one reading's information (`--burst 1`; the default is 3 s: each range σ times √n for the n readings of one subject by one robot within the window): team position RMSE in metres and mean NEES (ideal 3) of each configuration.\n",
+        "The same runs with a 40 ms time-stamp lag (`--lag 0.04`, about what the calibration finds), with other velocity noise (`--velocity-sigma 0.02,2`, and 1.5 times the measured: `--velocity-sigma {sv:.4},{sw:.2}`), without the speed-scale estimate (`--estimate-speed none`), with a scale per robot (`--estimate-speed robot`), with the commands' speeds multiplied by the scale the truth shows instead (`--speed-scale {speed_scale:.3} --estimate-speed none`, a calibration with the truth), and with every range reading independent (`--burst 0`) or only those within 1 s or 10 s sharing one reading's information (`--burst 1`, `--burst 10`; the default is 3 s: each range σ times √n for the n readings of one subject by one robot within the window): team position RMSE in metres and mean NEES (ideal 3) of each configuration.\n",
     );
     struct Variant {
         name: String,
@@ -173,6 +191,10 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
             burst_s: 1.0,
             ..variant("range readings in 1 s bursts as one", 0.0, None, team, 1.0)
         },
+        Variant {
+            burst_s: 10.0,
+            ..variant("range readings in 10 s bursts as one", 0.0, None, team, 1.0)
+        },
     ];
     let cell = |c: &twobot_mrclam::ConfigResult| {
         format!(
@@ -230,6 +252,29 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         .find(|c| c.sources == Sources::RobotToRobot && !c.speed_scales.0.is_empty())
         .map_or(f64::NAN, |c| c.speed_scales.0[0].1);
     let rr_nees = smoother_nees(&results, Sources::RobotToRobot);
+    let (lm_pos, lm_head) = smoother_nees_parts(&results, Sources::Landmarks);
+    let (dr_pos, dr_head) = smoother_nees_parts(&results, Sources::Odometry);
+    let long_nees = smoother_nees(&knobs[8], Sources::Landmarks);
+    let per_robot = calibration
+        .as_ref()
+        .map_or(&[][..], |c| &c.landmarks_per_robot[..]);
+    let (worst_robot, worst_bias, worst_sigma) = per_robot
+        .iter()
+        .max_by(|a, b| {
+            a.1.bearing_bias_rad
+                .abs()
+                .total_cmp(&b.1.bearing_bias_rad.abs())
+        })
+        .map_or((0, f64::NAN, f64::NAN), |(id, st)| {
+            (
+                *id,
+                st.bearing_bias_rad.to_degrees(),
+                st.bearing_sigma_rad.to_degrees(),
+            )
+        });
+    let range_bias = per_robot.iter().map(|(_, st)| 100.0 * st.range_bias);
+    let range_lo = range_bias.clone().fold(f64::INFINITY, f64::min);
+    let range_hi = range_bias.fold(f64::NEG_INFINITY, f64::max);
     let _ = writeln!(md);
     let _ = writeln!(
         md,
@@ -250,7 +295,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let _ = writeln!(md, "### Reading\n");
     let _ = writeln!(
         md,
-        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). With the speed scale estimated, the robot-to-robot smoother's covariance is no longer too small for its errors (mean NEES {rr_nees:.2}, ideal 3; the verdict in the first table). The other fused covariances are overconfident: the filters run on the commands as given, whose speed is biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows); bearing errors are heavy-tailed while a robot turns; the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds; and in the landmark runs thousands of readings of the same landmarks with errors correlated in time count as independent: the range errors last for seconds (the correlation table), so a robot's range readings of one subject within {burst:.0} s count as one reading's worth, which lowers the landmark smoother's mean NEES from {free_nees:.1} (every reading independent, the knob table) to {lm_nees:.1} and its error from {free_lm:.3} m to {lm:.3} m. More velocity noise brings dead reckoning near its bounds at a price in accuracy (the knob table).\n",
+        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). With the speed scale estimated, the robot-to-robot smoother's covariance is no longer too small for its errors (mean NEES {rr_nees:.2}, ideal 3; the verdict in the first table). The other fused covariances are overconfident: the filters run on the commands as given, whose speed is biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows); bearing errors are heavy-tailed while a robot turns; the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds; and in the landmark runs thousands of readings of the same landmarks with errors correlated in time count as independent: the range errors last for seconds (the correlation table), so a robot's range readings of one subject within {burst:.0} s count as one reading's worth, which lowers the landmark smoother's mean NEES from {free_nees:.1} (every reading independent, the knob table) to {lm_nees:.1} and its error from {free_lm:.3} m to {lm:.3} m. More velocity noise brings dead reckoning near its bounds at a price in accuracy (the knob table). Split into its parts (the first table's last two columns), the overconfidence lies mostly in position: the landmark smoother's position NEES is {lm_pos:.2} (ideal 2), its heading NEES {lm_head:.2} (ideal 1); dead reckoning's {dr_pos:.2} and {dr_head:.2}. Longer bursts do not close it (10 s: the landmark smoother's mean NEES {long_nees:.2}, the knob table), so the range readings' correlation explains little of what is left. Part of it is bias that no number of readings averages out: per observing robot (the calibration table) the landmark readings' bearing bias reaches {worst_bias:+.2}° (robot {worst_robot}; its σ {worst_sigma:.2}°) and the range bias runs from {range_lo:+.2} % to {range_hi:+.2} %, where the model has one zero-mean σ for every robot.\n",
         thesis.map_or(f64::NAN, |r| r.stats.nees_position),
         given.map_or(f64::NAN, |r| r.stats.nees_position),
         calibration.as_ref().map_or(f64::NAN, |c| 1e3 * c.lag_s),

@@ -56,7 +56,8 @@ pub struct Args {
     #[arg(long, default_value_t = 0.95, value_name = "P")]
     pub confidence: f64,
     /// Per-pose errors CSV: `step|t_s,robot,distance_m,dx_m,dy_m,dtheta_deg,
-    /// position_error_m,sigma_position_m,sigma_theta_deg,nees,nees_inside`.
+    /// position_error_m,sigma_position_m,sigma_theta_deg,nees,nees_inside,nees_position,
+    /// nees_heading`.
     #[arg(long, value_name = "ERRORS.csv")]
     pub out: Option<PathBuf>,
     /// Summary JSON: per robot and for the team, errors (RMSE, mean, median, max), % of
@@ -272,6 +273,8 @@ pub struct SummaryOut {
     position_error_m: StatsOut,
     heading_error_deg: StatsOut,
     nees: Option<NeesStats>,
+    nees_position: Option<NeesStats>,
+    nees_heading: Option<NeesStats>,
 }
 
 impl SummaryOut {
@@ -282,6 +285,8 @@ impl SummaryOut {
             position_error_m: StatsOut::of(&s.position_m, 1.0),
             heading_error_deg: StatsOut::of(&s.heading_rad, 1f64.to_degrees()),
             nees: s.nees,
+            nees_position: s.nees_position,
+            nees_heading: s.nees_heading,
         }
     }
 }
@@ -346,11 +351,22 @@ fn report(args: &Args, index: Index, max_dt: f64, e: &Evaluation) -> Report {
     }
 }
 
+/// The position and heading parts of a summary's NEES, as printed after the whole pose's.
+fn parts(s: &Summary) -> String {
+    match (s.nees_position, s.nees_heading) {
+        (Some(p), Some(h)) => format!(
+            "; position NEES {:.2} (ideal 2, {}), heading NEES {:.2} (ideal 1, {})",
+            p.mean, p.verdict, h.mean, h.verdict
+        ),
+        _ => String::new(),
+    }
+}
+
 /// The per-pose errors CSV.
 pub fn errors_csv(index: Index, e: &Evaluation) -> Vec<u8> {
     let (lo, hi) = e.team.nees.map_or((f64::NAN, f64::NAN), |n| n.pose_bounds);
     let mut out = format!(
-        "{},robot,distance_m,dx_m,dy_m,dtheta_deg,position_error_m,sigma_position_m,sigma_theta_deg,nees,nees_inside\n",
+        "{},robot,distance_m,dx_m,dy_m,dtheta_deg,position_error_m,sigma_position_m,sigma_theta_deg,nees,nees_inside,nees_position,nees_heading\n",
         index.column()
     );
     let opt = |v: Option<f64>| v.map(number).unwrap_or_default();
@@ -361,7 +377,7 @@ pub fn errors_csv(index: Index, e: &Evaluation) -> Vec<u8> {
             number(p.t)
         };
         out.push_str(&format!(
-            "{t},{},{},{},{},{},{},{},{},{},{}\n",
+            "{t},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             p.robot,
             number(p.distance_m),
             number(p.dx_m),
@@ -374,6 +390,8 @@ pub fn errors_csv(index: Index, e: &Evaluation) -> Vec<u8> {
             p.nees
                 .map(|v| u8::from(v >= lo && v <= hi).to_string())
                 .unwrap_or_default(),
+            opt(p.nees_position),
+            opt(p.nees_heading),
         ));
     }
     out.into_bytes()
@@ -581,7 +599,7 @@ pub fn run(args: &Args) -> Result<()> {
                 100.0 * n.fraction_inside,
                 n.pose_bounds.0,
                 n.pose_bounds.1
-            ))
+            ) + &parts(t))
             .unwrap_or_else(|| "; no covariances, no NEES".into())
     );
     out.set_opt(errors_slot, || Ok(errors_csv(index, &e)))?;

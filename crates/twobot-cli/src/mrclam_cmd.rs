@@ -355,7 +355,7 @@ pub fn run(args: &Args) -> Result<()> {
     for c in &results {
         let t = &c.evaluation.team;
         eprintln!(
-            "twobot mrclam: {:<40} {:<8} team RMSE {:.3} m, max {:.3} m, heading {:.2}°, NEES {} ({}), {} gated, {:.0} ms",
+            "twobot mrclam: {:<40} {:<8} team RMSE {:.3} m, max {:.3} m, heading {:.2}°, NEES {} ({}{}), {} gated, {:.0} ms",
             c.sources.describe(),
             c.mode.name(),
             t.position_m.rmse,
@@ -363,6 +363,10 @@ pub fn run(args: &Args) -> Result<()> {
             t.heading_rad.rmse.to_degrees(),
             t.nees.map_or("—".into(), |n| format!("{:.2}", n.mean)),
             t.nees.map_or("—".into(), |n| n.verdict.to_string()),
+            match (t.nees_position, t.nees_heading) {
+                (Some(p), Some(h)) => format!("; position {:.2}, heading {:.2}", p.mean, h.mean),
+                _ => String::new(),
+            },
             c.gated,
             1e3 * (c.timings.build_s
                 + c.timings.filter_s

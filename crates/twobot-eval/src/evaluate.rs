@@ -9,7 +9,10 @@ use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 use twobot_geom::Se2;
 
-use crate::{ErrorStats, EvalError, NeesStats, Rpe, Sample, Trajectory, align_se2, nees, rpe};
+use crate::{
+    ErrorStats, EvalError, NeesStats, Rpe, Sample, Trajectory, align_se2, nees, nees_heading,
+    nees_position, rpe,
+};
 
 /// How to evaluate.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,6 +69,10 @@ pub struct PoseError {
     pub sigma_theta_rad: Option<f64>,
     /// NEES of `(dx, dy, dθ)`.
     pub nees: Option<f64>,
+    /// NEES of `(dx, dy)` against the position block.
+    pub nees_position: Option<f64>,
+    /// NEES of `dθ`.
+    pub nees_heading: Option<f64>,
     /// The estimate's covariance (after alignment, if any).
     #[serde(skip)]
     pub covariance: Option<Matrix3<f64>>,
@@ -83,6 +90,10 @@ pub struct Summary {
     /// NEES of the poses with a positive-definite covariance (poses known exactly, e.g. the
     /// given initial poses, have none).
     pub nees: Option<NeesStats>,
+    /// NEES of the same poses' positions (2 degrees of freedom).
+    pub nees_position: Option<NeesStats>,
+    /// NEES of the same poses' headings (1 degree of freedom).
+    pub nees_heading: Option<NeesStats>,
 }
 
 /// One robot's evaluation.
@@ -141,13 +152,20 @@ fn summary(errors: &[PoseError], confidence: f64) -> Result<Option<Summary>, Eva
     };
     let heading_rad = ErrorStats::of(errors.iter().map(|e| e.dtheta_rad)).unwrap_or(position_m);
     // Poses known exactly (a singular covariance, e.g. given initial poses) have no NEES.
-    let values: Vec<f64> = errors.iter().filter_map(|e| e.nees).collect();
+    let with_nees = || errors.iter().filter(|e| e.nees.is_some());
+    let values: Vec<f64> = with_nees().filter_map(|e| e.nees).collect();
     let nees = NeesStats::of(&values, confidence)?;
+    let values: Vec<f64> = with_nees().filter_map(|e| e.nees_position).collect();
+    let nees_position = NeesStats::of_dof(&values, 2, confidence)?;
+    let values: Vec<f64> = with_nees().filter_map(|e| e.nees_heading).collect();
+    let nees_heading = NeesStats::of_dof(&values, 1, confidence)?;
     Ok(Some(Summary {
         matched: errors.len(),
         position_m,
         heading_rad,
         nees,
+        nees_position,
+        nees_heading,
     }))
 }
 
@@ -253,6 +271,8 @@ pub fn evaluate(
                     sigma_position_m: cov.map(|c| (c[(0, 0)] + c[(1, 1)]).max(0.0).sqrt()),
                     sigma_theta_rad: cov.map(|c| c[(2, 2)].max(0.0).sqrt()),
                     nees: cov.and_then(|c| nees(&e, &c)),
+                    nees_position: cov.and_then(|c| nees_position(&e, &c)),
+                    nees_heading: cov.and_then(|c| nees_heading(&e, &c)),
                     covariance: cov,
                 }
             })
@@ -265,6 +285,8 @@ pub fn evaluate(
                     position_m: ErrorStats::empty(),
                     heading_rad: ErrorStats::empty(),
                     nees: None,
+                    nees_position: None,
+                    nees_heading: None,
                 },
                 unmatched,
                 distance_m: 0.0,

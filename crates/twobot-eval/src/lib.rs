@@ -14,7 +14,7 @@ pub mod tum;
 pub use align::align_se2;
 pub use error::EvalError;
 pub use evaluate::{Alignment, Evaluation, Options, PoseError, RobotReport, Summary, evaluate};
-pub use nees::{NeesStats, Verdict, chi2_bounds, nees};
+pub use nees::{NeesStats, Verdict, chi2_bounds, nees, nees_heading, nees_position};
 pub use rpe::{Rpe, rpe};
 pub use stats::ErrorStats;
 pub use trajectory::{Sample, Trajectory};

@@ -2,7 +2,9 @@
 //! which is χ²(3)-distributed when the covariance `P` is right; its two-sided bounds; the
 //! average over `N` poses, whose `N`-fold is χ²(3N) when the errors are independent; and the
 //! verdict it supports (Bar-Shalom, Li, Kirubarajan, *Estimation with Applications to Tracking
-//! and Navigation*, sec. 5.4.2).
+//! and Navigation*, sec. 5.4.2). The position part `(dx, dy)` against the covariance's 2 × 2
+//! position block is χ²(2), the heading part `dθ²/P_θθ` χ²(1): which of them is off says where
+//! the covariance is wrong.
 
 use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
@@ -15,6 +17,20 @@ use crate::EvalError;
 pub fn nees(e: &Vector3<f64>, p: &Matrix3<f64>) -> Option<f64> {
     let ch = p.cholesky()?;
     Some(e.dot(&ch.solve(e)))
+}
+
+/// The NEES of the position error `(dx, dy)` against the covariance's position block (its
+/// marginal, χ²(2) when right); `None` when that block is not positive definite.
+pub fn nees_position(e: &Vector3<f64>, p: &Matrix3<f64>) -> Option<f64> {
+    let e2 = e.fixed_rows::<2>(0).into_owned();
+    let ch = p.fixed_view::<2, 2>(0, 0).into_owned().cholesky()?;
+    Some(e2.dot(&ch.solve(&e2)))
+}
+
+/// The NEES of the heading error against its variance (χ²(1) when right); `None` when the
+/// variance is not positive.
+pub fn nees_heading(e: &Vector3<f64>, p: &Matrix3<f64>) -> Option<f64> {
+    (p[(2, 2)] > 0.0).then(|| e[2] * e[2] / p[(2, 2)])
 }
 
 /// The two-sided `confidence` interval of a χ²(`dof`) variable divided by `scale`.
@@ -66,15 +82,18 @@ impl std::fmt::Display for Verdict {
 /// NEES over a set of poses.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct NeesStats {
+    /// Degrees of freedom of one pose's NEES: 3 for the pose, 2 for its position, 1 for its
+    /// heading.
+    pub dof: usize,
     /// Poses with a usable covariance.
     pub n: usize,
-    /// Average NEES (ideal: 3).
+    /// Average NEES (ideal: `dof`).
     pub mean: f64,
-    /// Median NEES (ideal: 2.366, the χ²(3) median).
+    /// Median NEES (ideal: the χ²(`dof`) median, 2.366 for 3).
     pub median: f64,
-    /// The per-pose two-sided bounds (χ²(3)).
+    /// The per-pose two-sided bounds (χ²(`dof`)).
     pub pose_bounds: (f64, f64),
-    /// The average's two-sided bounds (χ²(3n)/n).
+    /// The average's two-sided bounds (χ²(`dof`·n)/n).
     pub mean_bounds: (f64, f64),
     /// Fraction of poses inside the per-pose bounds (ideal: the confidence).
     pub fraction_inside: f64,
@@ -85,14 +104,21 @@ pub struct NeesStats {
 }
 
 impl NeesStats {
-    /// Statistics of per-pose NEES values at `confidence` (e.g. 0.95); `None` when empty.
+    /// Statistics of per-pose NEES values (of whole poses, 3 degrees of freedom) at
+    /// `confidence` (e.g. 0.95); `None` when empty.
     pub fn of(values: &[f64], confidence: f64) -> Result<Option<Self>, EvalError> {
+        Self::of_dof(values, 3, confidence)
+    }
+
+    /// Statistics of per-pose NEES values of `dof` degrees of freedom at `confidence`; `None`
+    /// when empty.
+    pub fn of_dof(values: &[f64], dof: usize, confidence: f64) -> Result<Option<Self>, EvalError> {
         if values.is_empty() {
             return Ok(None);
         }
         let n = values.len();
-        let pose_bounds = chi2_bounds(3, confidence, 1.0)?;
-        let mean_bounds = chi2_bounds(3 * n, confidence, n as f64)?;
+        let pose_bounds = chi2_bounds(dof, confidence, 1.0)?;
+        let mean_bounds = chi2_bounds(dof * n, confidence, n as f64)?;
         let mean = values.iter().sum::<f64>() / n as f64;
         let inside = values
             .iter()
@@ -107,6 +133,7 @@ impl NeesStats {
         };
         let median = crate::ErrorStats::of(values.iter().copied()).map_or(f64::NAN, |s| s.median);
         Ok(Some(Self {
+            dof,
             n,
             mean,
             median,

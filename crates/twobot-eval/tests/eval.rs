@@ -8,7 +8,7 @@ use proptest::prelude::*;
 use twobot_eval::nalgebra::{Matrix3, Vector3};
 use twobot_eval::{
     ErrorStats, EvalError, NeesStats, Options, Sample, Trajectory, Verdict, align_se2, chi2_bounds,
-    evaluate, nees, tum,
+    evaluate, nees, nees_heading, nees_position, tum,
 };
 use twobot_geom::Se2;
 
@@ -158,6 +158,42 @@ fn nees_is_the_mahalanobis_distance() {
     assert!((nees(&e, &p).expect("pd") - direct).abs() < 1e-10);
     // Not positive definite: no NEES.
     assert!(nees(&e, &Matrix3::zeros()).is_none());
+}
+
+/// The position and heading parts, by hand: position block `[[4, 1], [1, 2]]` has inverse
+/// `[[2, −1], [−1, 4]]/7`, so `(1, 2)` gives `(2 − 4 + 16)/7 = 2`; the heading `0.1²/0.04 = 0.25`.
+/// Through `evaluate`, every pose erring so: averages 2 and 0.25, of 2 and 1 degrees of freedom,
+/// and their per-pose bounds χ²(2) 0.0506-7.378 and χ²(1) 0.000982-5.024 (tables).
+#[test]
+fn nees_splits_into_position_and_heading() {
+    let e = Vector3::new(1.0, 2.0, 0.1);
+    let p = Matrix3::new(4.0, 1.0, 0.2, 1.0, 2.0, 0.1, 0.2, 0.1, 0.04);
+    assert!((nees_position(&e, &p).expect("pd") - 2.0).abs() < 1e-12);
+    assert!((nees_heading(&e, &p).expect("positive") - 0.25).abs() < 1e-12);
+    assert!(nees_heading(&e, &Matrix3::zeros()).is_none());
+    let truth: Vec<Sample> = (0..20)
+        .map(|i| Sample::new(f64::from(i), Se2::new(0.3 * f64::from(i), 0.0, 0.0)))
+        .collect();
+    let estimate: Vec<Sample> = truth
+        .iter()
+        .map(|s| Sample {
+            t: s.t,
+            pose: Se2::new(s.pose.x + e.x, s.pose.y + e.y, s.pose.theta + e.z),
+            covariance: Some(p),
+        })
+        .collect();
+    let truth = Trajectory::new(1, truth).expect("truth");
+    let estimate = Trajectory::new(1, estimate).expect("estimate");
+    let ev = evaluate(&[truth], &[estimate], &Options::default()).expect("evaluate");
+    let pos = ev.team.nees_position.expect("position NEES");
+    let head = ev.team.nees_heading.expect("heading NEES");
+    assert_eq!((pos.dof, head.dof, pos.n), (2, 1, 20));
+    assert!((pos.mean - 2.0).abs() < 1e-9 && (head.mean - 0.25).abs() < 1e-9);
+    assert!((pos.pose_bounds.0 - 0.0506).abs() < 1e-4 && (pos.pose_bounds.1 - 7.378).abs() < 1e-3);
+    assert!(
+        (head.pose_bounds.0 - 0.000982).abs() < 1e-6 && (head.pose_bounds.1 - 5.024).abs() < 1e-3
+    );
+    assert_eq!(head.verdict, Verdict::Conservative);
 }
 
 #[test]

@@ -62,6 +62,10 @@ pub struct Calibration {
     pub robots: SensorStats,
     /// Landmark readings at that lag.
     pub landmarks: SensorStats,
+    /// The landmark readings at that lag per observing robot, `(robot, stats)`: a bias common
+    /// to one robot's readings (its camera's mounting, its range scale) does not average out
+    /// over landmarks.
+    pub landmarks_per_robot: Vec<(u32, SensorStats)>,
     /// The velocity commands.
     pub odometry: OdometryStats,
 }
@@ -90,10 +94,15 @@ pub(crate) fn reading_error(m: &Reading, p: &Se2, q: [f64; 2]) -> Option<(f64, f
     })
 }
 
-/// Range (relative) and bearing errors of the readings of one kind at `lag`.
-fn errors(ds: &Dataset, lag: f64, landmarks: bool) -> (Vec<f64>, Vec<f64>) {
+/// Range (relative) and bearing errors of the readings of one kind at `lag`, of every robot or
+/// of robot `only`.
+fn errors(ds: &Dataset, lag: f64, landmarks: bool, only: Option<u32>) -> (Vec<f64>, Vec<f64>) {
     let (mut er, mut eb) = (Vec::new(), Vec::new());
-    for r in &ds.robots {
+    for r in ds
+        .robots
+        .iter()
+        .filter(|r| only.is_none_or(|id| id == r.id))
+    {
         for m in &r.readings {
             let t = m.t_s - lag;
             let target = match ds.subject(m.barcode) {
@@ -212,7 +221,7 @@ pub fn calibrate(ds: &Dataset) -> Option<Calibration> {
     let mut best: Option<(f64, f64)> = None;
     for k in -40..=40 {
         let lag = 0.005 * f64::from(k);
-        let (_, eb) = errors(ds, lag, false);
+        let (_, eb) = errors(ds, lag, false, None);
         if eb.is_empty() {
             return None;
         }
@@ -222,9 +231,17 @@ pub fn calibrate(ds: &Dataset) -> Option<Calibration> {
         }
     }
     let (lag_s, _) = best?;
-    let (er, eb) = errors(ds, lag_s, false);
+    let (er, eb) = errors(ds, lag_s, false, None);
     let robots = stats(&er, &eb)?;
-    let (er, eb) = errors(ds, lag_s, true);
+    let landmarks_per_robot = ds
+        .robots
+        .iter()
+        .filter_map(|r| {
+            let (er, eb) = errors(ds, lag_s, true, Some(r.id));
+            stats(&er, &eb).map(|st| (r.id, st))
+        })
+        .collect();
+    let (er, eb) = errors(ds, lag_s, true, None);
     let landmarks = stats(&er, &eb).unwrap_or(SensorStats {
         n: 0,
         range_bias: f64::NAN,
@@ -239,6 +256,7 @@ pub fn calibrate(ds: &Dataset) -> Option<Calibration> {
         lag_s,
         robots,
         landmarks,
+        landmarks_per_robot,
         odometry: odometry(ds),
     })
 }

@@ -9,8 +9,8 @@ use crate::correlation::CLIP;
 use twobot_geom::MeasurementNoise;
 
 use crate::{
-    Calibration, ConfigResult, Dataset, MrclamError, MutualPair, RunOptions, SingleStepStats,
-    single_steps,
+    Calibration, ConfigResult, Dataset, MrclamError, MutualPair, RunOptions, SensorStats,
+    SingleStepStats, single_steps,
 };
 
 /// One row of the single-step table.
@@ -125,7 +125,7 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
     let _ = writeln!(md, "### Configurations against the truth (team)\n");
     let _ = write!(
         md,
-        "| configuration | mode | readings | gated | poses | position RMSE (m) | mean | median | max | heading RMSE (°) | NEES mean (ideal 3) | its 95 % bounds | poses inside χ²(3) 95 % | verdict |"
+        "| configuration | mode | readings | gated | poses | position RMSE (m) | mean | median | max | heading RMSE (°) | NEES mean (ideal 3) | its 95 % bounds | poses inside χ²(3) 95 % | verdict | position NEES (ideal 2) | heading NEES (ideal 1) |"
     );
     if timings {
         let _ = write!(md, " time (s) |");
@@ -133,7 +133,7 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
     let _ = writeln!(md);
     let _ = writeln!(
         md,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|{}",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|{}",
         if timings { "---|" } else { "" }
     );
     for c in r.results {
@@ -148,9 +148,15 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
             ),
             None => ("—".into(), "—".into(), "—".into(), "—".into()),
         };
+        let part = |n: &Option<twobot_eval::NeesStats>| {
+            n.map_or("—".into(), |n| {
+                format!("{} ({})", f(n.mean, 2), n.verdict)
+            })
+        };
+        let (nees_position, nees_heading) = (part(&t.nees_position), part(&t.nees_heading));
         let _ = write!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {nees} | {bounds} | {inside} | {verdict} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {nees} | {bounds} | {inside} | {verdict} | {nees_position} | {nees_heading} |",
             c.sources.describe(),
             c.mode.name(),
             c.readings,
@@ -255,7 +261,16 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
             "| readings | n | range bias | range σ (no gross) | range robust σ | bearing bias (°) | bearing σ (no gross, °) | bearing robust σ (°) | gross |"
         );
         let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
-        for (name, st) in [("robot-to-robot", &c.robots), ("landmark", &c.landmarks)] {
+        let per_robot: Vec<(String, &SensorStats)> = c
+            .landmarks_per_robot
+            .iter()
+            .map(|(id, st)| (format!("landmark, robot {id}"), st))
+            .collect();
+        let rows = [
+            ("robot-to-robot".to_owned(), &c.robots),
+            ("landmark".to_owned(), &c.landmarks),
+        ];
+        for (name, st) in rows.into_iter().chain(per_robot) {
             let _ = writeln!(
                 md,
                 "| {name} | {} | {} % | {} % | {} % | {} | {} | {} | {} % |",

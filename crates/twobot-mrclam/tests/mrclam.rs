@@ -141,7 +141,37 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
     // (the commands integrated in 10 ms pieces, the truth interpolated) measured them: 4296
     // windows, forward error σ 0.0111 m/√s, turn error σ 2.43°/√s, least-squares speed scale
     // 0.930; the default noise densities are these.
-    let od = twobot_mrclam::calibrate(&ds).expect("calibration").odometry;
+    let calibration = twobot_mrclam::calibrate(&ds).expect("calibration");
+    // Each robot's landmark readings against Vicon at the found lag (30 ms), as
+    // xtask/scripts/mrclam_per_robot_bias.py computes them from the raw files: readings and the
+    // medians of the relative range error (%) and of the bearing error (°).
+    assert!(
+        (calibration.lag_s - 0.030).abs() < 1e-9,
+        "{}",
+        calibration.lag_s
+    );
+    let expected = [
+        (1, 1531, 1.141, -0.0121),
+        (2, 3232, 0.916, 0.1746),
+        (3, 4342, -0.718, -0.1183),
+        (4, 2022, 1.880, -0.8009),
+        (5, 4219, 0.006, -0.0487),
+    ];
+    assert_eq!(calibration.landmarks_per_robot.len(), expected.len());
+    for ((id, st), (robot, n, range_pct, bearing_deg)) in
+        calibration.landmarks_per_robot.iter().zip(expected)
+    {
+        assert_eq!((*id, st.n), (robot, n), "{st:?}");
+        assert!(
+            (100.0 * st.range_bias - range_pct).abs() < 0.002,
+            "{robot}: {st:?}"
+        );
+        assert!(
+            (st.bearing_bias_rad.to_degrees() - bearing_deg).abs() < 2e-4,
+            "{robot}: {st:?}"
+        );
+    }
+    let od = calibration.odometry;
     assert!(
         (od.forward_sigma_m_sqrt_s - 0.0111).abs() < 5e-4
             && (od.forward_sigma_m_sqrt_s - twobot_mrclam::VELOCITY_SIGMA_V_M).abs() < 5e-4,
