@@ -10,7 +10,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use twobot_eval::Trajectory;
-use twobot_mrclam::{Dataset, Report, RunOptions, Sources, SpeedEstimate};
+use twobot_mrclam::{
+    Calibration, ConfigResult, Dataset, RangeCorrection, Report, RunOptions, Sources, SpeedEstimate,
+};
 
 /// The sensor models of the single-step table: `(name, σ_d, σ_α in degrees)`.
 const MODELS: [(&str, f64, f64); 3] = [
@@ -90,6 +92,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         pairs: (pairs.len(), pair_dt),
         single: &single,
         calibration: calibration.clone(),
+        range: RangeCorrection::default(),
     };
     let mut md = String::new();
     let _ = writeln!(md, "# Real robots: MRCLAM dataset 6\n");
@@ -238,6 +241,8 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         );
         knobs.push(r);
     }
+    let depth = depth_section(&ds, &o, calibration.as_ref(), pair_dt, &results, &cell)?;
+    md.push_str(&depth);
     // The robot-to-robot smoother's RMSE in knob row `k`.
     let knob_rr = |k: usize| team_rmse(&knobs[k], Sources::RobotToRobot, true);
     // The landmark smoother in the knob row that treats every range reading as independent.
@@ -295,7 +300,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let _ = writeln!(md, "### Reading\n");
     let _ = writeln!(
         md,
-        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). With the speed scale estimated, the robot-to-robot smoother's covariance is no longer too small for its errors (mean NEES {rr_nees:.2}, ideal 3; the verdict in the first table). The other fused covariances are overconfident: the filters run on the commands as given, whose speed is biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows); bearing errors are heavy-tailed while a robot turns; the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds; and in the landmark runs thousands of readings of the same landmarks with errors correlated in time count as independent: the range errors last for seconds (the correlation table), so a robot's range readings of one subject within {burst:.0} s count as one reading's worth, which lowers the landmark smoother's mean NEES from {free_nees:.1} (every reading independent, the knob table) to {lm_nees:.1} and its error from {free_lm:.3} m to {lm:.3} m. More velocity noise brings dead reckoning near its bounds at a price in accuracy (the knob table). Split into its parts (the first table's last two columns), the overconfidence lies mostly in position: the landmark smoother's position NEES is {lm_pos:.2} (ideal 2), its heading NEES {lm_head:.2} (ideal 1); dead reckoning's {dr_pos:.2} and {dr_head:.2}. Longer bursts do not close it (10 s: the landmark smoother's mean NEES {long_nees:.2}, the knob table), so the range readings' correlation explains little of what is left. Part of it is bias that no number of readings averages out: per observing robot (the calibration table) the landmark readings' bearing bias reaches {worst_bias:+.2}° (robot {worst_robot}; its σ {worst_sigma:.2}°) and the range bias runs from {range_lo:+.2} % to {range_hi:+.2} %, where the model has one zero-mean σ for every robot.\n",
+        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). With the speed scale estimated, the robot-to-robot smoother's covariance is no longer too small for its errors (mean NEES {rr_nees:.2}, ideal 3; the verdict in the first table). The other fused covariances are overconfident: the filters run on the commands as given, whose speed is biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows); bearing errors are heavy-tailed while a robot turns; the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds; and in the landmark runs thousands of readings of the same landmarks with errors correlated in time count as independent: the range errors last for seconds (the correlation table), so a robot's range readings of one subject within {burst:.0} s count as one reading's worth, which lowers the landmark smoother's mean NEES from {free_nees:.1} (every reading independent, the knob table) to {lm_nees:.1} and its error from {free_lm:.3} m to {lm:.3} m. More velocity noise brings dead reckoning near its bounds at a price in accuracy (the knob table). Split into its parts (the first table's last two columns), the overconfidence lies mostly in position: the landmark smoother's position NEES is {lm_pos:.2} (ideal 2), its heading NEES {lm_head:.2} (ideal 1); dead reckoning's {dr_pos:.2} and {dr_head:.2}. Longer bursts do not close it (10 s: the landmark smoother's mean NEES {long_nees:.2}, the knob table), so the range readings' correlation explains little of what is left. Part of it is bias that no number of readings averages out: per observing robot (the calibration table) the landmark readings' bearing bias reaches {worst_bias:+.2}° (robot {worst_robot}; its σ {worst_sigma:.2}°) and the range bias runs from {range_lo:+.2} % to {range_hi:+.2} %, where the model has one zero-mean σ for every robot. The range readings' largest error is their geometry, not noise: they read a depth along the camera's axis, and divided by `cos β` they err by well under half as much (the section on depths above); corrected so, the single steps halve their error, while the fused covariances stay overconfident.\n",
         thesis.map_or(f64::NAN, |r| r.stats.nees_position),
         given.map_or(f64::NAN, |r| r.stats.nees_position),
         calibration.as_ref().map_or(f64::NAN, |c| 1e3 * c.lag_s),
@@ -346,4 +351,111 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The runs and the single steps again with the range readings taken as depths and scaled by
+/// what the calibration finds: the section's markdown.
+fn depth_section(
+    ds: &Dataset,
+    o: &RunOptions,
+    calibration: Option<&Calibration>,
+    pair_dt: f64,
+    logged: &[ConfigResult],
+    cell: &dyn Fn(&ConfigResult) -> String,
+) -> Result<String> {
+    let mut md = String::new();
+    let (Some(rd), Some(ld)) = (
+        calibration.and_then(|c| c.robots_depth),
+        calibration.and_then(|c| c.landmarks_depth),
+    ) else {
+        return Ok(md);
+    };
+    let correction = RangeCorrection {
+        depth: true,
+        robot_scale: (rd.scale * 1e3).round() / 1e3,
+        landmark_scale: (ld.scale * 1e3).round() / 1e3,
+    };
+    let (corrected, dropped) = ds.with_range_correction(&correction)?;
+    // One σ for both kinds: the larger spread left after the correction, to 0.1 %.
+    let sigma_d = (rd.sigma.max(ld.sigma) * 1e3).ceil() / 1e3;
+    let flags = format!(
+        "--range-depth --range-scale {},{} --sigma-d {sigma_d}",
+        correction.robot_scale, correction.landmark_scale
+    );
+    let mut v = *o;
+    v.build.sensors.range_fraction = sigma_d;
+    let (sv, sw) = (
+        1.5 * o.build.sensors.velocity.sigma_v,
+        1.5 * o.build.sensors.velocity.sigma_w.to_degrees(),
+    );
+    let mut noisy = v;
+    noisy.build.sensors.velocity.sigma_v = sv;
+    noisy.build.sensors.velocity.sigma_w = sw.to_radians();
+    let runs = [
+        (
+            format!("`{flags}`"),
+            twobot_mrclam::run(&corrected, &v, |_| {})?,
+        ),
+        (
+            format!("the same, velocity noise {sv:.4} m/√s, {sw:.2}°/√s"),
+            twobot_mrclam::run(&corrected, &noisy, |_| {})?,
+        ),
+    ];
+    let bearing = o.build.sensors.bearing_rad;
+    // The single steps' mean error (cm) and NEES on `data`'s mutual pairs with range σ `sd`.
+    let step = |data: &Dataset, sd: f64| -> Result<(usize, f64, f64)> {
+        let pairs = twobot_mrclam::mutual_pairs(data, pair_dt, 0.05)?;
+        let noise = twobot_geom::MeasurementNoise::new(sd, bearing)?;
+        let s = twobot_mrclam::single_steps(&pairs, &noise, false)?;
+        Ok((pairs.len(), 100.0 * s.position_mean_m, s.nees_position))
+    };
+    let (_, logged_mean, logged_nees) = step(ds, o.build.sensors.range_fraction)?;
+    let (n_pairs, depth_mean, depth_nees) = step(&corrected, sigma_d)?;
+    let _ = writeln!(
+        md,
+        "\n### The range readings as depths\n\nThe camera's range reading is close to a depth along its axis: against the truth (the calibration table above) the relative range error is a parabola in the bearing as read, `e₀ + e₂ β²` with `e₂` = {:.3} (robots) and {:.3} (landmarks) per rad², where a depth, `cos β` of the range, gives `−(1 + e₀)/2` = {:.3} and {:.3}. Divided by `cos β` and by their median scale ({} for robots, {} for landmarks), the readings err by {:.2} % and {:.2} % (σ without gross errors), against {:.2} % and {:.2} % as logged. The same runs on the corrected readings (`twobot mrclam … {flags}`; {dropped} readings past ±{:.0}° set aside), range σ {:.1} %, team position RMSE in metres and mean NEES (ideal 3):\n",
+        rd.curvature,
+        ld.curvature,
+        -0.5 * (1.0 + rd.offset),
+        -0.5 * (1.0 + ld.offset),
+        correction.robot_scale,
+        correction.landmark_scale,
+        100.0 * rd.sigma,
+        100.0 * ld.sigma,
+        calibration.map_or(f64::NAN, |c| 100.0 * c.robots.range_sigma),
+        calibration.map_or(f64::NAN, |c| 100.0 * c.landmarks.range_sigma),
+        twobot_mrclam::MAX_DEPTH_BEARING_RAD.to_degrees(),
+        100.0 * sigma_d,
+    );
+    let header = &runs[0].1;
+    let _ = writeln!(
+        md,
+        "| variant | {} |\n|---|{}",
+        header
+            .iter()
+            .map(|c| format!("{} ({})", c.sources.describe(), c.mode.name()))
+            .collect::<Vec<_>>()
+            .join(" | "),
+        "---|".repeat(header.len())
+    );
+    for (name, r) in &runs {
+        let _ = writeln!(
+            md,
+            "| {name} | {} |",
+            r.iter().map(cell).collect::<Vec<_>>().join(" | ")
+        );
+    }
+    let (lm_pos, lm_head) = smoother_nees_parts(&runs[1].1, Sources::Landmarks);
+    let _ = writeln!(
+        md,
+        "\nThe thesis' single steps gain most: on the {n_pairs} corrected mutual pairs the relative position errs {depth_mean:.1} cm on average, NEES {depth_nees:.2} with σ_d = {:.1} % (as logged, with σ_d = {:.1} %: {logged_mean:.1} cm, NEES {logged_nees:.2}). The fused runs gain less: the landmark smoother's error falls from {:.3} m to {:.3} m, and with 1.5 times the velocity noise its NEES to {:.2} (position {lm_pos:.2}, heading {lm_head:.2}), still above its bounds; the robot-to-robot smoother, whose team frame comes from the commands, errs {:.3} m against {:.3} m as logged. The range readings' bias was the largest error of the single steps but not what keeps the fused covariances overconfident. The defaults keep the readings as logged (the σ's the thesis-method figures quote); the flags above apply the correction.",
+        100.0 * sigma_d,
+        100.0 * o.build.sensors.range_fraction,
+        team_rmse(logged, Sources::Landmarks, true),
+        team_rmse(&runs[0].1, Sources::Landmarks, true),
+        smoother_nees(&runs[1].1, Sources::Landmarks),
+        team_rmse(&runs[0].1, Sources::RobotToRobot, true),
+        team_rmse(logged, Sources::RobotToRobot, true),
+    );
+    Ok(md)
 }

@@ -9,7 +9,9 @@ use anyhow::Result;
 use serde::Serialize;
 use twobot_eval::Trajectory;
 use twobot_fuse::odometry::VelocityNoise;
-use twobot_mrclam::{BuildOptions, Dataset, MrclamError, Report, RunOptions, Sensors};
+use twobot_mrclam::{
+    BuildOptions, Dataset, MrclamError, RangeCorrection, Report, RunOptions, Sensors,
+};
 
 use crate::common;
 use crate::evaluate_cmd::SummaryOut;
@@ -84,6 +86,18 @@ pub struct Args {
     /// Bearing error, degrees (the default: measured on MRCLAM).
     #[arg(long, default_value_t = twobot_mrclam::MEASURED_BEARING_DEG, value_name = "DEG")]
     pub sigma_alpha_deg: f64,
+    /// The bearing error's near-range part, m: a reading at range r has bearing σ
+    /// √(σ_α² + (M / r)²) (0: σ_α at every range; the report measures it).
+    #[arg(long, default_value_t = 0.0, value_name = "M")]
+    pub bearing_offset: f64,
+    /// Take the range readings as depths along the camera's axis: each range is the reading
+    /// divided by cos(bearing) (the report's calibration shows why).
+    #[arg(long)]
+    pub range_depth: bool,
+    /// Scales of the range readings, `ROBOTS,LANDMARKS`: each reading is divided by its
+    /// subject's (the report measures them against the truth).
+    #[arg(long, value_name = "R,L")]
+    pub range_scale: Option<String>,
     /// Velocity-command noise, `V_M_PER_SQRT_S,W_DEG_PER_SQRT_S`.
     #[arg(long, default_value_t = VelocitySigma::default(), value_name = "V,W_DEG")]
     pub velocity_sigma: VelocitySigma,
@@ -252,9 +266,25 @@ pub fn run(args: &Args) -> Result<()> {
             return Err(input_err(format!("{flag} {x}: must be positive")));
         }
     }
+    let scales = match &args.range_scale {
+        Some(text) => common::positive_numbers("--range-scale", text, 2)?,
+        None => vec![1.0, 1.0],
+    };
+    let correction = RangeCorrection {
+        depth: args.range_depth,
+        robot_scale: scales[0],
+        landmark_scale: scales[1],
+    };
     let t = Instant::now();
-    let ds = Dataset::load(&args.dataset).map_err(mrclam_err)?;
+    let raw = Dataset::load(&args.dataset).map_err(mrclam_err)?;
     let load_s = t.elapsed().as_secs_f64();
+    let (ds, dropped) = raw.with_range_correction(&correction).map_err(mrclam_err)?;
+    if dropped > 0 {
+        eprintln!(
+            "twobot mrclam: {dropped} readings beyond ±{:.0}° set aside (--range-depth)",
+            twobot_mrclam::MAX_DEPTH_BEARING_RAD.to_degrees()
+        );
+    }
     for w in &ds.warnings {
         eprintln!("twobot mrclam: warning: {w}");
     }
@@ -279,6 +309,7 @@ pub fn run(args: &Args) -> Result<()> {
             sensors: Sensors {
                 range_fraction: args.sigma_d,
                 bearing_rad: args.sigma_alpha_deg.to_radians(),
+                bearing_offset_m: args.bearing_offset,
                 velocity: VelocityNoise {
                     sigma_v: v[0],
                     sigma_w: v[1].to_radians(),
@@ -337,7 +368,8 @@ pub fn run(args: &Args) -> Result<()> {
         )
         .map_err(mrclam_err)?
     };
-    let calibration = twobot_mrclam::calibrate(&ds);
+    // Of the readings as logged, whatever the correction (its figures are what the flags take).
+    let calibration = twobot_mrclam::calibrate(&raw);
     let report = Report {
         dataset: &ds,
         options: &o,
@@ -346,6 +378,7 @@ pub fn run(args: &Args) -> Result<()> {
         pairs: (pairs.len(), args.pair_dt),
         single: &single,
         calibration: calibration.clone(),
+        range: correction,
     };
     let mut md = format!(
         "# twobot mrclam {}\n\nLeung, Halpern, Barfoot, Liu, \"The UTIAS multi-robot cooperative localization and mapping dataset\", IJRR 30(8), 2011. Load {load_s:.2} s.\n\n",

@@ -31,6 +31,25 @@ pub struct SensorStats {
     pub gross: f64,
 }
 
+/// The range readings of one kind against the depth model ([`crate::RangeCorrection`]): the
+/// relative range error `e(β) = reading/true − 1` fitted by least squares as `e₀ + e₂ β²` (a
+/// depth reads `cos β ≈ 1 − β²/2` of the range, so `e₂ ≈ −(1 + e₀)/2`), and the readings
+/// divided by `cos β` against the truth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DepthStats {
+    /// `e₀` of the fit.
+    pub offset: f64,
+    /// `e₂` of the fit, per rad².
+    pub curvature: f64,
+    /// Median of `reading / (true · cos β)`: the scale for [`crate::RangeCorrection`].
+    pub scale: f64,
+    /// Standard deviation of `reading / (scale · true · cos β) − 1` without gross errors (beyond
+    /// 5 robust σ of the median).
+    pub sigma: f64,
+    /// Its robust σ.
+    pub mad: f64,
+}
+
 /// The velocity commands against the truth over 1 s windows: the motion they integrate to
 /// against the motion Vicon saw.
 #[derive(Debug, Clone, PartialEq)]
@@ -66,6 +85,10 @@ pub struct Calibration {
     /// to one robot's readings (its camera's mounting, its range scale) does not average out
     /// over landmarks.
     pub landmarks_per_robot: Vec<(u32, SensorStats)>,
+    /// The robot-to-robot range readings against the depth model, at that lag.
+    pub robots_depth: Option<DepthStats>,
+    /// The landmark range readings against the depth model, at that lag.
+    pub landmarks_depth: Option<DepthStats>,
     /// The velocity commands.
     pub odometry: OdometryStats,
 }
@@ -94,10 +117,16 @@ pub(crate) fn reading_error(m: &Reading, p: &Se2, q: [f64; 2]) -> Option<(f64, f
     })
 }
 
-/// Range (relative) and bearing errors of the readings of one kind at `lag`, of every robot or
-/// of robot `only`.
-fn errors(ds: &Dataset, lag: f64, landmarks: bool, only: Option<u32>) -> (Vec<f64>, Vec<f64>) {
-    let (mut er, mut eb) = (Vec::new(), Vec::new());
+/// The readings of one kind at `lag`, of every robot or of robot `only`: their relative range
+/// errors, bearing errors (rad) and bearings as read (rad).
+struct Errors {
+    range: Vec<f64>,
+    bearing: Vec<f64>,
+    read_bearing: Vec<f64>,
+}
+
+fn errors(ds: &Dataset, lag: f64, landmarks: bool, only: Option<u32>) -> Errors {
+    let (mut er, mut eb, mut rb) = (Vec::new(), Vec::new(), Vec::new());
     for r in ds
         .robots
         .iter()
@@ -119,10 +148,66 @@ fn errors(ds: &Dataset, lag: f64, landmarks: bool, only: Option<u32>) -> (Vec<f6
             if let Some((r_err, b_err)) = reading_error(m, &p, q) {
                 er.push(r_err);
                 eb.push(b_err);
+                rb.push(m.bearing_rad);
             }
         }
     }
-    (er, eb)
+    Errors {
+        range: er,
+        bearing: eb,
+        read_bearing: rb,
+    }
+}
+
+/// Mean and standard deviation of the values within 5 robust σ of their median.
+fn trimmed_sd(v: &[f64]) -> f64 {
+    let (m, s) = robust_sigma(v);
+    let kept: Vec<f64> = v
+        .iter()
+        .copied()
+        .filter(|x| (x - m).abs() <= 5.0 * s)
+        .collect();
+    mean_sd(&kept).1
+}
+
+/// The depth model fitted to readings' relative range errors `er` at bearings `beta`.
+fn depth(er: &[f64], beta: &[f64]) -> Option<DepthStats> {
+    if er.len() < 3 {
+        return None;
+    }
+    // Least squares of e = e0 + e2 x, x = β², over the readings without gross range errors.
+    let (m, s) = robust_sigma(er);
+    let (mut n, mut sx, mut sxx, mut sy, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (e, b) in er.iter().zip(beta) {
+        if (e - m).abs() <= 5.0 * s {
+            let x = b * b;
+            n += 1.0;
+            sx += x;
+            sxx += x * x;
+            sy += e;
+            sxy += x * e;
+        }
+    }
+    let det = n * sxx - sx * sx;
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let curvature = (n * sxy - sx * sy) / det;
+    let offset = (sy - curvature * sx) / n;
+    let ratio: Vec<f64> = er
+        .iter()
+        .zip(beta)
+        .map(|(e, b)| (1.0 + e) / b.cos())
+        .collect();
+    let scale = median(&ratio);
+    let rel: Vec<f64> = ratio.iter().map(|q| q / scale - 1.0).collect();
+    Some(DepthStats {
+        offset,
+        curvature,
+        scale,
+        sigma: trimmed_sd(&rel),
+        mad: robust_sigma(&rel).1,
+    })
 }
 
 fn stats(er: &[f64], eb: &[f64]) -> Option<SensorStats> {
@@ -221,28 +306,30 @@ pub fn calibrate(ds: &Dataset) -> Option<Calibration> {
     let mut best: Option<(f64, f64)> = None;
     for k in -40..=40 {
         let lag = 0.005 * f64::from(k);
-        let (_, eb) = errors(ds, lag, false, None);
-        if eb.is_empty() {
+        let e = errors(ds, lag, false, None);
+        if e.bearing.is_empty() {
             return None;
         }
-        let (_, s) = robust_sigma(&eb);
+        let (_, s) = robust_sigma(&e.bearing);
         if best.is_none_or(|(_, b)| s < b) {
             best = Some((lag, s));
         }
     }
     let (lag_s, _) = best?;
-    let (er, eb) = errors(ds, lag_s, false, None);
-    let robots = stats(&er, &eb)?;
+    let e = errors(ds, lag_s, false, None);
+    let robots = stats(&e.range, &e.bearing)?;
+    let robots_depth = depth(&e.range, &e.read_bearing);
     let landmarks_per_robot = ds
         .robots
         .iter()
         .filter_map(|r| {
-            let (er, eb) = errors(ds, lag_s, true, Some(r.id));
-            stats(&er, &eb).map(|st| (r.id, st))
+            let e = errors(ds, lag_s, true, Some(r.id));
+            stats(&e.range, &e.bearing).map(|st| (r.id, st))
         })
         .collect();
-    let (er, eb) = errors(ds, lag_s, true, None);
-    let landmarks = stats(&er, &eb).unwrap_or(SensorStats {
+    let e = errors(ds, lag_s, true, None);
+    let landmarks_depth = depth(&e.range, &e.read_bearing);
+    let landmarks = stats(&e.range, &e.bearing).unwrap_or(SensorStats {
         n: 0,
         range_bias: f64::NAN,
         range_sigma: f64::NAN,
@@ -257,6 +344,8 @@ pub fn calibrate(ds: &Dataset) -> Option<Calibration> {
         robots,
         landmarks,
         landmarks_per_robot,
+        robots_depth,
+        landmarks_depth,
         odometry: odometry(ds),
     })
 }

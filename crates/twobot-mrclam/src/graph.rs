@@ -16,8 +16,12 @@ pub struct Sensors {
     pub range_fraction: f64,
     /// Smallest range error, m (a floor for close readings).
     pub range_floor_m: f64,
-    /// Bearing error, rad.
+    /// Bearing error far from the subject, rad.
     pub bearing_rad: f64,
+    /// The bearing error's near-range part, m: a lateral error of this size at the subject
+    /// (the camera's offset from the robot's centre, the barcode's width), so that a reading at
+    /// range `r` has bearing σ `√(bearing_rad² + (bearing_offset_m / r)²)`; 0: none.
+    pub bearing_offset_m: f64,
     /// White-noise densities of the velocity commands.
     pub velocity: VelocityNoise,
 }
@@ -44,6 +48,7 @@ impl Sensors {
             range_fraction: MEASURED_RANGE_FRACTION,
             range_floor_m: 0.02,
             bearing_rad: MEASURED_BEARING_DEG.to_radians(),
+            bearing_offset_m: 0.0,
             velocity: VelocityNoise {
                 sigma_v: VELOCITY_SIGMA_V_M,
                 sigma_w: VELOCITY_SIGMA_W_DEG.to_radians(),
@@ -173,6 +178,12 @@ fn check(o: &BuildOptions) -> Result<(), MrclamError> {
             ));
         }
     }
+    if !(s.bearing_offset_m.is_finite() && (0.0..1.0).contains(&s.bearing_offset_m)) {
+        return Err(MrclamError::invalid(
+            "bearing offset",
+            format!("must lie in [0, 1) m, got {}", s.bearing_offset_m),
+        ));
+    }
     Ok(())
 }
 
@@ -236,7 +247,9 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
     let s = &o.sensors;
     let noise = |range: f64, n: usize| ObservationNoise {
         sigma_range: (n.max(1) as f64).sqrt() * (s.range_fraction * range).max(s.range_floor_m),
-        sigma_bearing: s.bearing_rad,
+        sigma_bearing: s
+            .bearing_rad
+            .hypot(s.bearing_offset_m / range.max(s.range_floor_m)),
     };
     let mut counts = Counts {
         unknown_barcodes: ds.unknown_barcodes.values().sum(),

@@ -12,9 +12,10 @@ mod figures;
 mod graph;
 mod lag;
 mod pairs;
+mod range_model;
 mod report;
 
-pub use calibration::{Calibration, OdometryStats, SensorStats, calibrate};
+pub use calibration::{Calibration, DepthStats, OdometryStats, SensorStats, calibrate};
 pub use correlation::{LAG_BINS_S, LagCorrelation, residual_correlation};
 pub use dataset::{Dataset, Reading, RobotLog, Subject};
 pub use error::MrclamError;
@@ -26,4 +27,5 @@ pub use graph::{
 };
 pub use lag::{LagEstimate, lag_from_residuals};
 pub use pairs::{MutualPair, SingleStepStats, mutual_pairs, single_steps};
+pub use range_model::{MAX_DEPTH_BEARING_RAD, RangeCorrection};
 pub use report::{Report, SingleStepRow, markdown, single_step_table};

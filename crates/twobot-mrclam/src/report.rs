@@ -9,8 +9,8 @@ use crate::correlation::CLIP;
 use twobot_geom::MeasurementNoise;
 
 use crate::{
-    Calibration, ConfigResult, Dataset, MrclamError, MutualPair, RunOptions, SensorStats,
-    SingleStepStats, single_steps,
+    Calibration, ConfigResult, Dataset, MrclamError, MutualPair, RangeCorrection, RunOptions,
+    SensorStats, SingleStepStats, single_steps,
 };
 
 /// One row of the single-step table.
@@ -68,6 +68,8 @@ pub struct Report<'a> {
     pub single: &'a [SingleStepRow],
     /// The sensors against the truth.
     pub calibration: Option<Calibration>,
+    /// How the range readings were corrected before the runs.
+    pub range: RangeCorrection,
 }
 
 fn f(v: f64, d: usize) -> String {
@@ -92,7 +94,7 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
     let readings = r.results.iter().map(|c| c.readings).max().unwrap_or(0);
     let _ = writeln!(
         md,
-        "Dataset `{name}`: robots {}, window {:.1}-{:.1} s of the log ({:.1} s), {} readings used at most; {} readings of unknown barcodes set aside. Sensor model: range σ {:.2} % of range (at least {} m), bearing σ {:.2}°, velocity noise {} m/√s and {:.2}°/√s, time-stamp lag {} s; readings {}, gate {}; the filter keeps {} steps; the truth is Vicon, interpolated at the {} s nodes where it has samples within {} s.\n",
+        "Dataset `{name}`: robots {}, window {:.1}-{:.1} s of the log ({:.1} s), {} readings used at most; {} readings of unknown barcodes set aside. Sensor model: ranges {}, range σ {:.2} % of range (at least {} m), bearing σ {:.2}°, velocity noise {} m/√s and {:.2}°/√s, time-stamp lag {} s; readings {}, gate {}; the filter keeps {} steps; the truth is Vicon, interpolated at the {} s nodes where it has samples within {} s.\n",
         ds.robots
             .iter()
             .map(|x| x.id.to_string())
@@ -103,6 +105,16 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
         r.window_s.1,
         readings,
         ds.unknown_barcodes.values().sum::<usize>(),
+        if r.range.is_identity() {
+            "as logged".to_owned()
+        } else {
+            format!(
+                "the readings{} divided by {} (robots) and {} (landmarks)",
+                if r.range.depth { " over cos β" } else { "" },
+                r.range.robot_scale,
+                r.range.landmark_scale
+            )
+        },
         100.0 * s.range_fraction,
         s.range_floor_m,
         s.bearing_rad.to_degrees(),
@@ -283,6 +295,30 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
                 f(st.bearing_mad_rad.to_degrees(), 3),
                 f(100.0 * st.gross, 1),
             );
+        }
+        let depth = [
+            ("robot-to-robot", c.robots_depth),
+            ("landmark", c.landmarks_depth),
+        ];
+        if depth.iter().any(|(_, d)| d.is_some()) {
+            let _ = writeln!(
+                md,
+                "\nThe range readings as depths (`--range-depth`): the relative range error fitted as `e₀ + e₂ β²` in the bearing β as read (a depth along the optical axis reads `cos β ≈ 1 − β²/2` of the range: `e₂ ≈ −(1 + e₀)/2`), and the readings divided by `cos β`: their median scale against the truth (`--range-scale ROBOTS,LANDMARKS`) and the spread left about it.\n\n| readings | e₀ | e₂ (per rad²) | −(1 + e₀)/2 | scale | range σ (no gross) | range robust σ |\n|---|---|---|---|---|---|---|"
+            );
+            for (name, d) in depth {
+                if let Some(d) = d {
+                    let _ = writeln!(
+                        md,
+                        "| {name} | {} % | {} | {} | {} | {} % | {} % |",
+                        f(100.0 * d.offset, 2),
+                        f(d.curvature, 3),
+                        f(-0.5 * (1.0 + d.offset), 3),
+                        f(d.scale, 4),
+                        f(100.0 * d.sigma, 2),
+                        f(100.0 * d.mad, 2),
+                    );
+                }
+            }
         }
     }
     if let Some(c) = &r.calibration {

@@ -69,6 +69,18 @@ fn the_excerpt_runs_every_configuration() {
             c.evaluation.team.matched
         );
     }
+    // A near-range part of the bearing σ: 2 cm across at range r adds 0.02/r rad in quadrature.
+    let mut o = RunOptions::recommended().build;
+    o.sensors.bearing_offset_m = 0.02;
+    let built = twobot_mrclam::build(&ds, &o).expect("log");
+    assert!(!built.log.landmarks.is_empty());
+    for l in &built.log.landmarks {
+        let r = l.observation.range().expect("range");
+        let want = o.sensors.bearing_rad.hypot(0.02 / r);
+        assert!((l.noise.sigma_bearing - want).abs() < 1e-12, "{r} m: {l:?}");
+    }
+    o.sensors.bearing_offset_m = -0.01;
+    assert!(twobot_mrclam::build(&ds, &o).is_err());
 }
 
 #[test]
@@ -137,6 +149,22 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
     let s = single_steps(&pairs, &noise, false).expect("single steps");
     assert!((s.position_mean_m - 0.088).abs() < 0.0005, "{s:?}");
     assert!((s.nees_position - 1.71).abs() < 0.005, "{s:?}");
+    // The readings over cos β and the scales the calibration finds: the same pipeline on files
+    // whose ranges NumPy rewrote so (reading / (s cos β), printed to 1 µm) gave 4.274 cm mean
+    // error and NEES 1.875 with σ_d 1.8 %.
+    let correction = twobot_mrclam::RangeCorrection {
+        depth: true,
+        robot_scale: 1.052,
+        landmark_scale: 1.036,
+    };
+    let (corrected, dropped) = ds.with_range_correction(&correction).expect("correction");
+    assert_eq!(dropped, 0);
+    let depth_pairs = mutual_pairs(&corrected, 0.05, 0.05).expect("pairs");
+    let noise = MeasurementNoise::new(0.018, 0.79f64.to_radians()).expect("noise");
+    let s = single_steps(&depth_pairs, &noise, false).expect("single steps");
+    assert_eq!(s.n, 132);
+    assert!((s.position_mean_m - 0.04274).abs() < 0.0001, "{s:?}");
+    assert!((s.nees_position - 1.875).abs() < 0.005, "{s:?}");
     // The velocity commands against Vicon over 1 s windows, as an independent NumPy script
     // (the commands integrated in 10 ms pieces, the truth interpolated) measured them: 4296
     // windows, forward error σ 0.0111 m/√s, turn error σ 2.43°/√s, least-squares speed scale
@@ -170,6 +198,19 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
             (st.bearing_bias_rad.to_degrees() - bearing_deg).abs() < 2e-4,
             "{robot}: {st:?}"
         );
+    }
+    // The range readings as depths, as xtask/scripts/mrclam_range_depth.py fits them from the
+    // raw files at the same lag: e₀ (%), e₂ (per rad²) and the median scale of the readings
+    // over cos β, robots then landmarks. A depth would give e₂ = −(1 + e₀)/2 ≈ −0.52.
+    for (depth, (e0_pct, e2, scale)) in [
+        (calibration.robots_depth, (4.831, -0.4618, 1.05199)),
+        (calibration.landmarks_depth, (3.342, -0.4611, 1.03631)),
+    ] {
+        let d = depth.expect("depth fit");
+        assert!((100.0 * d.offset - e0_pct).abs() < 0.002, "{d:?}");
+        assert!((d.curvature - e2).abs() < 2e-4, "{d:?}");
+        assert!((d.scale - scale).abs() < 2e-5, "{d:?}");
+        assert!(d.sigma < 0.02, "{d:?}");
     }
     let od = calibration.odometry;
     assert!(
