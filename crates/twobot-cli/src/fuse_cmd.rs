@@ -399,10 +399,7 @@ pub fn read(args: &Sources<'_>, initial: &BTreeMap<u32, Se2>, d: &Defaults) -> R
                 input_err("--odometry with velocity commands needs --velocity-sigma V_M_PER_SQRT_S,W_DEG_PER_SQRT_S")
             })?;
             let v = common::positive_numbers("--velocity-sigma", v, 2)?;
-            velocity_noise = Some(VelocityNoise {
-                sigma_v: v[0],
-                sigma_w: v[1].to_radians(),
-            });
+            velocity_noise = Some(VelocityNoise::new(v[0], v[1].to_radians()));
         }
         let start = observations
             .iter()

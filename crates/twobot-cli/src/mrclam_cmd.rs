@@ -101,6 +101,10 @@ pub struct Args {
     /// Velocity-command noise, `V_M_PER_SQRT_S,W_DEG_PER_SQRT_S`.
     #[arg(long, default_value_t = VelocitySigma::default(), value_name = "V,W_DEG")]
     pub velocity_sigma: VelocitySigma,
+    /// Slip of the robots, m/√s: horizontal motion the commands cannot make, in every
+    /// direction (the default: measured on MRCLAM; the report measures it against the truth).
+    #[arg(long, default_value_t = twobot_mrclam::VELOCITY_SIGMA_SLIP_M, value_name = "M")]
+    pub slip_sigma: f64,
     /// Camera time-stamp lag, s (a reading stamped t was taken at t − lag); the report
     /// measures it against the truth.
     #[arg(
@@ -261,6 +265,7 @@ pub fn run(args: &Args) -> Result<()> {
         ("--sigma-d", args.sigma_d),
         ("--sigma-alpha-deg", args.sigma_alpha_deg),
         ("--node-period", args.node_period),
+        ("--slip-sigma", args.slip_sigma),
     ] {
         if !(x.is_finite() && x > 0.0) {
             return Err(input_err(format!("{flag} {x}: must be positive")));
@@ -313,6 +318,7 @@ pub fn run(args: &Args) -> Result<()> {
                 velocity: VelocityNoise {
                     sigma_v: v[0],
                     sigma_w: v[1].to_radians(),
+                    sigma_slip: args.slip_sigma,
                 },
                 ..rec.build.sensors
             },

@@ -32,6 +32,26 @@ pub struct VelocityNoise {
     pub sigma_v: f64,
     /// rad/√s.
     pub sigma_w: f64,
+    /// Slip, m/√s: horizontal motion the commands cannot produce (wheels sliding sideways, a
+    /// tracked point off the axle moving across as the robot turns), in every direction. The
+    /// velocity model alone makes an increment's covariance singular sideways (the lateral
+    /// error follows the heading's exactly), which is both untrue of wheels and an
+    /// ill-conditioned factor.
+    pub sigma_slip: f64,
+}
+
+/// The slip [`VelocityNoise::new`] assumes, as a fraction of the speed noise.
+pub const DEFAULT_SLIP_FRACTION: f64 = 0.1;
+
+impl VelocityNoise {
+    /// Speed and turn-rate densities, with slip [`DEFAULT_SLIP_FRACTION`] of the speed's.
+    pub fn new(sigma_v: f64, sigma_w: f64) -> Self {
+        Self {
+            sigma_v,
+            sigma_w,
+            sigma_slip: DEFAULT_SLIP_FRACTION * sigma_v,
+        }
+    }
 }
 
 /// The arc of length `d` turning `phi`, and its Jacobian with respect to `(d, φ)`.
@@ -131,10 +151,7 @@ mod tests {
             v_m_s: 1.0,
             w_rad_s: 0.5,
         }];
-        let noise = VelocityNoise {
-            sigma_v: 0.1,
-            sigma_w: 0.05,
-        };
+        let noise = VelocityNoise::new(0.1, 0.05);
         let (p, cov) = integrate(&cmds, 0.0, 2.0, &noise).unwrap();
         // Radius 2 m, turned 1 rad: (2 sin 1, 2 (1 − cos 1), 1).
         assert!(

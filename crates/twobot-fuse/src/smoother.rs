@@ -18,8 +18,9 @@ pub struct SolveOptions {
     /// Converged when the step norm is at most this times `1 + ‖x‖` (all estimated
     /// coordinates).
     pub tolerance: f64,
-    /// Also converged when an accepted step lowered the cost by at most this times
-    /// `1 + cost` (0: off). On long real logs with a robust kernel the step norm shrinks only
+    /// Also converged when an accepted step, undamped or damped by under 1e-6 of the
+    /// diagonal, lowered the cost by at most this times `1 + cost` (0: off; near a robust
+    /// kernel's kinks the undamped step may never be accepted). On long real logs with a robust kernel the step norm shrinks only
     /// linearly while the cost has long stopped changing.
     pub cost_tolerance: f64,
     /// Robust kernel applied to every sensor reading (robot-to-robot and landmark; odometry
@@ -371,7 +372,7 @@ fn optimize(
         }
         if step_norm <= o.tolerance * (1.0 + scale_of(x, structure))
             || (o.cost_tolerance > 0.0
-                && last.is_some()
+                && (last.is_some() || lambda < 1e-6)
                 && decrease.abs() <= o.cost_tolerance * (1.0 + cost))
         {
             return Ok((it, step_norm, last));

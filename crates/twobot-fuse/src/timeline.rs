@@ -73,11 +73,6 @@ const MIN_VARIANCE: f64 = 1e-12;
 /// Times closer than this, s, are the same step.
 const SAME_TIME_S: f64 = 1e-6;
 
-/// Sideways slip's white-noise density as a fraction of the speed's: the velocity model alone
-/// makes an increment's covariance singular sideways (the lateral error follows the heading's
-/// exactly), which is both untrue of wheels and an ill-conditioned factor.
-const LATERAL_FRACTION: f64 = 0.1;
-
 /// `c` with every eigenvalue raised to at least [`MIN_VARIANCE`].
 fn floored(c: &nalgebra::Matrix3<f64>) -> nalgebra::Matrix3<f64> {
     let e = ((c + c.transpose()) * 0.5).symmetric_eigen();
@@ -195,9 +190,9 @@ impl TimeLog {
                     };
                     let t0 = last_t.get(&m).copied().unwrap_or(start);
                     let (delta, mut covariance) = integrate(cmds, t0, t, noise)?;
-                    // Sideways slip, which the velocity model leaves out: a tenth of the
-                    // speed noise, in every horizontal direction.
-                    let slip = (LATERAL_FRACTION * noise.sigma_v).powi(2) * (t - t0);
+                    // Slip, which the velocity model leaves out, in every horizontal
+                    // direction.
+                    let slip = noise.sigma_slip.powi(2) * (t - t0);
                     covariance[(0, 0)] += slip;
                     covariance[(1, 1)] += slip;
                     let covariance = floored(&covariance);

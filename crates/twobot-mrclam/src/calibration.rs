@@ -69,6 +69,33 @@ pub struct OdometryStats {
     pub speed_scale: f64,
     /// The same per robot: `(robot, s)`.
     pub speed_scales: Vec<(u32, f64)>,
+    /// The truth's slip: over consecutive windows of each length, the sideways motion beyond
+    /// what a unicycle turning as the truth turned makes (`y − x tan(θ/2)` of the window's
+    /// increment), its standard deviation divided by the window's root: `(window s, m/√s)`.
+    pub slip: Vec<(f64, f64)>,
+}
+
+/// The windows [`OdometryStats::slip`] measures over, s.
+pub const SLIP_WINDOWS_S: [f64; 3] = [0.5, 1.0, 2.0];
+
+/// The truth's slip density over windows of `w` s (see [`OdometryStats::slip`]).
+fn slip(ds: &Dataset, w: f64) -> f64 {
+    let mut lateral = Vec::new();
+    for r in &ds.robots {
+        let samples = r.truth.samples();
+        let (Some(first), Some(last)) = (samples.first(), samples.last()) else {
+            continue;
+        };
+        let mut t = first.t;
+        while t + w <= last.t {
+            if let (Some((a, _)), Some((b, _))) = (r.truth.at(t, 0.1), r.truth.at(t + w, 0.1)) {
+                let m = a.between(&b);
+                lateral.push(m.y - m.x * (0.5 * m.theta).tan());
+            }
+            t += w;
+        }
+    }
+    mean_sd(&lateral).1 / w.sqrt()
 }
 
 /// Both kinds of reading, the lag, and the odometry.
@@ -255,10 +282,7 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 
 /// The commands integrated over consecutive 1 s windows against the truth.
 fn odometry(ds: &Dataset) -> OdometryStats {
-    let noise = twobot_fuse::odometry::VelocityNoise {
-        sigma_v: 1.0,
-        sigma_w: 1.0,
-    };
+    let noise = twobot_fuse::odometry::VelocityNoise::new(1.0, 1.0);
     let (mut fwd, mut turn) = (Vec::new(), Vec::new());
     let (mut cross, mut square) = (0.0, 0.0);
     let mut speed_scales = Vec::new();
@@ -298,6 +322,7 @@ fn odometry(ds: &Dataset) -> OdometryStats {
         turn_sigma_rad_sqrt_s: ts,
         speed_scale: if square > 0.0 { cross / square } else { 1.0 },
         speed_scales,
+        slip: SLIP_WINDOWS_S.iter().map(|&w| (w, slip(ds, w))).collect(),
     }
 }
 

@@ -38,11 +38,16 @@ pub const VELOCITY_SIGMA_V_M: f64 = 0.011;
 /// The velocity commands' noise density: turn rate, degrees/√s — measured as
 /// [`VELOCITY_SIGMA_V_M`] is.
 pub const VELOCITY_SIGMA_W_DEG: f64 = 2.4;
+/// The velocity commands' slip, m/√s: the truth's sideways motion beyond what a unicycle with
+/// its heading change would make, over 2 s windows on MRCLAM dataset 6 ([`crate::calibrate`];
+/// docs/mrclam.md). It grows faster than white noise with the window (a tracked point off the
+/// axle moves across for as long as a turn lasts): 1.3 mm/√s over 0.5 s, 3 mm/√s over 2 s.
+pub const VELOCITY_SIGMA_SLIP_M: f64 = 0.003;
 
 impl Sensors {
     /// The robot-to-robot errors measured on MRCLAM datasets 6-7 ([`MEASURED_RANGE_FRACTION`],
     /// [`MEASURED_BEARING_DEG`]) and the velocity-command noise ([`VELOCITY_SIGMA_V_M`],
-    /// [`VELOCITY_SIGMA_W_DEG`]).
+    /// [`VELOCITY_SIGMA_W_DEG`], [`VELOCITY_SIGMA_SLIP_M`]).
     pub fn measured() -> Self {
         Self {
             range_fraction: MEASURED_RANGE_FRACTION,
@@ -52,6 +57,7 @@ impl Sensors {
             velocity: VelocityNoise {
                 sigma_v: VELOCITY_SIGMA_V_M,
                 sigma_w: VELOCITY_SIGMA_W_DEG.to_radians(),
+                sigma_slip: VELOCITY_SIGMA_SLIP_M,
             },
         }
     }
@@ -170,6 +176,7 @@ fn check(o: &BuildOptions) -> Result<(), MrclamError> {
         ("bearing σ", s.bearing_rad),
         ("velocity σ", s.velocity.sigma_v),
         ("turn-rate σ", s.velocity.sigma_w),
+        ("slip σ", s.velocity.sigma_slip),
     ] {
         if !positive(v) {
             return Err(MrclamError::invalid(

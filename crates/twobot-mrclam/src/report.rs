@@ -325,15 +325,21 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
         let od = &c.odometry;
         let _ = writeln!(
             md,
-            "\nThe velocity commands over {} one-second windows (all robots), integrated and set against the motion the truth shows: forward error (true − commanded) {:+.4} m/s on average, σ {:.4} m/√s; turn error {:+.3}°/s on average, σ {:.2}°/√s; the speed that fits the truth best (least squares) is {:.3} times the commanded (the run's model: white noise of {} m/√s, {:.2}°/√s, speed scale {}, turn offset {:+.3}°/s).",
+            "\nThe velocity commands over {} one-second windows (all robots), integrated and set against the motion the truth shows: forward error (true − commanded) {:+.4} m/s on average, σ {:.4} m/√s; turn error {:+.3}°/s on average, σ {:.2}°/√s; the speed that fits the truth best (least squares) is {:.3} times the commanded; the truth's slip (its sideways motion beyond what a unicycle turning as it turned makes) is {} (the run's model: white noise of {} m/√s, {:.2}°/√s, slip {} m/√s, speed scale {}, turn offset {:+.3}°/s).",
             od.n,
             od.forward_bias_m_s,
             od.forward_sigma_m_sqrt_s,
             od.turn_bias_rad_s.to_degrees(),
             od.turn_sigma_rad_sqrt_s.to_degrees(),
             od.speed_scale,
+            od.slip
+                .iter()
+                .map(|(w, d)| format!("{:.1} mm/√s over {w} s", 1e3 * d))
+                .collect::<Vec<_>>()
+                .join(", "),
             s.velocity.sigma_v,
             s.velocity.sigma_w.to_degrees(),
+            s.velocity.sigma_slip,
             o.build.speed_scale,
             o.build.turn_offset_rad_s.to_degrees(),
         );

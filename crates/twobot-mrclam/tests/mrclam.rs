@@ -213,6 +213,21 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
         assert!(d.sigma < 0.02, "{d:?}");
     }
     let od = calibration.odometry;
+    // The truth's slip over 0.5, 1 and 2 s windows, as xtask/scripts/mrclam_slip.py measures it
+    // from the raw files (mm/√s); the default slip density is the 2 s figure's.
+    for ((w, got), (want_w, want)) in
+        od.slip
+            .iter()
+            .zip([(0.5, 1.3430), (1.0, 1.6523), (2.0, 2.7762)])
+    {
+        assert_eq!(*w, want_w);
+        assert!(
+            (1e3 * got - want).abs() < 0.01,
+            "{w} s: {} mm/√s",
+            1e3 * got
+        );
+    }
+    assert!((twobot_mrclam::VELOCITY_SIGMA_SLIP_M - 1e-3 * 2.7762).abs() < 3e-4);
     assert!(
         (od.forward_sigma_m_sqrt_s - 0.0111).abs() < 5e-4
             && (od.forward_sigma_m_sqrt_s - twobot_mrclam::VELOCITY_SIGMA_V_M).abs() < 5e-4,
@@ -258,12 +273,12 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
         .expect("smoother")
         .estimates;
     let expected = [
-        (16285, 0.975, 0.959),
-        (15338, 0.934, 0.906),
-        (28014, 0.884, 0.872),
-        (49097, 0.789, 0.829),
-        (78359, 0.652, 0.736),
-        (110476, 0.528, 0.524),
+        (16285, 0.976, 0.959),
+        (15338, 0.936, 0.907),
+        (28014, 0.887, 0.873),
+        (49097, 0.795, 0.832),
+        (78359, 0.661, 0.744),
+        (110476, 0.541, 0.542),
     ];
     let got = twobot_mrclam::residual_correlation(&ds, smoothed, 0.5);
     assert_eq!(got.len(), expected.len());
@@ -275,10 +290,10 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
         );
     }
     // The same script's lag, the bearing residuals' slope on the commanded turn rate (against
-    // this smoother, whose pose errors it also holds): 113.647 ms from 15377 readings.
+    // this smoother, whose pose errors it also holds): 116.347 ms from 15377 readings.
     let lag = twobot_mrclam::lag_from_residuals(&ds, smoothed, 0.5).expect("lag");
     assert_eq!(lag.n, 15377);
-    assert!((lag.lag_s - 0.113647).abs() < 2e-6, "{lag:?}");
+    assert!((lag.lag_s - 0.116347).abs() < 2e-6, "{lag:?}");
     // GTSAM's dead reckoning over the whole dataset: 2.83 m team position RMSE.
     let o = RunOptions {
         landmarks: false,

@@ -65,10 +65,7 @@ fn log(outlier: bool) -> TimeLog {
         observations,
         landmarks: Vec::new(),
         commands,
-        velocity_noise: Some(VelocityNoise {
-            sigma_v: 0.02,
-            sigma_w: 2f64.to_radians(),
-        }),
+        velocity_noise: Some(VelocityNoise::new(0.02, 2f64.to_radians())),
         start_s: Some(0.0),
         nodes_s: Vec::new(),
     }
