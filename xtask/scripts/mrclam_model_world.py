@@ -14,7 +14,8 @@ Gaussian noise (4.3 % of the range, 0.79 deg). Barcodes and landmarks are copied
     twobot mrclam OUT_DIR --landmarks --burst 0 --out REPORT_DIR
 
 (`--burst 0`: this world's readings are independent.) The figures docs/mrclam.md quotes are
-seeds 1 and 2.
+seeds 1 and 2; fixtures/mrclam/model-world is the excerpt (fixtures/mrclam/excerpt) so
+written with seed 1, for crates/twobot-mrclam/tests/mrclam.rs.
 """
 import os
 import shutil
@@ -24,6 +25,7 @@ import numpy as np
 
 SIGMA_V, SIGMA_W = 0.011, np.radians(2.4)
 SIGMA_RANGE, SIGMA_BEARING = 0.043, np.radians(0.79)
+TRUTH_PERIOD_S = 0.04
 
 
 def rows(path):
@@ -74,9 +76,14 @@ def main(dataset, out, seed):
                 f.write(f"{t[i]:.3f} {noisy_v:.6f} {noisy_w:.6f}\n")
             f.write(f"{t[-1]:.3f} 0 0\n")
         truth[robot] = np.array(path)
+        # The file holds the path every TRUTH_PERIOD_S (linear interpolation between its
+        # samples errs by under 0.1 mm); the readings come from the 10 ms path.
         with open(f"{out}/Robot{robot}_Groundtruth.dat", "w") as f:
+            last = -np.inf
             for ts, a, b, c in truth[robot]:
-                f.write(f"{ts:.4f} {a:.8f} {b:.8f} {wrap(c):.8f}\n")
+                if ts - last >= TRUTH_PERIOD_S - 1e-9:
+                    f.write(f"{ts:.3f} {a:.6f} {b:.6f} {wrap(c):.6f}\n")
+                    last = ts
 
     def at(robot, ts):
         p = truth[robot]

@@ -189,6 +189,33 @@ struct ConfigOut {
     team: SummaryOut,
     robots: Vec<(u32, SummaryOut)>,
     seconds: f64,
+    /// The smoother's fit to its measurements (absent for a filter).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    fit: Option<FitOut>,
+}
+
+/// One kind of measurement's fit: `[n, mean χ² per scalar, median χ² over χ²(dim)'s]`.
+type KindOut = Option<(usize, f64, f64)>;
+
+#[derive(Serialize)]
+struct FitOut {
+    odometry: KindOut,
+    robot_to_robot: KindOut,
+    landmarks: KindOut,
+    chi2_per_dof: f64,
+}
+
+impl FitOut {
+    fn of(f: &twobot_mrclam::Fit) -> Self {
+        let k =
+            |k: Option<twobot_mrclam::KindFit>| k.map(|k| (k.n, k.mean_per_dim, k.median_ratio));
+        Self {
+            odometry: k(f.odometry),
+            robot_to_robot: k(f.robots),
+            landmarks: k(f.landmarks),
+            chi2_per_dof: f.chi2_per_dof,
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -446,6 +473,7 @@ pub fn run(args: &Args) -> Result<()> {
                     .iter()
                     .map(|r| (r.robot, SummaryOut::of(&r.summary)))
                     .collect(),
+                fit: c.fit.as_ref().map(FitOut::of),
                 seconds: c.timings.build_s
                     + c.timings.filter_s
                     + c.timings.smoother_s

@@ -9,6 +9,7 @@ use std::time::Instant;
 use twobot_eval::{Evaluation, Options, Sample, Trajectory, evaluate};
 use twobot_fuse::{FilterOptions, Kernel, SolveOptions, SpeedOptions};
 
+use crate::fit::Fit;
 use crate::{BuildOptions, Dataset, MrclamError, build};
 
 /// What a configuration fuses.
@@ -175,6 +176,8 @@ pub struct ConfigResult {
     pub speed_scales: (Vec<(u32, f64)>, usize),
     /// Where the time went.
     pub timings: Timings,
+    /// The smoother's fit to its measurements (`None` for a filter).
+    pub fit: Option<Fit>,
 }
 
 impl ConfigResult {
@@ -235,6 +238,8 @@ pub fn run(
                 ),
             ));
         }
+        let landmark_tags: std::collections::HashSet<u64> =
+            b.log.landmarks.iter().map(|l| l.tag).collect();
         let (log, times) = b.log.to_steps()?;
         let build_s = t.elapsed().as_secs_f64();
         let node_steps: BTreeMap<usize, f64> = {
@@ -294,6 +299,7 @@ pub fn run(
                     smoother_s: 0.0,
                     evaluate_s,
                 },
+                fit: None,
             };
             progress(&r.label());
             out.push(r);
@@ -355,6 +361,11 @@ pub fn run(
                 smoother_s,
                 evaluate_s: t.elapsed().as_secs_f64(),
             },
+            fit: Some(crate::fit::fit(
+                &sm.solution.residuals,
+                &landmark_tags,
+                sm.solution.chi2_per_dof(),
+            )),
         };
         progress(&r.label());
         out.push(r);

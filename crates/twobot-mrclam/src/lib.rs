@@ -9,6 +9,7 @@ mod dataset;
 mod error;
 mod experiment;
 mod figures;
+mod fit;
 mod graph;
 mod lag;
 mod pairs;
@@ -21,6 +22,7 @@ pub use dataset::{Dataset, Reading, RobotLog, Subject};
 pub use error::MrclamError;
 pub use experiment::{ConfigResult, Mode, RunOptions, Sources, SpeedEstimate, Timings, run};
 pub use figures::figures;
+pub use fit::{Fit, KindFit};
 pub use graph::{
     BuildOptions, Built, Counts, MAX_NODES, MEASURED_BEARING_DEG, MEASURED_RANGE_FRACTION, Sensors,
     VELOCITY_SIGMA_SLIP_M, VELOCITY_SIGMA_V_M, VELOCITY_SIGMA_W_DEG, build,

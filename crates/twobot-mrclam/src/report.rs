@@ -221,6 +221,7 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
             cells.join(" | ")
         );
     }
+    fit_table(&mut md, r);
     speed_table(&mut md, r);
     correlation_table(&mut md, r);
     let _ = writeln!(
@@ -475,6 +476,38 @@ fn correlation_table(md: &mut String, r: &Report<'_>) {
                 "; the calibration against the truth below finds {:.0} ms",
                 1e3 * c.lag_s
             ))
+        );
+    }
+}
+
+/// The smoothers' fit to their own measurements.
+fn fit_table(md: &mut String, r: &Report) {
+    let fits: Vec<(&ConfigResult, &crate::Fit)> = r
+        .results
+        .iter()
+        .filter_map(|c| c.fit.as_ref().map(|f| (c, f)))
+        .collect();
+    if fits.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "\n### The smoothers' fit to their measurements (no truth)\n\nThe whitened squared residuals at each smoother's optimum, by kind (gated readings left out): their mean per scalar (a little under 1 when the σ's fit: the estimate takes a share of the information) and their median over χ²(dim)'s (1 when the σ's fit, whatever the tails), and χ² over its degrees of freedom for all. A user without a truth has these: they say whether the σ's are too narrow for the residuals (above 1) or too wide (below); errors that the estimate follows, correlated in time, they cannot show, and only a truth reveals those.\n\n| configuration | odometry: mean / median | robot-to-robot: mean / median | landmarks: mean / median | χ²/dof |\n|---|---|---|---|---|"
+    );
+    let cell = |k: Option<crate::KindFit>| {
+        k.map_or("—".to_owned(), |k| {
+            format!("{} / {}", f(k.mean_per_dim, 2), f(k.median_ratio, 2))
+        })
+    };
+    for (c, fit) in fits {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} |",
+            c.sources.describe(),
+            cell(fit.odometry),
+            cell(fit.robots),
+            cell(fit.landmarks),
+            f(fit.chi2_per_dof, 2)
         );
     }
 }

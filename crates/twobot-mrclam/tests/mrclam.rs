@@ -346,6 +346,48 @@ fn copy_excerpt(to: &Path) {
 }
 
 #[test]
+fn the_fit_is_chi_square_where_the_model_holds() {
+    // fixtures/mrclam/model-world is the excerpt rewritten by
+    // xtask/scripts/mrclam_model_world.py (seed 1) so that the sensor model holds exactly:
+    // there each smoother's whitened squared residuals follow χ², so χ²/dof ≈ 1 and each kind
+    // of reading's median over χ²(2)'s is near 1 (a little under: the estimate takes a share).
+    let no_bursts = |o: RunOptions| RunOptions {
+        build: BuildOptions {
+            burst_s: 0.0,
+            ..o.build
+        },
+        ..o
+    };
+    let world = Dataset::load(&root().join("fixtures/mrclam/model-world")).expect("world");
+    let results = run(&world, &no_bursts(RunOptions::recommended()), |_| {}).expect("run");
+    let fits: Vec<_> = results
+        .iter()
+        .filter_map(|c| c.fit.map(|f| (c.sources, f)))
+        .collect();
+    assert_eq!(fits.len(), 3);
+    for (src, fit) in &fits {
+        if *src == Sources::Odometry {
+            continue;
+        }
+        assert!((0.85..1.15).contains(&fit.chi2_per_dof), "{src:?}: {fit:?}");
+        for k in [fit.robots, fit.landmarks].into_iter().flatten() {
+            assert!((0.6..1.05).contains(&k.median_ratio), "{src:?}: {fit:?}");
+        }
+    }
+    // The real excerpt: the readings' σ's (4.3 %, 0.79°, wide enough for their tails) are far
+    // wider than their core, so the median falls well below χ²'s.
+    let real = Dataset::load(&excerpt()).expect("excerpt");
+    let results = run(&real, &no_bursts(RunOptions::recommended()), |_| {}).expect("run");
+    let rr = results
+        .iter()
+        .find(|c| c.sources == Sources::RobotToRobot && c.mode == Mode::Smoother)
+        .and_then(|c| c.fit)
+        .expect("fit");
+    assert!(rr.robots.expect("readings").median_ratio < 0.3, "{rr:?}");
+    assert!(rr.chi2_per_dof < 0.7, "{rr:?}");
+}
+
+#[test]
 fn broken_datasets_are_named() {
     let tmp = tempfile::tempdir().expect("tmp");
     // No robot files at all.
