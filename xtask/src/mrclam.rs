@@ -137,6 +137,8 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         "The same runs with a 40 ms time-stamp lag (`--lag 0.04`, about what the calibration finds), with other velocity noise (`--velocity-sigma 0.02,2`, and 1.5 times the measured: `--velocity-sigma {sv:.4},{sw:.2}`), without the speed-scale estimate (`--estimate-speed none`), with a scale per robot (`--estimate-speed robot`), with the commands' speeds multiplied by the scale the truth shows instead (`--speed-scale {speed_scale:.3} --estimate-speed none`, a calibration with the truth), with every range reading independent (`--burst 0`) or only those within 1 s or 10 s sharing one reading's information (`--burst 1`, `--burst 10`; the default is 3 s: each range σ times √n for the n readings of one subject by one robot within the window), and with the slip twobot-fuse assumes without a measurement (a tenth of the speed noise: `--slip-sigma {slip_low:.4}`) or twice the measured (`--slip-sigma {slip_high:.4}`): team position RMSE in metres and mean NEES (ideal 3) of each configuration.\n",
     );
     struct Variant {
+        /// What the prose below looks the row up by ("" for rows it does not quote).
+        key: &'static str,
         name: String,
         burst_s: f64,
         lag_s: f64,
@@ -146,6 +148,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         slip_m: f64,
     }
     let variant = |name: &str, lag_s, velocity, speed, speed_scale| Variant {
+        key: "",
         name: name.to_owned(),
         burst_s: o.build.burst_s,
         slip_m: o.build.sensors.velocity.sigma_slip,
@@ -157,13 +160,16 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let team = SpeedEstimate::Team;
     let variants = [
         variant("lag 40 ms", 0.04, None, team, 1.0),
-        variant(
-            "velocity noise 0.02 m/√s, 2°/√s",
-            0.0,
-            Some((0.02, 2.0)),
-            team,
-            1.0,
-        ),
+        Variant {
+            key: "noise 0.02",
+            ..variant(
+                "velocity noise 0.02 m/√s, 2°/√s",
+                0.0,
+                Some((0.02, 2.0)),
+                team,
+                1.0,
+            )
+        },
         variant(
             &format!("velocity noise {sv:.4} m/√s, {sw:.2}°/√s"),
             0.0,
@@ -171,28 +177,38 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
             team,
             1.0,
         ),
-        variant(
-            "no speed-scale estimate",
-            0.0,
-            None,
-            SpeedEstimate::Off,
-            1.0,
-        ),
-        variant(
-            "speed scale per robot",
-            0.0,
-            None,
-            SpeedEstimate::PerRobot,
-            1.0,
-        ),
-        variant(
-            "speed scale from the truth",
-            0.0,
-            None,
-            SpeedEstimate::Off,
-            speed_scale,
-        ),
         Variant {
+            key: "no scale",
+            ..variant(
+                "no speed-scale estimate",
+                0.0,
+                None,
+                SpeedEstimate::Off,
+                1.0,
+            )
+        },
+        Variant {
+            key: "scale per robot",
+            ..variant(
+                "speed scale per robot",
+                0.0,
+                None,
+                SpeedEstimate::PerRobot,
+                1.0,
+            )
+        },
+        Variant {
+            key: "truth scale",
+            ..variant(
+                "speed scale from the truth",
+                0.0,
+                None,
+                SpeedEstimate::Off,
+                speed_scale,
+            )
+        },
+        Variant {
+            key: "independent",
             burst_s: 0.0,
             ..variant("every range reading independent", 0.0, None, team, 1.0)
         },
@@ -201,10 +217,12 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
             ..variant("range readings in 1 s bursts as one", 0.0, None, team, 1.0)
         },
         Variant {
+            key: "burst 10",
             burst_s: 10.0,
             ..variant("range readings in 10 s bursts as one", 0.0, None, team, 1.0)
         },
         Variant {
+            key: "slip low",
             slip_m: slip_low,
             ..variant(&format!("slip {slip_low:.4} m/√s"), 0.0, None, team, 1.0)
         },
@@ -254,8 +272,15 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
             var.name,
             r.iter().map(cell).collect::<Vec<_>>().join(" | ")
         );
-        knobs.push(r);
+        knobs.push((var.key, r));
     }
+    // The runs of the knob row with `key`.
+    let knob = |key: &str| -> &[ConfigResult] {
+        knobs
+            .iter()
+            .find(|(k, _)| *k == key)
+            .map_or(&[][..], |(_, r)| &r[..])
+    };
     let depth = depth_section(&ds, &o, calibration.as_ref(), pair_dt, &results, &cell)?;
     md.push_str(&depth);
     // Figures of `twobot mrclam OUT --landmarks --burst 0` on the worlds
@@ -266,11 +291,11 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         o.build.sensors.velocity.sigma_slip
     );
     // The robot-to-robot smoother's RMSE in knob row `k`.
-    let knob_rr = |k: usize| team_rmse(&knobs[k], Sources::RobotToRobot, true);
+    let knob_rr = |key: &str| team_rmse(knob(key), Sources::RobotToRobot, true);
     // The landmark smoother in the knob row that treats every range reading as independent.
     let (free_lm, free_nees) = (
-        team_rmse(&knobs[6], Sources::Landmarks, true),
-        smoother_nees(&knobs[6], Sources::Landmarks),
+        team_rmse(knob("independent"), Sources::Landmarks, true),
+        smoother_nees(knob("independent"), Sources::Landmarks),
     );
     let burst = o.build.burst_s;
     let lm_nees = smoother_nees(&results, Sources::Landmarks);
@@ -281,8 +306,8 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let rr_nees = smoother_nees(&results, Sources::RobotToRobot);
     let (lm_pos, lm_head) = smoother_nees_parts(&results, Sources::Landmarks);
     let (dr_pos, dr_head) = smoother_nees_parts(&results, Sources::Odometry);
-    let long_nees = smoother_nees(&knobs[8], Sources::Landmarks);
-    let slip_low_nees = smoother_nees(&knobs[9], Sources::Landmarks);
+    let long_nees = smoother_nees(knob("burst 10"), Sources::Landmarks);
+    let slip_low_nees = smoother_nees(knob("slip low"), Sources::Landmarks);
     let slip_2s = calibration
         .as_ref()
         .and_then(|c| c.odometry.slip.last())
@@ -319,10 +344,10 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         given.map_or(f64::NAN, |r| r.stats.nees_position),
         versus(rr, 0.285),
         versus(lm, 0.077),
-        knob_rr(1),
-        knob_rr(3),
-        knob_rr(4),
-        knob_rr(5),
+        knob_rr("noise 0.02"),
+        knob_rr("no scale"),
+        knob_rr("scale per robot"),
+        knob_rr("truth scale"),
     );
     let _ = writeln!(md, "### Reading\n");
     let _ = writeln!(
