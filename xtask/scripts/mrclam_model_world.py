@@ -11,9 +11,10 @@ Gaussian noise (4.3 % of the range, 0.79 deg). Barcodes and landmarks are copied
 
     pip install numpy
     python3 xtask/scripts/mrclam_model_world.py shared/data/mrclam/MRCLAM_Dataset6 OUT_DIR SEED
-    twobot mrclam OUT_DIR --landmarks --burst 0 --out REPORT_DIR
+    twobot mrclam OUT_DIR --landmarks --burst 0 --command-lag 0 --out REPORT_DIR
 
-(`--burst 0`: this world's readings are independent.) The figures docs/mrclam.md quotes are
+(`--burst 0`: this world's readings are independent; `--command-lag 0`: its robots follow
+their commands at once.) The figures docs/mrclam.md quotes are
 seeds 1 and 2; fixtures/mrclam/model-world is the excerpt (fixtures/mrclam/excerpt) so
 written with seed 1, for crates/twobot-mrclam/tests/mrclam.rs.
 """

@@ -124,6 +124,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     // twice the measured.
     let slip_low = twobot_fuse::odometry::DEFAULT_SLIP_FRACTION * o.build.sensors.velocity.sigma_v;
     let slip_high = 2.0 * o.build.sensors.velocity.sigma_slip;
+    let cmd_lag = o.build.command_lag_s;
     let (sv, sw) = (
         1.5 * o.build.sensors.velocity.sigma_v,
         1.5 * o.build.sensors.velocity.sigma_w.to_degrees(),
@@ -134,7 +135,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let _ = writeln!(md, "### The sensor model's knobs\n");
     let _ = writeln!(
         md,
-        "The same runs with a 40 ms time-stamp lag (`--lag 0.04`, about what the calibration finds), with other velocity noise (`--velocity-sigma 0.02,2`, and 1.5 times the measured: `--velocity-sigma {sv:.4},{sw:.2}`), without the speed-scale estimate (`--estimate-speed none`), with a scale per robot (`--estimate-speed robot`), with the commands' speeds multiplied by the scale the truth shows instead (`--speed-scale {speed_scale:.3} --estimate-speed none`, a calibration with the truth), with every range reading independent (`--burst 0`) or only those within 1 s or 10 s sharing one reading's information (`--burst 1`, `--burst 10`; the default is 3 s: each range σ times √n for the n readings of one subject by one robot within the window), and with the slip twobot-fuse assumes without a measurement (a tenth of the speed noise: `--slip-sigma {slip_low:.4}`) or twice the measured (`--slip-sigma {slip_high:.4}`): team position RMSE in metres and mean NEES (ideal 3) of each configuration.\n",
+        "The same runs with a 40 ms time-stamp lag (`--lag 0.04`, about what the calibration finds), with other velocity noise (`--velocity-sigma 0.02,2`, and 1.5 times the measured: `--velocity-sigma {sv:.4},{sw:.2}`), without the speed-scale estimate (`--estimate-speed none`), with a scale per robot (`--estimate-speed robot`), with the commands' speeds multiplied by the scale the truth shows instead (`--speed-scale {speed_scale:.3} --estimate-speed none`, a calibration with the truth), with every range reading independent (`--burst 0`) or only those within 1 s or 10 s sharing one reading's information (`--burst 1`, `--burst 10`; the default is 3 s: each range σ times √n for the n readings of one subject by one robot within the window), with the commands followed at their stamps (`--command-lag 0`; the default follows them {cmd_lag:.2} s late, what the calibration finds), and with the slip twobot-fuse assumes without a measurement (a tenth of the speed noise: `--slip-sigma {slip_low:.4}`) or twice the measured (`--slip-sigma {slip_high:.4}`): team position RMSE in metres and mean NEES (ideal 3) of each configuration.\n",
     );
     struct Variant {
         /// What the prose below looks the row up by ("" for rows it does not quote).
@@ -146,12 +147,14 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         speed: SpeedEstimate,
         speed_scale: f64,
         slip_m: f64,
+        command_lag_s: f64,
     }
     let variant = |name: &str, lag_s, velocity, speed, speed_scale| Variant {
         key: "",
         name: name.to_owned(),
         burst_s: o.build.burst_s,
         slip_m: o.build.sensors.velocity.sigma_slip,
+        command_lag_s: o.build.command_lag_s,
         lag_s,
         velocity,
         speed,
@@ -222,6 +225,11 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
             ..variant("range readings in 10 s bursts as one", 0.0, None, team, 1.0)
         },
         Variant {
+            key: "no command lag",
+            command_lag_s: 0.0,
+            ..variant("commands followed at their stamps", 0.0, None, team, 1.0)
+        },
+        Variant {
             key: "slip low",
             slip_m: slip_low,
             ..variant(&format!("slip {slip_low:.4} m/√s"), 0.0, None, team, 1.0)
@@ -260,6 +268,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         v.build.speed_scale = var.speed_scale;
         v.build.burst_s = var.burst_s;
         v.build.sensors.velocity.sigma_slip = var.slip_m;
+        v.build.command_lag_s = var.command_lag_s;
         v.speed = var.speed;
         if let Some((sv, sw)) = var.velocity {
             v.build.sensors.velocity.sigma_v = sv;
@@ -283,11 +292,11 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     };
     let depth = depth_section(&ds, &o, calibration.as_ref(), pair_dt, &results, &cell)?;
     md.push_str(&depth);
-    // Figures of `twobot mrclam OUT --landmarks --burst 0` on the worlds
+    // Figures of `twobot mrclam OUT --landmarks --burst 0 --command-lag 0` on the worlds
     // xtask/scripts/mrclam_model_world.py writes from dataset 6 with seeds 1 and 2.
     let _ = writeln!(
         md,
-        "\n### The covariances where the model holds\n\n`xtask/scripts/mrclam_model_world.py` writes dataset 6 again as a world in which the sensor model holds exactly: each robot's Vicon path turned into the velocity commands that reproduce it, integrated as a unicycle into a new truth; odometry those commands plus white noise of the model's densities; every camera reading (its time and barcode kept) the new truth's range and bearing plus independent Gaussian noise of 4.3 % and 0.79°. There (`twobot mrclam OUT --landmarks --burst 0`, seeds 1 and 2) the landmark filter's mean NEES is 2.67 and 2.70, the landmark smoother's 2.79 and 2.56 (position 1.88 and 1.64, heading 0.89 and 0.90; a little below 3 because the model's slip, {:.4} m/√s, is absent from that world), at 0.033 and 0.026 m team position RMSE, and its fit to its readings is χ²'s (χ²/dof 1.00 for both seeds, the readings' medians 0.71-0.77 of χ²(2)'s): the fusion's covariances are right when its model is. Runs with less information scatter more from seed to seed (dead reckoning's NEES 4.33 and 13.61, the robot-to-robot smoother's 2.76 and 5.39): the whole team's drift is one draw of a random walk shared by every pose, so one log's mean NEES is a single sample of it. The single steps' NEES is 2.46 and 2.31 (ideal 2): B's reading of A is up to 50 ms from A's reading of B, while both move. On dataset 6 itself the same pipeline is overconfident with the landmarks (the first table) while its fit is far inside χ² (the fit table: the readings' medians a tenth to a third of χ²'s, with or without `--burst`): the σ's are wide enough for the readings' tails and their core is tighter, yet the estimates err more than the covariances allow — errors that are not independent, not σ's that are too small.",
+        "\n### The covariances where the model holds\n\n`xtask/scripts/mrclam_model_world.py` writes dataset 6 again as a world in which the sensor model holds exactly: each robot's Vicon path turned into the velocity commands that reproduce it, integrated as a unicycle into a new truth; odometry those commands plus white noise of the model's densities; every camera reading (its time and barcode kept) the new truth's range and bearing plus independent Gaussian noise of 4.3 % and 0.79°. There (`twobot mrclam OUT --landmarks --burst 0 --command-lag 0`, seeds 1 and 2) the landmark filter's mean NEES is 2.67 and 2.70, the landmark smoother's 2.79 and 2.56 (position 1.88 and 1.64, heading 0.89 and 0.90; a little below 3 because the model's slip, {:.4} m/√s, is absent from that world), at 0.033 and 0.026 m team position RMSE, and its fit to its readings is χ²'s (χ²/dof 1.00 for both seeds, the readings' medians 0.71-0.77 of χ²(2)'s): the fusion's covariances are right when its model is. Runs with less information scatter more from seed to seed (dead reckoning's NEES 4.33 and 13.61, the robot-to-robot smoother's 2.76 and 5.39): the whole team's drift is one draw of a random walk shared by every pose, so one log's mean NEES is a single sample of it. The single steps' NEES is 2.46 and 2.31 (ideal 2): B's reading of A is up to 50 ms from A's reading of B, while both move. On dataset 6 itself the same pipeline is overconfident with the landmarks (the first table) while its fit is far inside χ² (the fit table: the readings' medians a tenth to a third of χ²'s, with or without `--burst`): the σ's are wide enough for the readings' tails and their core is tighter, yet the estimates err more than the covariances allow — errors that are not independent, not σ's that are too small.",
         o.build.sensors.velocity.sigma_slip
     );
     // The robot-to-robot smoother's RMSE in knob row `k`.
@@ -308,6 +317,10 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let (dr_pos, dr_head) = smoother_nees_parts(&results, Sources::Odometry);
     let long_nees = smoother_nees(knob("burst 10"), Sources::Landmarks);
     let slip_low_nees = smoother_nees(knob("slip low"), Sources::Landmarks);
+    let lag0_nees = smoother_nees(knob("no command lag"), Sources::Landmarks);
+    let lag0_head = smoother_nees_parts(knob("no command lag"), Sources::Landmarks).1;
+    let gated = |r: &[ConfigResult]| smoother(r, Sources::Landmarks).map_or(0, |c| c.gated);
+    let (lag0_gated, lm_gated) = (gated(knob("no command lag")), gated(&results));
     let slip_2s = calibration
         .as_ref()
         .and_then(|c| c.odometry.slip.last())
@@ -352,7 +365,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let _ = writeln!(md, "### Reading\n");
     let _ = writeln!(
         md,
-        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). With the speed scale estimated, the robot-to-robot smoother's covariance is no longer too small for its errors (mean NEES {rr_nees:.2}, ideal 3; the verdict in the first table). The other fused covariances are overconfident: the filters run on the commands as given, whose speed is biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows); bearing errors are heavy-tailed while a robot turns; the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds; and in the landmark runs thousands of readings of the same landmarks with errors correlated in time count as independent: the range errors last for seconds (the correlation table), so a robot's range readings of one subject within {burst:.0} s count as one reading's worth, which lowers the landmark smoother's mean NEES from {free_nees:.1} (every reading independent, the knob table) to {lm_nees:.1} and its error from {free_lm:.3} m to {lm:.3} m. More velocity noise brings dead reckoning near its bounds at a price in accuracy (the knob table). The commands cannot move a robot sideways, but the point Vicon tracks does move so (beyond a unicycle's motion by {slip_2s:.1} mm/√s over 2 s, the calibration's odometry paragraph); with that slip in the model instead of a tenth of the speed noise the landmark smoother's mean NEES is {lm_nees:.2} instead of {slip_low_nees:.2} (the knob table). Split into its parts (the first table's last two columns), the overconfidence lies mostly in position: the landmark smoother's position NEES is {lm_pos:.2} (ideal 2), its heading NEES {lm_head:.2} (ideal 1); dead reckoning's {dr_pos:.2} and {dr_head:.2}. Longer bursts do not close it (10 s: the landmark smoother's mean NEES {long_nees:.2}, the knob table), so the range readings' correlation explains little of what is left. Part of it is bias that no number of readings averages out: per observing robot (the calibration table) the landmark readings' bearing bias reaches {worst_bias:+.2}° (robot {worst_robot}; its σ {worst_sigma:.2}°) and the range bias runs from {range_lo:+.2} % to {range_hi:+.2} %, where the model has one zero-mean σ for every robot. The range readings' largest error is their geometry, not noise: they read a depth along the camera's axis, and divided by `cos β` they err by well under half as much (the section on depths above); corrected so, the single steps halve their error, while the fused covariances stay overconfident.\n",
+        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). With the speed scale estimated, the robot-to-robot smoother's covariance is no longer too small for its errors (mean NEES {rr_nees:.2}, ideal 3; the verdict in the first table). The other fused covariances are overconfident: the filters run on the commands as given, whose speed is biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows); the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds; and in the landmark runs thousands of readings of the same landmarks with errors correlated in time count as independent: the range errors last for seconds (the correlation table), so a robot's range readings of one subject within {burst:.0} s count as one reading's worth, which lowers the landmark smoother's mean NEES from {free_nees:.1} (every reading independent, the knob table) to {lm_nees:.1} and its error from {free_lm:.3} m to {lm:.3} m. More velocity noise brings dead reckoning near its bounds at a price in accuracy (the knob table). The robots follow their commands {cmd_lag:.2} s late (the calibration's odometry paragraph): taken at their stamps, the commands turn a robot early, its heading is off while it turns, and its bearings to the landmarks look heavy-tailed — the landmark smoother then gates {lag0_gated} readings instead of {lm_gated}, its heading NEES is {lag0_head:.2} instead of {lm_head:.2} and its mean NEES {lag0_nees:.2} instead of {lm_nees:.2} (the knob table's row of commands at their stamps). The commands cannot move a robot sideways, but the point Vicon tracks does move so (beyond a unicycle's motion by {slip_2s:.1} mm/√s over 2 s, the calibration's odometry paragraph); with that slip in the model instead of a tenth of the speed noise the landmark smoother's mean NEES is {lm_nees:.2} instead of {slip_low_nees:.2} (the knob table). Split into its parts (the first table's last two columns), the overconfidence lies mostly in position: the landmark smoother's position NEES is {lm_pos:.2} (ideal 2), its heading NEES {lm_head:.2} (ideal 1); dead reckoning's {dr_pos:.2} and {dr_head:.2}. Longer bursts do not close it (10 s: the landmark smoother's mean NEES {long_nees:.2}, the knob table), so the range readings' correlation explains little of what is left. Part of it is bias that no number of readings averages out: per observing robot (the calibration table) the landmark readings' bearing bias reaches {worst_bias:+.2}° (robot {worst_robot}; its σ {worst_sigma:.2}°) and the range bias runs from {range_lo:+.2} % to {range_hi:+.2} %, where the model has one zero-mean σ for every robot. The range readings' largest error is their geometry, not noise: they read a depth along the camera's axis, and divided by `cos β` they err by well under half as much (the section on depths above); corrected so, the single steps halve their error, while the fused covariances stay overconfident.\n",
         thesis.map_or(f64::NAN, |r| r.stats.nees_position),
         given.map_or(f64::NAN, |r| r.stats.nees_position),
         calibration.as_ref().map_or(f64::NAN, |c| 1e3 * c.lag_s),

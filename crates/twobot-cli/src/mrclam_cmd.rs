@@ -114,6 +114,11 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     pub lag: f64,
+    /// Delay with which the robots follow their velocity commands, s (a command stamped t
+    /// moves the robot from t + S; the default: measured on MRCLAM; the report measures it
+    /// against the truth).
+    #[arg(long, default_value_t = twobot_mrclam::COMMAND_LAG_S, value_name = "S")]
+    pub command_lag: f64,
     /// Turn-rate offset added to every moving command, °/s (the report measures the commands
     /// against the truth).
     #[arg(
@@ -351,6 +356,7 @@ pub fn run(args: &Args) -> Result<()> {
             },
             reading_lag_s: args.lag,
             turn_offset_rad_s: args.turn_offset_deg_s.to_radians(),
+            command_lag_s: args.command_lag,
             speed_scale: args.speed_scale,
             burst_s: args.burst,
             ..rec.build

@@ -69,10 +69,61 @@ pub struct OdometryStats {
     pub speed_scale: f64,
     /// The same per robot: `(robot, s)`.
     pub speed_scales: Vec<(u32, f64)>,
+    /// The delay with which the robots follow their commands, s: the shift of the commands
+    /// (0 to 0.5 s in 10 ms steps) that minimises the squared difference of the commanded turn
+    /// rate and the truth's (its heading change over ± 0.1 s), all robots every 20 ms.
+    pub command_lag_s: f64,
+    /// The same per robot: `(robot, s)`.
+    pub command_lags: Vec<(u32, f64)>,
     /// The truth's slip: over consecutive windows of each length, the sideways motion beyond
     /// what a unicycle turning as the truth turned makes (`y − x tan(θ/2)` of the window's
     /// increment), its standard deviation divided by the window's root: `(window s, m/√s)`.
     pub slip: Vec<(f64, f64)>,
+}
+
+/// For every robot of `ds`, the squared differences of the commanded turn
+/// rate shifted by each candidate lag and the truth's, summed: `(robot, sums)`.
+fn turn_misfit(ds: &Dataset) -> Vec<(u32, Vec<f64>)> {
+    const LAGS: usize = 51;
+    let mut out = Vec::new();
+    for r in &ds.robots {
+        let samples = r.truth.samples();
+        let (Some(first), Some(last), Some(c0)) =
+            (samples.first(), samples.last(), r.odometry.first())
+        else {
+            continue;
+        };
+        let mut sums = vec![0.0; LAGS];
+        let mut k = 0u64;
+        loop {
+            let t = first.t.max(c0.t_s) + 1.0 + 0.02 * k as f64;
+            k += 1;
+            if t + 1.0 > last.t {
+                break;
+            }
+            let (Some((a, _)), Some((b, _))) = (r.truth.at(t - 0.1, 0.1), r.truth.at(t + 0.1, 0.1))
+            else {
+                continue;
+            };
+            let w_true = wrap_angle(b.theta - a.theta) / 0.2;
+            for (i, sum) in sums.iter_mut().enumerate() {
+                let lag = 0.01 * i as f64;
+                let j = r.odometry.partition_point(|c| c.t_s <= t - lag);
+                let w = j.checked_sub(1).map_or(0.0, |j| r.odometry[j].w_rad_s);
+                *sum += (w_true - w).powi(2);
+            }
+        }
+        out.push((r.id, sums));
+    }
+    out
+}
+
+/// The lag of least misfit, s.
+fn best_lag(sums: &[f64]) -> f64 {
+    let i = (0..sums.len())
+        .min_by(|a, b| sums[*a].total_cmp(&sums[*b]))
+        .unwrap_or(0);
+    0.01 * i as f64
 }
 
 /// The windows [`OdometryStats::slip`] measures over, s.
@@ -314,6 +365,10 @@ fn odometry(ds: &Dataset) -> OdometryStats {
     }
     let (fb, fs) = mean_sd(&fwd);
     let (tb, ts) = mean_sd(&turn);
+    let misfit = turn_misfit(ds);
+    let team: Vec<f64> = (0..misfit.first().map_or(0, |(_, m)| m.len()))
+        .map(|i| misfit.iter().map(|(_, m)| m[i]).sum())
+        .collect();
     OdometryStats {
         n: fwd.len(),
         forward_bias_m_s: fb,
@@ -323,6 +378,8 @@ fn odometry(ds: &Dataset) -> OdometryStats {
         speed_scale: if square > 0.0 { cross / square } else { 1.0 },
         speed_scales,
         slip: SLIP_WINDOWS_S.iter().map(|&w| (w, slip(ds, w))).collect(),
+        command_lag_s: best_lag(&team),
+        command_lags: misfit.iter().map(|(id, m)| (*id, best_lag(m))).collect(),
     }
 }
 

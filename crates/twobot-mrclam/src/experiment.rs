@@ -109,7 +109,8 @@ impl SpeedEstimate {
 
 impl RunOptions {
     /// The settings the report uses by default: the whole log, the measured sensor model
-    /// ([`crate::Sensors::measured`]), no lag, nodes every 0.5 s, landmarks, Huber (k = 1.345) on
+    /// ([`crate::Sensors::measured`]), no time-stamp lag on the readings, the commands followed
+    /// [`crate::COMMAND_LAG_S`] late, nodes every 0.5 s, landmarks, Huber (k = 1.345) on
     /// the readings, a 0.999 gate, a 5-step filter window, the smoother stopped when a step
     /// lowers the cost by under 1e-6 of it, truth within 0.05 s of a node, the smoother
     /// estimating one speed scale for the team, range readings of one subject by one robot
@@ -125,6 +126,7 @@ impl RunOptions {
                 sensors: crate::Sensors::measured(),
                 reading_lag_s: 0.0,
                 turn_offset_rad_s: 0.0,
+                command_lag_s: crate::COMMAND_LAG_S,
                 speed_scale: 1.0,
                 burst_s: 3.0,
             },

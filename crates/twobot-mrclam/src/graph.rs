@@ -38,6 +38,10 @@ pub const VELOCITY_SIGMA_V_M: f64 = 0.011;
 /// The velocity commands' noise density: turn rate, degrees/√s — measured as
 /// [`VELOCITY_SIGMA_V_M`] is.
 pub const VELOCITY_SIGMA_W_DEG: f64 = 2.4;
+/// The delay with which MRCLAM's robots follow their velocity commands, s: the shift that
+/// brings the commanded turn rate nearest the truth's, 0.18 s for the team of dataset 6 and
+/// 0.17-0.19 s for each robot ([`crate::calibrate`]; docs/mrclam.md).
+pub const COMMAND_LAG_S: f64 = 0.18;
 /// The velocity commands' slip, m/√s: the truth's sideways motion beyond what a unicycle with
 /// its heading change would make, over 2 s windows on MRCLAM dataset 6 ([`crate::calibrate`];
 /// docs/mrclam.md). It grows faster than white noise with the window (a tracked point off the
@@ -83,6 +87,10 @@ pub struct BuildOptions {
     /// A turn-rate offset added to every command that moves the robot, rad/s (the truth turns
     /// by `ω + offset` where `ω` is commanded; [`crate::calibrate`] measures it).
     pub turn_offset_rad_s: f64,
+    /// The delay between a velocity command's stamp and the robot's following it, s: a
+    /// command stamped `t` moves the robot from `t + command_lag_s` ([`crate::calibrate`]
+    /// measures it).
+    pub command_lag_s: f64,
     /// The speed the robot drives at for a commanded speed of 1 (the truth drives `scale · v`
     /// where `v` is commanded; [`crate::calibrate`] measures it).
     pub speed_scale: f64,
@@ -150,6 +158,12 @@ fn check(o: &BuildOptions) -> Result<(), MrclamError> {
                 "must be under 1 rad/s either way, got {}",
                 o.turn_offset_rad_s
             ),
+        ));
+    }
+    if !(o.command_lag_s.is_finite() && (0.0..2.0).contains(&o.command_lag_s)) {
+        return Err(MrclamError::invalid(
+            "command lag",
+            format!("must lie in [0, 2) s, got {}", o.command_lag_s),
         ));
     }
     if !(o.speed_scale.is_finite() && o.speed_scale > 0.5 && o.speed_scale < 2.0) {
@@ -323,19 +337,20 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
         .iter()
         .map(|r| {
             // The command in force at the start, and every later one up to the end.
+            let lag = o.command_lag_s;
             let from = r
                 .odometry
-                .partition_point(|c| c.t_s <= start)
+                .partition_point(|c| c.t_s + lag <= start)
                 .saturating_sub(1);
-            let to = r.odometry.partition_point(|c| c.t_s < end);
+            let to = r.odometry.partition_point(|c| c.t_s + lag < end);
             let cmds: Vec<_> = r.odometry[from..to.max(from)]
                 .iter()
                 .map(|c| {
                     let moving = c.v_m_s != 0.0 || c.w_rad_s != 0.0;
                     twobot_fuse::odometry::Command {
+                        t_s: c.t_s + lag,
                         v_m_s: c.v_m_s * o.speed_scale,
                         w_rad_s: c.w_rad_s + if moving { o.turn_offset_rad_s } else { 0.0 },
-                        ..*c
                     }
                 })
                 .collect();

@@ -24,8 +24,9 @@ pub use experiment::{ConfigResult, Mode, RunOptions, Sources, SpeedEstimate, Tim
 pub use figures::figures;
 pub use fit::{Fit, KindFit};
 pub use graph::{
-    BuildOptions, Built, Counts, MAX_NODES, MEASURED_BEARING_DEG, MEASURED_RANGE_FRACTION, Sensors,
-    VELOCITY_SIGMA_SLIP_M, VELOCITY_SIGMA_V_M, VELOCITY_SIGMA_W_DEG, build,
+    BuildOptions, Built, COMMAND_LAG_S, Counts, MAX_NODES, MEASURED_BEARING_DEG,
+    MEASURED_RANGE_FRACTION, Sensors, VELOCITY_SIGMA_SLIP_M, VELOCITY_SIGMA_V_M,
+    VELOCITY_SIGMA_W_DEG, build,
 };
 pub use lag::{LagEstimate, lag_from_residuals};
 pub use pairs::{MutualPair, SingleStepStats, mutual_pairs, single_steps};

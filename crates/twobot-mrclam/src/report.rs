@@ -326,7 +326,7 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
         let od = &c.odometry;
         let _ = writeln!(
             md,
-            "\nThe velocity commands over {} one-second windows (all robots), integrated and set against the motion the truth shows: forward error (true − commanded) {:+.4} m/s on average, σ {:.4} m/√s; turn error {:+.3}°/s on average, σ {:.2}°/√s; the speed that fits the truth best (least squares) is {:.3} times the commanded; the truth's slip (its sideways motion beyond what a unicycle turning as it turned makes) is {} (the run's model: white noise of {} m/√s, {:.2}°/√s, slip {} m/√s, speed scale {}, turn offset {:+.3}°/s).",
+            "\nThe velocity commands over {} one-second windows (all robots), integrated and set against the motion the truth shows: forward error (true − commanded) {:+.4} m/s on average, σ {:.4} m/√s; turn error {:+.3}°/s on average, σ {:.2}°/√s; the speed that fits the truth best (least squares) is {:.3} times the commanded; the truth's slip (its sideways motion beyond what a unicycle turning as it turned makes) is {}; the robots follow their commands {:.2} s late (the shift that brings the commanded turn rate nearest the truth's; per robot {}) (the run's model: white noise of {} m/√s, {:.2}°/√s, slip {} m/√s, command lag {} s, speed scale {}, turn offset {:+.3}°/s).",
             od.n,
             od.forward_bias_m_s,
             od.forward_sigma_m_sqrt_s,
@@ -338,9 +338,16 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
                 .map(|(w, d)| format!("{:.1} mm/√s over {w} s", 1e3 * d))
                 .collect::<Vec<_>>()
                 .join(", "),
+            od.command_lag_s,
+            od.command_lags
+                .iter()
+                .map(|(id, l)| format!("{id}: {l:.2} s"))
+                .collect::<Vec<_>>()
+                .join(", "),
             s.velocity.sigma_v,
             s.velocity.sigma_w.to_degrees(),
             s.velocity.sigma_slip,
+            o.build.command_lag_s,
             o.build.speed_scale,
             o.build.turn_offset_rad_s.to_degrees(),
         );

@@ -213,6 +213,14 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
         assert!(d.sigma < 0.02, "{d:?}");
     }
     let od = calibration.odometry;
+    // The robots follow their commands late: xtask/scripts/mrclam_command_lag.py finds 0.18 s
+    // for the team and 0.19, 0.18, 0.17, 0.19, 0.19 s per robot; the default is the team's.
+    assert!((od.command_lag_s - 0.18).abs() < 1e-9, "{od:?}");
+    let lags: Vec<f64> = od.command_lags.iter().map(|(_, l)| *l).collect();
+    for (got, want) in lags.iter().zip([0.19, 0.18, 0.17, 0.19, 0.19]) {
+        assert!((got - want).abs() < 1e-9, "{lags:?}");
+    }
+    assert_eq!(twobot_mrclam::COMMAND_LAG_S, od.command_lag_s);
     // The truth's slip over 0.5, 1 and 2 s windows, as xtask/scripts/mrclam_slip.py measures it
     // from the raw files (mm/√s); the default slip density is the 2 s figure's.
     for ((w, got), (want_w, want)) in
@@ -273,12 +281,12 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
         .expect("smoother")
         .estimates;
     let expected = [
-        (16285, 0.976, 0.959),
-        (15338, 0.936, 0.907),
-        (28014, 0.887, 0.873),
-        (49097, 0.795, 0.832),
-        (78359, 0.661, 0.744),
-        (110476, 0.541, 0.542),
+        (16285, 0.977, 0.977),
+        (15338, 0.940, 0.955),
+        (28014, 0.893, 0.934),
+        (49097, 0.807, 0.899),
+        (78359, 0.680, 0.820),
+        (110476, 0.565, 0.622),
     ];
     let got = twobot_mrclam::residual_correlation(&ds, smoothed, 0.5);
     assert_eq!(got.len(), expected.len());
@@ -290,10 +298,10 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
         );
     }
     // The same script's lag, the bearing residuals' slope on the commanded turn rate (against
-    // this smoother, whose pose errors it also holds): 116.347 ms from 15377 readings.
+    // this smoother, whose pose errors it also holds): 45.370 ms from 15377 readings.
     let lag = twobot_mrclam::lag_from_residuals(&ds, smoothed, 0.5).expect("lag");
     assert_eq!(lag.n, 15377);
-    assert!((lag.lag_s - 0.116347).abs() < 2e-6, "{lag:?}");
+    assert!((lag.lag_s - 0.045370).abs() < 2e-6, "{lag:?}");
     // GTSAM's dead reckoning over the whole dataset: 2.83 m team position RMSE.
     let o = RunOptions {
         landmarks: false,
@@ -358,8 +366,11 @@ fn the_fit_is_chi_square_where_the_model_holds() {
         },
         ..o
     };
+    // That world's robots follow their commands at once.
+    let mut immediate = no_bursts(RunOptions::recommended());
+    immediate.build.command_lag_s = 0.0;
     let world = Dataset::load(&root().join("fixtures/mrclam/model-world")).expect("world");
-    let results = run(&world, &no_bursts(RunOptions::recommended()), |_| {}).expect("run");
+    let results = run(&world, &immediate, |_| {}).expect("run");
     let fits: Vec<_> = results
         .iter()
         .filter_map(|c| c.fit.map(|f| (c.sources, f)))
