@@ -173,13 +173,16 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
                 1.0,
             )
         },
-        variant(
-            &format!("velocity noise {sv:.4} m/√s, {sw:.2}°/√s"),
-            0.0,
-            Some((sv, sw)),
-            team,
-            1.0,
-        ),
+        Variant {
+            key: "noise 1.5",
+            ..variant(
+                &format!("velocity noise {sv:.4} m/√s, {sw:.2}°/√s"),
+                0.0,
+                Some((sv, sw)),
+                team,
+                1.0,
+            )
+        },
         Variant {
             key: "no scale",
             ..variant(
@@ -317,6 +320,15 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let (dr_pos, dr_head) = smoother_nees_parts(&results, Sources::Odometry);
     let long_nees = smoother_nees(knob("burst 10"), Sources::Landmarks);
     let slip_low_nees = smoother_nees(knob("slip low"), Sources::Landmarks);
+    let noisy_nees = smoother_nees(knob("noise 1.5"), Sources::Landmarks);
+    let noisy_pos = smoother_nees_parts(knob("noise 1.5"), Sources::Landmarks).0;
+    let drift = calibration
+        .as_ref()
+        .map_or(&[][..], |c| &c.odometry.speed_drift[..]);
+    let (drift_short_w, drift_short) = drift
+        .first()
+        .map_or((0.0, f64::NAN), |(w, d)| (*w, 1e3 * d));
+    let (drift_long_w, drift_long) = drift.last().map_or((0.0, f64::NAN), |(w, d)| (*w, 1e3 * d));
     let lag0_nees = smoother_nees(knob("no command lag"), Sources::Landmarks);
     let lag0_head = smoother_nees_parts(knob("no command lag"), Sources::Landmarks).1;
     let gated = |r: &[ConfigResult]| smoother(r, Sources::Landmarks).map_or(0, |c| c.gated);
@@ -365,7 +377,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let _ = writeln!(md, "### Reading\n");
     let _ = writeln!(
         md,
-        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). With the speed scale estimated, the robot-to-robot smoother's covariance is no longer too small for its errors (mean NEES {rr_nees:.2}, ideal 3; the verdict in the first table). The other fused covariances are overconfident: the filters run on the commands as given, whose speed is biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows); the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds; and in the landmark runs thousands of readings of the same landmarks with errors correlated in time count as independent: the range errors last for seconds (the correlation table), so a robot's range readings of one subject within {burst:.0} s count as one reading's worth, which lowers the landmark smoother's mean NEES from {free_nees:.1} (every reading independent, the knob table) to {lm_nees:.1} and its error from {free_lm:.3} m to {lm:.3} m. More velocity noise brings dead reckoning near its bounds at a price in accuracy (the knob table). The robots follow their commands {cmd_lag:.2} s late (the calibration's odometry paragraph): taken at their stamps, the commands turn a robot early, its heading is off while it turns, and its bearings to the landmarks look heavy-tailed — the landmark smoother then gates {lag0_gated} readings instead of {lm_gated}, its heading NEES is {lag0_head:.2} instead of {lm_head:.2} and its mean NEES {lag0_nees:.2} instead of {lm_nees:.2} (the knob table's row of commands at their stamps). The commands cannot move a robot sideways, but the point Vicon tracks does move so (beyond a unicycle's motion by {slip_2s:.1} mm/√s over 2 s, the calibration's odometry paragraph); with that slip in the model instead of a tenth of the speed noise the landmark smoother's mean NEES is {lm_nees:.2} instead of {slip_low_nees:.2} (the knob table). Split into its parts (the first table's last two columns), the overconfidence lies mostly in position: the landmark smoother's position NEES is {lm_pos:.2} (ideal 2), its heading NEES {lm_head:.2} (ideal 1); dead reckoning's {dr_pos:.2} and {dr_head:.2}. Longer bursts do not close it (10 s: the landmark smoother's mean NEES {long_nees:.2}, the knob table), so the range readings' correlation explains little of what is left. Part of it is bias that no number of readings averages out: per observing robot (the calibration table) the landmark readings' bearing bias reaches {worst_bias:+.2}° (robot {worst_robot}; its σ {worst_sigma:.2}°) and the range bias runs from {range_lo:+.2} % to {range_hi:+.2} %, where the model has one zero-mean σ for every robot. The range readings' largest error is their geometry, not noise: they read a depth along the camera's axis, and divided by `cos β` they err by well under half as much (the section on depths above); corrected so, the single steps halve their error, while the fused covariances stay overconfident.\n",
+        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). With the speed scale estimated, the robot-to-robot smoother's covariance is no longer too small for its errors (mean NEES {rr_nees:.2}, ideal 3; the verdict in the first table). The other fused covariances are overconfident: the filters run on the commands as given, whose speed is biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows); the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds; and in the landmark runs thousands of readings of the same landmarks with errors correlated in time count as independent: the range errors last for seconds (the correlation table), so a robot's range readings of one subject within {burst:.0} s count as one reading's worth, which lowers the landmark smoother's mean NEES from {free_nees:.1} (every reading independent, the knob table) to {lm_nees:.1} and its error from {free_lm:.3} m to {lm:.3} m. More velocity noise brings dead reckoning near its bounds at a price in accuracy (the knob table). The robots follow their commands {cmd_lag:.2} s late (the calibration's odometry paragraph): taken at their stamps, the commands turn a robot early, its heading is off while it turns, and its bearings to the landmarks look heavy-tailed — the landmark smoother then gates {lag0_gated} readings instead of {lm_gated}, its heading NEES is {lag0_head:.2} instead of {lm_head:.2} and its mean NEES {lag0_nees:.2} instead of {lm_nees:.2} (the knob table's row of commands at their stamps). The commands cannot move a robot sideways, but the point Vicon tracks does move so (beyond a unicycle's motion by {slip_2s:.1} mm/√s over 2 s, the calibration's odometry paragraph); with that slip in the model instead of a tenth of the speed noise the landmark smoother's mean NEES is {lm_nees:.2} instead of {slip_low_nees:.2} (the knob table). Split into its parts (the first table's last two columns), the overconfidence lies mostly in position: the landmark smoother's position NEES is {lm_pos:.2} (ideal 2), its heading NEES {lm_head:.2} (ideal 1); dead reckoning's {dr_pos:.2} and {dr_head:.2}. Longer bursts do not close it (10 s: the landmark smoother's mean NEES {long_nees:.2}, the knob table), so the range readings' correlation explains little of what is left. Part of it is bias that no number of readings averages out: per observing robot (the calibration table) the landmark readings' bearing bias reaches {worst_bias:+.2}° (robot {worst_robot}; its σ {worst_sigma:.2}°) and the range bias runs from {range_lo:+.2} % to {range_hi:+.2} %, where the model has one zero-mean σ for every robot. What is left points at the commands' speed error, which lasts: the truth's path differs from the scaled commanded distance by {drift_short:.1} mm/√s over {drift_short_w} s windows and {drift_long:.1} mm/√s over {drift_long_w} s (the calibration's odometry paragraph), where the model's white noise keeps one density and its one speed scale holds for the whole log; with 1.5 times the velocity noise (near the 4 s figure) the landmark smoother's mean NEES is {noisy_nees:.2} (position {noisy_pos:.2}; the knob table), and a speed error that wanders needs a state of its own in the graph, which twobot-fuse's pose graph does not have. The range readings' largest error is their geometry, not noise: they read a depth along the camera's axis, and divided by `cos β` they err by well under half as much (the section on depths above); corrected so, the single steps halve their error, while the fused covariances stay overconfident.\n",
         thesis.map_or(f64::NAN, |r| r.stats.nees_position),
         given.map_or(f64::NAN, |r| r.stats.nees_position),
         calibration.as_ref().map_or(f64::NAN, |c| 1e3 * c.lag_s),

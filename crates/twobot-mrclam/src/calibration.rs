@@ -75,6 +75,12 @@ pub struct OdometryStats {
     pub command_lag_s: f64,
     /// The same per robot: `(robot, s)`.
     pub command_lags: Vec<(u32, f64)>,
+    /// The commands' speed error over longer windows: over consecutive windows of each length,
+    /// the truth's path length (on a 0.1 s grid) less the speed scale times the commanded distance (`∫ |v| dt`,
+    /// each command held to the next), its standard deviation divided by the window's root:
+    /// `(window s, m/√s)`. White speed noise keeps it constant; it grows when the speed error
+    /// lasts.
+    pub speed_drift: Vec<(f64, f64)>,
     /// The truth's slip: over consecutive windows of each length, the sideways motion beyond
     /// what a unicycle turning as the truth turned makes (`y − x tan(θ/2)` of the window's
     /// increment), its standard deviation divided by the window's root: `(window s, m/√s)`.
@@ -124,6 +130,56 @@ fn best_lag(sums: &[f64]) -> f64 {
         .min_by(|a, b| sums[*a].total_cmp(&sums[*b]))
         .unwrap_or(0);
     0.01 * i as f64
+}
+
+/// The windows [`OdometryStats::speed_drift`] measures over, s.
+pub const DRIFT_WINDOWS_S: [f64; 3] = [1.0, 4.0, 16.0];
+
+/// `∫ |v| dt` from `a` to `b` under `commands` (each held to the next; nothing before the first).
+fn commanded_distance(commands: &[twobot_fuse::odometry::Command], a: f64, b: f64) -> f64 {
+    let mut d = 0.0;
+    let start = commands.partition_point(|c| c.t_s <= a).saturating_sub(1);
+    for (i, c) in commands.iter().enumerate().skip(start) {
+        if c.t_s >= b {
+            break;
+        }
+        let until = commands.get(i + 1).map_or(b, |n| n.t_s.min(b));
+        let from = c.t_s.max(a);
+        if until > from {
+            d += c.v_m_s.abs() * (until - from);
+        }
+    }
+    d
+}
+
+/// The speed drift over windows of `w` s with speed scale `scale` (see
+/// [`OdometryStats::speed_drift`]).
+fn speed_drift(ds: &Dataset, w: f64, scale: f64) -> f64 {
+    let mut err = Vec::new();
+    for r in &ds.robots {
+        let (Some(first), Some(last)) = (r.odometry.first(), r.truth.samples().last()) else {
+            continue;
+        };
+        let end = last.t.min(r.odometry.last().map_or(0.0, |c| c.t_s));
+        let mut t = first.t_s.max(r.truth.samples()[0].t) + 1.0;
+        while t + w <= end {
+            // The truth's path on a 0.1 s grid (Vicon's jitter would lengthen a path of every
+            // sample).
+            let steps = (w / 0.1).round() as usize;
+            let grid: Option<Vec<Se2>> = (0..=steps)
+                .map(|k| r.truth.at(t + 0.1 * k as f64, 0.1).map(|(p, _)| p))
+                .collect();
+            if let Some(grid) = grid {
+                let path: f64 = grid
+                    .windows(2)
+                    .map(|p| (p[1].x - p[0].x).hypot(p[1].y - p[0].y))
+                    .sum();
+                err.push(path - scale * commanded_distance(&r.odometry, t, t + w));
+            }
+            t += w;
+        }
+    }
+    mean_sd(&err).1 / w.sqrt()
 }
 
 /// The windows [`OdometryStats::slip`] measures over, s.
@@ -365,6 +421,7 @@ fn odometry(ds: &Dataset) -> OdometryStats {
     }
     let (fb, fs) = mean_sd(&fwd);
     let (tb, ts) = mean_sd(&turn);
+    let scale = if square > 0.0 { cross / square } else { 1.0 };
     let misfit = turn_misfit(ds);
     let team: Vec<f64> = (0..misfit.first().map_or(0, |(_, m)| m.len()))
         .map(|i| misfit.iter().map(|(_, m)| m[i]).sum())
@@ -375,9 +432,13 @@ fn odometry(ds: &Dataset) -> OdometryStats {
         forward_sigma_m_sqrt_s: fs,
         turn_bias_rad_s: tb,
         turn_sigma_rad_sqrt_s: ts,
-        speed_scale: if square > 0.0 { cross / square } else { 1.0 },
+        speed_scale: scale,
         speed_scales,
         slip: SLIP_WINDOWS_S.iter().map(|&w| (w, slip(ds, w))).collect(),
+        speed_drift: DRIFT_WINDOWS_S
+            .iter()
+            .map(|&w| (w, speed_drift(ds, w, scale)))
+            .collect(),
         command_lag_s: best_lag(&team),
         command_lags: misfit.iter().map(|(id, m)| (*id, best_lag(m))).collect(),
     }

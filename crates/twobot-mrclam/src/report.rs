@@ -326,13 +326,18 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
         let od = &c.odometry;
         let _ = writeln!(
             md,
-            "\nThe velocity commands over {} one-second windows (all robots), integrated and set against the motion the truth shows: forward error (true − commanded) {:+.4} m/s on average, σ {:.4} m/√s; turn error {:+.3}°/s on average, σ {:.2}°/√s; the speed that fits the truth best (least squares) is {:.3} times the commanded; the truth's slip (its sideways motion beyond what a unicycle turning as it turned makes) is {}; the robots follow their commands {:.2} s late (the shift that brings the commanded turn rate nearest the truth's; per robot {}) (the run's model: white noise of {} m/√s, {:.2}°/√s, slip {} m/√s, command lag {} s, speed scale {}, turn offset {:+.3}°/s).",
+            "\nThe velocity commands over {} one-second windows (all robots), integrated and set against the motion the truth shows: forward error (true − commanded) {:+.4} m/s on average, σ {:.4} m/√s; turn error {:+.3}°/s on average, σ {:.2}°/√s; the speed that fits the truth best (least squares) is {:.3} times the commanded; its speed error lasts (the truth's path length less the scale times the commanded distance: {}, where white noise would keep one figure); the truth's slip (its sideways motion beyond what a unicycle turning as it turned makes) is {}; the robots follow their commands {:.2} s late (the shift that brings the commanded turn rate nearest the truth's; per robot {}) (the run's model: white noise of {} m/√s, {:.2}°/√s, slip {} m/√s, command lag {} s, speed scale {}, turn offset {:+.3}°/s).",
             od.n,
             od.forward_bias_m_s,
             od.forward_sigma_m_sqrt_s,
             od.turn_bias_rad_s.to_degrees(),
             od.turn_sigma_rad_sqrt_s.to_degrees(),
             od.speed_scale,
+            od.speed_drift
+                .iter()
+                .map(|(w, d)| format!("{:.1} mm/√s over {w} s", 1e3 * d))
+                .collect::<Vec<_>>()
+                .join(", "),
             od.slip
                 .iter()
                 .map(|(w, d)| format!("{:.1} mm/√s over {w} s", 1e3 * d))

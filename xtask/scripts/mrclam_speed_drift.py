@@ -1,0 +1,75 @@
+#!/usr/bin/env python3
+"""Independent check of twobot-mrclam's speed drift (`OdometryStats::speed_drift`): for each
+robot, consecutive windows of 1, 4 and 16 s from 1 s after both its first command and its
+first Vicon sample up to its last command or Vicon sample, whichever is first; in each, the
+truth's path length on a 0.1 s grid (interpolated linearly, neighbours at most 0.1 s apart)
+less SCALE times the commanded distance (the integral of |v|, each command held to the next);
+the standard deviation over all robots' windows divided by the window's root.
+
+    pip install numpy
+    python3 xtask/scripts/mrclam_speed_drift.py shared/data/mrclam/MRCLAM_Dataset6 SCALE
+
+SCALE is the calibration's least-squares speed scale (the report's odometry paragraph). The
+figures it prints are the expected values of crates/twobot-mrclam/tests/mrclam.rs.
+"""
+import sys
+
+import numpy as np
+
+
+def rows(path):
+    out = []
+    for line in open(path):
+        if line.startswith("#") or not line.strip():
+            continue
+        out.append([float(x) for x in line.split()])
+    return np.array(out)
+
+
+def at(truth, tq):
+    t = truth[:, 0]
+    i = np.searchsorted(t, tq)
+    if i < len(t) and t[i] == tq:
+        return truth[i, 1:3]
+    if i == 0 or i >= len(t) or tq - t[i - 1] > 0.1 or t[i] - tq > 0.1:
+        return None
+    w = (tq - t[i - 1]) / (t[i] - t[i - 1])
+    return truth[i - 1, 1:3] + w * (truth[i, 1:3] - truth[i - 1, 1:3])
+
+
+def commanded(od, a, b):
+    times = np.append(od[:, 0], np.inf)
+    d = 0.0
+    for i in range(len(od)):
+        lo, hi = max(times[i], a), min(times[i + 1], b)
+        if hi > lo:
+            d += abs(od[i, 1]) * (hi - lo)
+    return d
+
+
+def main(dataset, scale):
+    robots = []
+    for robot in range(1, 6):
+        g = rows(f"{dataset}/Robot{robot}_Groundtruth.dat")
+        od = rows(f"{dataset}/Robot{robot}_Odometry.dat")
+        robots.append((g[np.argsort(g[:, 0], kind="stable")], od[np.argsort(od[:, 0], kind="stable")]))
+    for window in (1.0, 4.0, 16.0):
+        err = []
+        for g, od in robots:
+            end = min(g[-1, 0], od[-1, 0])
+            t = max(od[0, 0], g[0, 0]) + 1.0
+            while t + window <= end:
+                steps = int(round(window / 0.1))
+                grid = [at(g, t + 0.1 * k) for k in range(steps + 1)]
+                if all(p is not None for p in grid):
+                    path = sum(np.hypot(*(grid[k + 1] - grid[k])) for k in range(steps))
+                    j = np.searchsorted(od[:, 0], t, side="right") - 1
+                    span = od[max(j, 0) : np.searchsorted(od[:, 0], t + window) + 1]
+                    err.append(path - scale * commanded(span, t, t + window))
+                t += window
+        sd = np.std(err, ddof=1)
+        print(f"window {window} s: {len(err)} windows, speed drift {sd / np.sqrt(window):.5f} m/sqrt(s)")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], float(sys.argv[2]))
