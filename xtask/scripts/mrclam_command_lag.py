@@ -16,34 +16,14 @@ import sys
 
 import numpy as np
 
-
-def rows(path):
-    out = []
-    for line in open(path):
-        if line.startswith("#") or not line.strip():
-            continue
-        out.append([float(x) for x in line.split()])
-    return np.array(out)
-
-
-def at(truth, tq):
-    t = truth[:, 0]
-    i = np.searchsorted(t, tq)
-    if i < len(t) and t[i] == tq:
-        return truth[i]
-    if i == 0 or i >= len(t) or t[i] - t[i - 1] > 0.1 or tq - t[i - 1] > 0.1:
-        return None
-    w = (tq - t[i - 1]) / (t[i] - t[i - 1])
-    return truth[i - 1] + w * (truth[i] - truth[i - 1])
+from mrclam_dat import at, rows, truth, wrap
 
 
 def main(dataset):
     lags = 0.01 * np.arange(51)
     team = np.zeros(len(lags))
     for robot in range(1, 6):
-        g = rows(f"{dataset}/Robot{robot}_Groundtruth.dat")
-        g = g[np.argsort(g[:, 0], kind="stable")]
-        g[:, 3] = np.unwrap(g[:, 3])
+        g = truth(f"{dataset}/Robot{robot}_Groundtruth.dat")
         od = rows(f"{dataset}/Robot{robot}_Odometry.dat")
         od = od[np.argsort(od[:, 0], kind="stable")]
         sums = np.zeros(len(lags))
@@ -57,7 +37,7 @@ def main(dataset):
             a, b = at(g, t - 0.1), at(g, t + 0.1)
             if a is None or b is None:
                 continue
-            w_true = ((b[3] - a[3] + np.pi) % (2 * np.pi) - np.pi) / 0.2
+            w_true = wrap(b[3] - a[3]) / 0.2
             j = np.searchsorted(od[:, 0], t - lags, side="right") - 1
             w = np.where(j >= 0, od[np.maximum(j, 0), 2], 0.0)
             sums += (w_true - w) ** 2

@@ -24,22 +24,11 @@ import sys
 
 import numpy as np
 
+from mrclam_dat import rows, truth, wrap
+
 SIGMA_V, SIGMA_W = 0.011, np.radians(2.4)
 SIGMA_RANGE, SIGMA_BEARING = 0.043, np.radians(0.79)
 TRUTH_PERIOD_S = 0.04
-
-
-def rows(path):
-    out = []
-    for line in open(path):
-        if line.startswith("#") or not line.strip():
-            continue
-        out.append([float(x) for x in line.split()])
-    return np.array(out)
-
-
-def wrap(a):
-    return (a + np.pi) % (2 * np.pi) - np.pi
 
 
 def main(dataset, out, seed):
@@ -49,11 +38,9 @@ def main(dataset, out, seed):
         shutil.copy(os.path.join(dataset, name), os.path.join(out, name))
     barcode = {int(b): int(s) for s, b in rows(f"{dataset}/Barcodes.dat")}
     landmark = {int(s): np.array([x, y]) for s, x, y, *_ in rows(f"{dataset}/Landmark_Groundtruth.dat")}
-    truth = {}
+    paths = {}
     for robot in range(1, 6):
-        g = rows(f"{dataset}/Robot{robot}_Groundtruth.dat")
-        g = g[np.argsort(g[:, 0], kind="stable")]
-        g[:, 3] = np.unwrap(g[:, 3])
+        g = truth(f"{dataset}/Robot{robot}_Groundtruth.dat")
         t = rows(f"{dataset}/Robot{robot}_Odometry.dat")[:, 0]
         t = t[(t >= g[0, 0]) & (t <= g[-1, 0])]
         x, y, h = (np.interp(t, g[:, 0], g[:, k]) for k in (1, 2, 3))
@@ -76,18 +63,18 @@ def main(dataset, out, seed):
                 noisy_w = w[i] + rng.normal(0, SIGMA_W / np.sqrt(dt[i]))
                 f.write(f"{t[i]:.3f} {noisy_v:.6f} {noisy_w:.6f}\n")
             f.write(f"{t[-1]:.3f} 0 0\n")
-        truth[robot] = np.array(path)
+        paths[robot] = np.array(path)
         # The file holds the path every TRUTH_PERIOD_S (linear interpolation between its
         # samples errs by under 0.1 mm); the readings come from the 10 ms path.
         with open(f"{out}/Robot{robot}_Groundtruth.dat", "w") as f:
             last = -np.inf
-            for ts, a, b, c in truth[robot]:
+            for ts, a, b, c in paths[robot]:
                 if ts - last >= TRUTH_PERIOD_S - 1e-9:
                     f.write(f"{ts:.3f} {a:.6f} {b:.6f} {wrap(c):.6f}\n")
                     last = ts
 
     def at(robot, ts):
-        p = truth[robot]
+        p = paths[robot]
         if ts < p[0, 0] or ts > p[-1, 0]:
             return None
         return np.array([np.interp(ts, p[:, 0], p[:, k]) for k in (1, 2, 3)])
@@ -100,7 +87,7 @@ def main(dataset, out, seed):
                     continue
                 if subject in landmark:
                     target = landmark[subject]
-                elif subject in truth and subject != robot:
+                elif subject in paths and subject != robot:
                     q = at(subject, ts)
                     if q is None:
                         continue

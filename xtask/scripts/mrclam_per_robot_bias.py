@@ -16,40 +16,28 @@ import sys
 
 import numpy as np
 
-
-def rows(path):
-    out = []
-    for line in open(path):
-        if line.startswith("#") or not line.strip():
-            continue
-        out.append([float(x) for x in line.split()])
-    return np.array(out)
+from mrclam_dat import at, rows, truth, wrap
 
 
 def main(dataset, lag):
     barcode = {int(b): int(s) for s, b in rows(f"{dataset}/Barcodes.dat")}
     landmark = {int(s): (x, y) for s, x, y, *_ in rows(f"{dataset}/Landmark_Groundtruth.dat")}
     for robot in range(1, 6):
-        truth = rows(f"{dataset}/Robot{robot}_Groundtruth.dat")
-        t, x, y = truth[:, 0], truth[:, 1], truth[:, 2]
-        th = np.unwrap(truth[:, 3])
+        g = truth(f"{dataset}/Robot{robot}_Groundtruth.dat")
         er, eb = [], []
         for ts, code, rng, brg in rows(f"{dataset}/Robot{robot}_Measurement.dat"):
             subject = barcode.get(int(code))
             if subject not in landmark:
                 continue
-            tq = ts - lag
-            i = np.searchsorted(t, tq)
-            if i == 0 or i >= len(t) or t[i] - t[i - 1] > 0.1:
+            p = at(g, ts - lag)
+            if p is None:
                 continue
-            w = (tq - t[i - 1]) / (t[i] - t[i - 1])
-            px, py = x[i - 1] + w * (x[i] - x[i - 1]), y[i - 1] + w * (y[i] - y[i - 1])
-            pth = th[i - 1] + w * (th[i] - th[i - 1])
+            _, px, py, pth = p
             lx, ly = landmark[subject]
             true_range = np.hypot(lx - px, ly - py)
             true_bearing = np.arctan2(ly - py, lx - px) - pth
             er.append(rng / true_range - 1.0)
-            eb.append((brg - true_bearing + np.pi) % (2 * np.pi) - np.pi)
+            eb.append(wrap(brg - true_bearing))
         print(
             f"robot {robot}: {len(er)} readings, range bias {100 * np.median(er):+.3f} %, "
             f"bearing bias {np.degrees(np.median(eb)):+.4f} deg"

@@ -17,33 +17,13 @@ import sys
 
 import numpy as np
 
-
-def rows(path):
-    out = []
-    for line in open(path):
-        if line.startswith("#") or not line.strip():
-            continue
-        out.append([float(x) for x in line.split()])
-    return np.array(out)
-
-
-def at(truth, tq):
-    t = truth[:, 0]
-    i = np.searchsorted(t, tq)
-    if i == 0 or i >= len(t) or t[i] - t[i - 1] > 0.1:
-        return None
-    w = (tq - t[i - 1]) / (t[i] - t[i - 1])
-    return truth[i - 1] + w * (truth[i] - truth[i - 1])
+from mrclam_dat import at, rows, truth
 
 
 def main(dataset, lag):
     barcode = {int(b): int(s) for s, b in rows(f"{dataset}/Barcodes.dat")}
     landmark = {int(s): (x, y) for s, x, y, *_ in rows(f"{dataset}/Landmark_Groundtruth.dat")}
-    truth = {}
-    for robot in range(1, 6):
-        g = rows(f"{dataset}/Robot{robot}_Groundtruth.dat")
-        g[:, 3] = np.unwrap(g[:, 3])
-        truth[robot] = g
+    paths = {robot: truth(f"{dataset}/Robot{robot}_Groundtruth.dat") for robot in range(1, 6)}
     kinds = {"robots": ([], []), "landmarks": ([], [])}
     for robot in range(1, 6):
         for ts, code, rng, brg in rows(f"{dataset}/Robot{robot}_Measurement.dat"):
@@ -51,14 +31,14 @@ def main(dataset, lag):
             tq = ts - lag
             if subject in landmark:
                 kind, target = "landmarks", landmark[subject]
-            elif subject in truth and subject != robot:
-                q = at(truth[subject], tq)
+            elif subject in paths and subject != robot:
+                q = at(paths[subject], tq)
                 if q is None:
                     continue
                 kind, target = "robots", (q[1], q[2])
             else:
                 continue
-            p = at(truth[robot], tq)
+            p = at(paths[robot], tq)
             if p is None:
                 continue
             true_range = np.hypot(target[0] - p[1], target[1] - p[2])

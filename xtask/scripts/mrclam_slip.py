@@ -15,37 +15,14 @@ import sys
 
 import numpy as np
 
-
-def rows(path):
-    out = []
-    for line in open(path):
-        if line.startswith("#") or not line.strip():
-            continue
-        out.append([float(x) for x in line.split()])
-    return np.array(out)
-
-
-def at(truth, tq):
-    t = truth[:, 0]
-    i = np.searchsorted(t, tq)
-    if i < len(t) and t[i] == tq:
-        return truth[i]
-    if i == 0 or i >= len(t) or t[i] - t[i - 1] > 0.1:
-        return None
-    w = (tq - t[i - 1]) / (t[i] - t[i - 1])
-    return truth[i - 1] + w * (truth[i] - truth[i - 1])
+from mrclam_dat import at, truth
 
 
 def main(dataset):
-    truth = []
-    for robot in range(1, 6):
-        g = rows(f"{dataset}/Robot{robot}_Groundtruth.dat")
-        g = g[np.argsort(g[:, 0], kind="stable")]
-        g[:, 3] = np.unwrap(g[:, 3])
-        truth.append(g)
+    paths = [truth(f"{dataset}/Robot{robot}_Groundtruth.dat") for robot in range(1, 6)]
     for window in (0.5, 1.0, 2.0):
         lateral = []
-        for g in truth:
+        for g in paths:
             t = g[0, 0]
             while t + window <= g[-1, 0]:
                 a, b = at(g, t), at(g, t + window)

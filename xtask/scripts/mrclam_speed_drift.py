@@ -16,25 +16,7 @@ import sys
 
 import numpy as np
 
-
-def rows(path):
-    out = []
-    for line in open(path):
-        if line.startswith("#") or not line.strip():
-            continue
-        out.append([float(x) for x in line.split()])
-    return np.array(out)
-
-
-def at(truth, tq):
-    t = truth[:, 0]
-    i = np.searchsorted(t, tq)
-    if i < len(t) and t[i] == tq:
-        return truth[i, 1:3]
-    if i == 0 or i >= len(t) or tq - t[i - 1] > 0.1 or t[i] - tq > 0.1:
-        return None
-    w = (tq - t[i - 1]) / (t[i] - t[i - 1])
-    return truth[i - 1, 1:3] + w * (truth[i, 1:3] - truth[i - 1, 1:3])
+from mrclam_dat import at, rows, truth
 
 
 def commanded(od, a, b):
@@ -50,9 +32,8 @@ def commanded(od, a, b):
 def main(dataset, scale):
     robots = []
     for robot in range(1, 6):
-        g = rows(f"{dataset}/Robot{robot}_Groundtruth.dat")
         od = rows(f"{dataset}/Robot{robot}_Odometry.dat")
-        robots.append((g[np.argsort(g[:, 0], kind="stable")], od[np.argsort(od[:, 0], kind="stable")]))
+        robots.append((truth(f"{dataset}/Robot{robot}_Groundtruth.dat"), od[np.argsort(od[:, 0], kind="stable")]))
     for window in (1.0, 4.0, 16.0):
         err = []
         for g, od in robots:
@@ -61,6 +42,7 @@ def main(dataset, scale):
             while t + window <= end:
                 steps = int(round(window / 0.1))
                 grid = [at(g, t + 0.1 * k) for k in range(steps + 1)]
+                grid = [None if p is None else p[1:3] for p in grid]
                 if all(p is not None for p in grid):
                     path = sum(np.hypot(*(grid[k + 1] - grid[k])) for k in range(steps))
                     j = np.searchsorted(od[:, 0], t, side="right") - 1

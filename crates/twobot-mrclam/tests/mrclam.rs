@@ -239,7 +239,7 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
     for ((w, got), (want_w, want)) in
         od.slip
             .iter()
-            .zip([(0.5, 1.3430), (1.0, 1.6523), (2.0, 2.7762)])
+            .zip([(0.5, 1.3429), (1.0, 1.6520), (2.0, 2.7762)])
     {
         assert_eq!(*w, want_w);
         assert!(
