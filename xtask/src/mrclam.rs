@@ -55,6 +55,19 @@ fn smoother_nees_parts(results: &[twobot_mrclam::ConfigResult], s: Sources) -> (
     )
 }
 
+/// The header of a table with one row per variant and a column per configuration of `results`.
+fn variant_header(results: &[ConfigResult]) -> String {
+    format!(
+        "| variant | {} |\n|---|{}\n",
+        results
+            .iter()
+            .map(|c| format!("{} ({})", c.sources.describe(), c.mode.name()))
+            .collect::<Vec<_>>()
+            .join(" | "),
+        "---|".repeat(results.len())
+    )
+}
+
 /// `ours` against `theirs` in words: "12 % below", "3 % above".
 fn versus(ours: f64, theirs: f64) -> String {
     let pct = 100.0 * (ours / theirs - 1.0);
@@ -249,16 +262,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
             c.evaluation.team.nees.map_or(f64::NAN, |n| n.mean)
         )
     };
-    let _ = writeln!(
-        md,
-        "| variant | {} |\n|---|{}",
-        results
-            .iter()
-            .map(|c| format!("{} ({})", c.sources.describe(), c.mode.name()))
-            .collect::<Vec<_>>()
-            .join(" | "),
-        "---|".repeat(results.len())
-    );
+    md.push_str(&variant_header(&results));
     let _ = writeln!(
         md,
         "| defaults | {} |",
@@ -293,7 +297,15 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
             .find(|(k, _)| *k == key)
             .map_or(&[][..], |(_, r)| &r[..])
     };
-    let depth = depth_section(&ds, &o, calibration.as_ref(), pair_dt, &results, &cell)?;
+    let depth = depth_section(
+        &ds,
+        &o,
+        calibration.as_ref(),
+        pair_dt,
+        &results,
+        given,
+        &cell,
+    )?;
     md.push_str(&depth);
     // Figures of `twobot mrclam OUT --landmarks --burst 0 --command-lag 0` on the worlds
     // xtask/scripts/mrclam_model_world.py writes from dataset 6 with seeds 1 and 2.
@@ -438,6 +450,7 @@ fn depth_section(
     calibration: Option<&Calibration>,
     pair_dt: f64,
     logged: &[ConfigResult],
+    logged_step: Option<&twobot_mrclam::SingleStepRow>,
     cell: &dyn Fn(&ConfigResult) -> String,
 ) -> Result<String> {
     let mut md = String::new();
@@ -478,16 +491,19 @@ fn depth_section(
             twobot_mrclam::run(&corrected, &noisy, |_| {})?,
         ),
     ];
-    let bearing = o.build.sensors.bearing_rad;
-    // The single steps' mean error (cm) and NEES on `data`'s mutual pairs with range σ `sd`.
-    let step = |data: &Dataset, sd: f64| -> Result<(usize, f64, f64)> {
-        let pairs = twobot_mrclam::mutual_pairs(data, pair_dt, 0.05)?;
-        let noise = twobot_geom::MeasurementNoise::new(sd, bearing)?;
-        let s = twobot_mrclam::single_steps(&pairs, &noise, false)?;
-        Ok((pairs.len(), 100.0 * s.position_mean_m, s.nees_position))
-    };
-    let (_, logged_mean, logged_nees) = step(ds, o.build.sensors.range_fraction)?;
-    let (n_pairs, depth_mean, depth_nees) = step(&corrected, sigma_d)?;
+    // The single steps on the corrected readings, and (the report's row with the default σ's)
+    // on the readings as logged: mean error (cm) and NEES.
+    let pairs = twobot_mrclam::mutual_pairs(&corrected, pair_dt, 0.05)?;
+    let noise = twobot_geom::MeasurementNoise::new(sigma_d, o.build.sensors.bearing_rad)?;
+    let depth_step = twobot_mrclam::single_steps(&pairs, &noise, false)?;
+    let (n_pairs, depth_mean, depth_nees) = (
+        pairs.len(),
+        100.0 * depth_step.position_mean_m,
+        depth_step.nees_position,
+    );
+    let (logged_mean, logged_nees) = logged_step.map_or((f64::NAN, f64::NAN), |r| {
+        (100.0 * r.stats.position_mean_m, r.stats.nees_position)
+    });
     let _ = writeln!(
         md,
         "\n### The range readings as depths\n\nThe camera's range reading is close to a depth along its axis: against the truth (the calibration table above) the relative range error is a parabola in the bearing as read, `e₀ + e₂ β²` with `e₂` = {:.3} (robots) and {:.3} (landmarks) per rad², where a depth, `cos β` of the range, gives `−(1 + e₀)/2` = {:.3} and {:.3}. Divided by `cos β` and by their median scale ({} for robots, {} for landmarks), the readings err by {:.2} % and {:.2} % (σ without gross errors), against {:.2} % and {:.2} % as logged. The same runs on the corrected readings (`twobot mrclam … {flags}`; {dropped} readings past ±{:.0}° set aside), range σ {:.1} %, team position RMSE in metres and mean NEES (ideal 3):\n",
@@ -504,17 +520,7 @@ fn depth_section(
         twobot_mrclam::MAX_DEPTH_BEARING_RAD.to_degrees(),
         100.0 * sigma_d,
     );
-    let header = &runs[0].1;
-    let _ = writeln!(
-        md,
-        "| variant | {} |\n|---|{}",
-        header
-            .iter()
-            .map(|c| format!("{} ({})", c.sources.describe(), c.mode.name()))
-            .collect::<Vec<_>>()
-            .join(" | "),
-        "---|".repeat(header.len())
-    );
+    md.push_str(&variant_header(&runs[0].1));
     for (name, r) in &runs {
         let _ = writeln!(
             md,

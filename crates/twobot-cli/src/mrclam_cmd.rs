@@ -315,7 +315,13 @@ pub fn run(args: &Args) -> Result<()> {
     let t = Instant::now();
     let raw = Dataset::load(&args.dataset).map_err(mrclam_err)?;
     let load_s = t.elapsed().as_secs_f64();
-    let (ds, dropped) = raw.with_range_correction(&correction).map_err(mrclam_err)?;
+    // A copy only when a correction changes the readings.
+    let corrected = if correction.is_identity() {
+        None
+    } else {
+        Some(raw.with_range_correction(&correction).map_err(mrclam_err)?)
+    };
+    let (ds, dropped) = corrected.as_ref().map_or((&raw, 0), |(d, n)| (d, *n));
     if dropped > 0 {
         eprintln!(
             "twobot mrclam: {dropped} readings beyond ±{:.0}° set aside (--range-depth)",
@@ -372,7 +378,7 @@ pub fn run(args: &Args) -> Result<()> {
         },
         ..rec
     };
-    let window = twobot_mrclam::build(&ds, &o.build)
+    let window = twobot_mrclam::build(ds, &o.build)
         .map_err(mrclam_err)?
         .window;
     let n_configs = if args.landmarks { 5 } else { 3 };
@@ -384,13 +390,13 @@ pub fn run(args: &Args) -> Result<()> {
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
     );
     bar.set_message("fusing");
-    let results = twobot_mrclam::run(&ds, &o, |label| {
+    let results = twobot_mrclam::run(ds, &o, |label| {
         bar.inc(1);
         bar.set_message(format!("{label} done"));
     })
     .map_err(mrclam_err)?;
     bar.finish_and_clear();
-    let pairs = twobot_mrclam::mutual_pairs(&ds, args.pair_dt, 0.05).map_err(mrclam_err)?;
+    let pairs = twobot_mrclam::mutual_pairs(ds, args.pair_dt, 0.05).map_err(mrclam_err)?;
     let single = if pairs.is_empty() {
         Vec::new()
     } else {
@@ -410,7 +416,7 @@ pub fn run(args: &Args) -> Result<()> {
     // Of the readings as logged, whatever the correction (its figures are what the flags take).
     let calibration = twobot_mrclam::calibrate(&raw);
     let report = Report {
-        dataset: &ds,
+        dataset: ds,
         options: &o,
         window_s: (window.0 - ds.span().0, window.1 - window.0),
         results: &results,
