@@ -359,6 +359,91 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
     );
 }
 
+/// The derived tables' mutual pairs of `dataset` with `|dt| ≤ max_dt_s`, as the pairs
+/// [`mutual_pairs`] makes from raw files: A's and B's readings and both robots' true poses at
+/// A's time.
+fn derived_pairs(dir: &Path, dataset: &str, max_dt_s: f64) -> Vec<twobot_mrclam::MutualPair> {
+    let path = dir.join("mutual_pairs.csv");
+    let mut rdr = csv::Reader::from_path(&path).expect("mutual_pairs.csv");
+    let heads = rdr.headers().expect("header").clone();
+    let col = |n: &str| heads.iter().position(|h| h == n).expect(n);
+    let c_ds = col("dataset");
+    let names = [
+        "t_a",
+        "t_b",
+        "dt",
+        "robot_a",
+        "robot_b",
+        "r_a",
+        "bearing_a",
+        "r_b",
+        "bearing_b",
+        "xa_ta",
+        "ya_ta",
+        "tha_ta",
+        "xb_ta",
+        "yb_ta",
+        "thb_ta",
+    ];
+    let cols: Vec<usize> = names.iter().map(|n| col(n)).collect();
+    let mut out = Vec::new();
+    for (i, rec) in rdr.records().enumerate() {
+        let r = rec.expect("row");
+        if &r[c_ds] != dataset {
+            continue;
+        }
+        let v: Vec<f64> = cols
+            .iter()
+            .map(|&c| r[c].parse::<f64>().expect("number"))
+            .collect();
+        if v[2].abs() > max_dt_s {
+            continue;
+        }
+        let (a, b) = (v[3] as u32, v[4] as u32);
+        let reading =
+            |t_s: f64, barcode: u32, range_m: f64, bearing_rad: f64| twobot_mrclam::Reading {
+                t_s,
+                barcode,
+                range_m,
+                bearing_rad,
+                line: i + 2,
+            };
+        out.push(twobot_mrclam::MutualPair {
+            a,
+            b,
+            from_a: reading(v[0], b, v[5], v[6]),
+            from_b: reading(v[1], a, v[7], v[8]),
+            truth_a: twobot_geom::Se2::new(v[9], v[10], v[11]),
+            truth_b: twobot_geom::Se2::new(v[12], v[13], v[14]),
+        });
+    }
+    out
+}
+
+#[test]
+fn with_dataset_7_from_the_derived_tables_the_218_pair_facts_hold() {
+    let Some(dir) = shared() else { return };
+    // Dataset 6 from its raw files; dataset 7, whose raw files are not here, from the derived
+    // tables' readings and interpolated truth.
+    let ds = Dataset::load(&dir.join("MRCLAM_Dataset6")).expect("dataset 6");
+    let mut pairs = mutual_pairs(&ds, 0.05, 0.05).expect("pairs");
+    let seven = derived_pairs(&dir, "7", 0.05);
+    assert_eq!((pairs.len(), seven.len()), (132, 86));
+    pairs.extend(seven);
+    // The facts for datasets 6 and 7 together, as the derived tables'
+    // single_step_summary.csv states them (variant r_a, |dt| ≤ 0.05): 218 pairs, mean
+    // position error 0.0967878 m, mean NEES 1.92283 with σ_d 4.30305 %, σ_α 0.794667° and
+    // 25.7206 with the thesis' 1 %, 0.3°.
+    let measured = MeasurementNoise::new(0.0430305, 0.794667f64.to_radians()).expect("noise");
+    let s = single_steps(&pairs, &measured, false).expect("single steps");
+    assert_eq!(s.n, 218);
+    assert!((s.position_mean_m - 0.0967878).abs() < 2e-5, "{s:?}");
+    assert!((s.nees_position - 1.92283).abs() < 2e-3, "{s:?}");
+    let thesis = MeasurementNoise::new(0.01, 0.3f64.to_radians()).expect("noise");
+    let s = single_steps(&pairs, &thesis, false).expect("single steps");
+    assert!((s.nees_position - 25.7206).abs() < 0.03, "{s:?}");
+}
+
 fn copy_excerpt(to: &Path) {
     for e in std::fs::read_dir(excerpt()).expect("excerpt") {
         let e = e.expect("entry");
