@@ -25,6 +25,7 @@ mod explore_study;
 mod fusion_study;
 mod geometry;
 mod mrclam;
+mod mrclam_inflation;
 mod readme;
 mod reproduce;
 mod thesis;

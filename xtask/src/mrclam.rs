@@ -46,7 +46,10 @@ fn smoother(
 }
 
 /// The position and heading parts of the team NEES of configuration `s`'s smoother.
-fn smoother_nees_parts(results: &[twobot_mrclam::ConfigResult], s: Sources) -> (f64, f64) {
+pub(crate) fn smoother_nees_parts(
+    results: &[twobot_mrclam::ConfigResult],
+    s: Sources,
+) -> (f64, f64) {
     let team = smoother(results, s).map(|c| &c.evaluation.team);
     let mean = |n: Option<twobot_eval::NeesStats>| n.map_or(f64::NAN, |n| n.mean);
     (
@@ -56,7 +59,7 @@ fn smoother_nees_parts(results: &[twobot_mrclam::ConfigResult], s: Sources) -> (
 }
 
 /// The header of a table with one row per variant and a column per configuration of `results`.
-fn variant_header(results: &[ConfigResult]) -> String {
+pub(crate) fn variant_header(results: &[ConfigResult]) -> String {
     format!(
         "| variant | {} |\n|---|{}\n",
         results
@@ -138,6 +141,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let slip_low = twobot_fuse::odometry::DEFAULT_SLIP_FRACTION * o.build.sensors.velocity.sigma_v;
     let slip_high = 2.0 * o.build.sensors.velocity.sigma_slip;
     let cmd_lag = o.build.command_lag_s;
+    let all_sigmas = twobot_mrclam::SIGMA_INFLATION;
     let (sv, sw) = (
         1.5 * o.build.sensors.velocity.sigma_v,
         1.5 * o.build.sensors.velocity.sigma_w.to_degrees(),
@@ -148,7 +152,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let _ = writeln!(md, "### The sensor model's knobs\n");
     let _ = writeln!(
         md,
-        "The same runs with a 40 ms time-stamp lag (`--lag 0.04`, about what the calibration finds), with other velocity noise (`--velocity-sigma 0.02,2`, and 1.5 times the measured: `--velocity-sigma {sv:.4},{sw:.2}`), without the speed-scale estimate (`--estimate-speed none`), with a scale per robot (`--estimate-speed robot`), with the commands' speeds multiplied by the scale the truth shows instead (`--speed-scale {speed_scale:.3} --estimate-speed none`, a calibration with the truth), with every range reading independent (`--burst 0`) or only those within 1 s or 10 s sharing one reading's information (`--burst 1`, `--burst 10`; the default is 3 s: each range σ times √n for the n readings of one subject by one robot within the window), with the commands followed at their stamps (`--command-lag 0`; the default follows them {cmd_lag:.2} s late, what the calibration finds), and with the slip twobot-fuse assumes without a measurement (a tenth of the speed noise: `--slip-sigma {slip_low:.4}`) or twice the measured (`--slip-sigma {slip_high:.4}`): team position RMSE in metres and mean NEES (ideal 3) of each configuration.\n",
+        "The same runs with a 40 ms time-stamp lag (`--lag 0.04`, about what the calibration finds), with other velocity noise (`--velocity-sigma 0.02,2`, and 1.5 times the measured: `--velocity-sigma {sv:.4},{sw:.2}`), without the speed-scale estimate (`--estimate-speed none`), with a scale per robot (`--estimate-speed robot`), with the commands' speeds multiplied by the scale the truth shows instead (`--speed-scale {speed_scale:.3} --estimate-speed none`, a calibration with the truth), with every range reading independent (`--burst 0`) or only those within 1 s or 10 s sharing one reading's information (`--burst 1`, `--burst 10`; the default is 3 s: each range σ times √n for the n readings of one subject by one robot within the window), with the commands followed at their stamps (`--command-lag 0`; the default follows them {cmd_lag:.2} s late, what the calibration finds), and with the slip twobot-fuse assumes without a measurement (a tenth of the speed noise: `--slip-sigma {slip_low:.4}`) or twice the measured (`--slip-sigma {slip_high:.4}`), and with every σ of the fusion (range, bearing, speed, turn rate, slip) times {all_sigmas:.2} (`--sigma-inflation {all_sigmas:.2}`, what the log's first half asks for: the section on inflation below): team position RMSE in metres and mean NEES (ideal 3) of each configuration.\n",
     );
     struct Variant {
         /// What the prose below looks the row up by ("" for rows it does not quote).
@@ -161,6 +165,8 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         speed_scale: f64,
         slip_m: f64,
         command_lag_s: f64,
+        /// Multiplies every σ of the sensor model (readings and commands).
+        sigma_scale: f64,
     }
     let variant = |name: &str, lag_s, velocity, speed, speed_scale| Variant {
         key: "",
@@ -168,6 +174,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         burst_s: o.build.burst_s,
         slip_m: o.build.sensors.velocity.sigma_slip,
         command_lag_s: o.build.command_lag_s,
+        sigma_scale: 1.0,
         lag_s,
         velocity,
         speed,
@@ -254,6 +261,11 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
             slip_m: slip_high,
             ..variant(&format!("slip {slip_high:.4} m/√s"), 0.0, None, team, 1.0)
         },
+        Variant {
+            key: "all sigmas",
+            sigma_scale: all_sigmas,
+            ..variant(&format!("every σ × {all_sigmas:.2}"), 0.0, None, team, 1.0)
+        },
     ];
     let cell = |c: &twobot_mrclam::ConfigResult| {
         format!(
@@ -281,6 +293,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
             v.build.sensors.velocity.sigma_v = sv;
             v.build.sensors.velocity.sigma_w = f64::to_radians(sw);
         }
+        v.build.sigma_inflation = var.sigma_scale;
         let r = twobot_mrclam::run(&ds, &v, |_| {})?;
         let _ = writeln!(
             md,
@@ -307,6 +320,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         &cell,
     )?;
     md.push_str(&depth);
+    md.push_str(&crate::mrclam_inflation::section(&ds, &o)?);
     // Figures of `twobot mrclam OUT --landmarks --burst 0 --command-lag 0` on the worlds
     // xtask/scripts/mrclam_model_world.py writes from dataset 6 with seeds 1 and 2.
     let _ = writeln!(
@@ -342,6 +356,12 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         .map_or((0.0, f64::NAN), |(w, d)| (*w, 1e3 * d));
     let (drift_long_w, drift_long) = drift.last().map_or((0.0, f64::NAN), |(w, d)| (*w, 1e3 * d));
     let lag0_nees = smoother_nees(knob("no command lag"), Sources::Landmarks);
+    let all_nees = smoother_nees(knob("all sigmas"), Sources::Landmarks);
+    let (all_pos, all_head) = smoother_nees_parts(knob("all sigmas"), Sources::Landmarks);
+    let all_lm = team_rmse(knob("all sigmas"), Sources::Landmarks, true);
+    let all_info = all_sigmas * all_sigmas;
+    let all_rr_nees = smoother_nees(knob("all sigmas"), Sources::RobotToRobot);
+    let all_rr = knob_rr("all sigmas");
     let lag0_head = smoother_nees_parts(knob("no command lag"), Sources::Landmarks).1;
     let gated = |r: &[ConfigResult]| smoother(r, Sources::Landmarks).map_or(0, |c| c.gated);
     let (lag0_gated, lm_gated) = (gated(knob("no command lag")), gated(&results));
@@ -389,7 +409,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let _ = writeln!(md, "### Reading\n");
     let _ = writeln!(
         md,
-        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). With the speed scale estimated, the robot-to-robot smoother's covariance is no longer too small for its errors (mean NEES {rr_nees:.2}, ideal 3; the verdict in the first table). The other fused covariances are overconfident: the filters run on the commands as given, whose speed is biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows); the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds; and in the landmark runs thousands of readings of the same landmarks with errors correlated in time count as independent: the range errors last for seconds (the correlation table), so a robot's range readings of one subject within {burst:.0} s count as one reading's worth, which lowers the landmark smoother's mean NEES from {free_nees:.1} (every reading independent, the knob table) to {lm_nees:.1} and its error from {free_lm:.3} m to {lm:.3} m. More velocity noise brings dead reckoning near its bounds at a price in accuracy (the knob table). The robots follow their commands {cmd_lag:.2} s late (the calibration's odometry paragraph): taken at their stamps, the commands turn a robot early, its heading is off while it turns, and its bearings to the landmarks look heavy-tailed — the landmark smoother then gates {lag0_gated} readings instead of {lm_gated}, its heading NEES is {lag0_head:.2} instead of {lm_head:.2} and its mean NEES {lag0_nees:.2} instead of {lm_nees:.2} (the knob table's row of commands at their stamps). The commands cannot move a robot sideways, but the point Vicon tracks does move so (beyond a unicycle's motion by {slip_2s:.1} mm/√s over 2 s, the calibration's odometry paragraph); with that slip in the model instead of a tenth of the speed noise the landmark smoother's mean NEES is {lm_nees:.2} instead of {slip_low_nees:.2} (the knob table). Split into its parts (the first table's last two columns), the overconfidence lies mostly in position: the landmark smoother's position NEES is {lm_pos:.2} (ideal 2), its heading NEES {lm_head:.2} (ideal 1); dead reckoning's {dr_pos:.2} and {dr_head:.2}. Longer bursts do not close it (10 s: the landmark smoother's mean NEES {long_nees:.2}, the knob table), so the range readings' correlation explains little of what is left. Part of it is bias that no number of readings averages out: per observing robot (the calibration table) the landmark readings' bearing bias reaches {worst_bias:+.2}° (robot {worst_robot}; its σ {worst_sigma:.2}°) and the range bias runs from {range_lo:+.2} % to {range_hi:+.2} %, where the model has one zero-mean σ for every robot. What is left points at the commands' speed error, which lasts: the truth's path differs from the scaled commanded distance by {drift_short:.1} mm/√s over {drift_short_w} s windows and {drift_long:.1} mm/√s over {drift_long_w} s (the calibration's odometry paragraph), where the model's white noise keeps one density and its one speed scale holds for the whole log; with 1.5 times the velocity noise (near the 4 s figure) the landmark smoother's mean NEES is {noisy_nees:.2} (position {noisy_pos:.2}; the knob table), and a speed error that wanders needs a state of its own in the graph, which twobot-fuse's pose graph does not have. The range readings' largest error is their geometry, not noise: they read a depth along the camera's axis, and divided by `cos β` they err by well under half as much (the section on depths above); corrected so, the single steps halve their error, while the fused covariances stay overconfident.\n",
+        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). With the speed scale estimated, the robot-to-robot smoother's covariance is no longer too small for its errors (mean NEES {rr_nees:.2}, ideal 3; the verdict in the first table). The other fused covariances are overconfident: the filters run on the commands as given, whose speed is biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows); the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds; and in the landmark runs thousands of readings of the same landmarks with errors correlated in time count as independent: the range errors last for seconds (the correlation table), so a robot's range readings of one subject within {burst:.0} s count as one reading's worth, which lowers the landmark smoother's mean NEES from {free_nees:.1} (every reading independent, the knob table) to {lm_nees:.1} and its error from {free_lm:.3} m to {lm:.3} m. More velocity noise brings dead reckoning near its bounds at a price in accuracy (the knob table). The robots follow their commands {cmd_lag:.2} s late (the calibration's odometry paragraph): taken at their stamps, the commands turn a robot early, its heading is off while it turns, and its bearings to the landmarks look heavy-tailed — the landmark smoother then gates {lag0_gated} readings instead of {lm_gated}, its heading NEES is {lag0_head:.2} instead of {lm_head:.2} and its mean NEES {lag0_nees:.2} instead of {lm_nees:.2} (the knob table's row of commands at their stamps). The commands cannot move a robot sideways, but the point Vicon tracks does move so (beyond a unicycle's motion by {slip_2s:.1} mm/√s over 2 s, the calibration's odometry paragraph); with that slip in the model instead of a tenth of the speed noise the landmark smoother's mean NEES is {lm_nees:.2} instead of {slip_low_nees:.2} (the knob table). Split into its parts (the first table's last two columns), the overconfidence lies mostly in position: the landmark smoother's position NEES is {lm_pos:.2} (ideal 2), its heading NEES {lm_head:.2} (ideal 1); dead reckoning's {dr_pos:.2} and {dr_head:.2}. Longer bursts do not close it (10 s: the landmark smoother's mean NEES {long_nees:.2}, the knob table), so the range readings' correlation explains little of what is left. Part of it is bias that no number of readings averages out: per observing robot (the calibration table) the landmark readings' bearing bias reaches {worst_bias:+.2}° (robot {worst_robot}; its σ {worst_sigma:.2}°) and the range bias runs from {range_lo:+.2} % to {range_hi:+.2} %, where the model has one zero-mean σ for every robot. What is left points at the commands' speed error, which lasts: the truth's path differs from the scaled commanded distance by {drift_short:.1} mm/√s over {drift_short_w} s windows and {drift_long:.1} mm/√s over {drift_long_w} s (the calibration's odometry paragraph), where the model's white noise keeps one density and its one speed scale holds for the whole log; with 1.5 times the velocity noise (near the 4 s figure) the landmark smoother's mean NEES is {noisy_nees:.2} (position {noisy_pos:.2}; the knob table). No one sensor's σ closes the gap, but all of them together do: with every σ of the fusion times {all_sigmas:.2} (the knob table's last row) the landmark smoother's mean NEES is {all_nees:.2} (position {all_pos:.2}, heading {all_head:.2}) at {all_lm:.3} m team position RMSE against {lm:.3} m with the defaults — nearly the same estimate with a covariance that fits it: the readings and commands together hold about {all_info:.1} times less information than a model of independent errors counts, the mark of errors correlated across readings and time (the fit table) rather than of one σ set too small. The robot-to-robot smoother, whose covariance was wide enough already, turns more conservative (mean NEES {all_rr_nees:.2}) and errs {all_rr:.3} m. Modelling the correlations themselves (a speed error that lasts, a camera bias per robot) needs states besides the poses, which twobot-fuse's pose graph does not have. The range readings' largest error is their geometry, not noise: they read a depth along the camera's axis, and divided by `cos β` they err by well under half as much (the section on depths above); corrected so, the single steps halve their error, while the fused covariances stay overconfident.\n",
         thesis.map_or(f64::NAN, |r| r.stats.nees_position),
         given.map_or(f64::NAN, |r| r.stats.nees_position),
         calibration.as_ref().map_or(f64::NAN, |c| 1e3 * c.lag_s),

@@ -137,6 +137,12 @@ pub struct Args {
     /// the report measures how long range errors last); 0: independent.
     #[arg(long, default_value_t = 3.0, value_name = "S")]
     pub burst: f64,
+    /// Every σ of the fusion (range, bearing, velocity, slip) times this: errors correlated
+    /// across readings and time carry less information than independent ones; 1.69 is what
+    /// the first half of dataset 6 asks for, and the second half bears it out (docs/mrclam.md).
+    /// The thesis' single steps keep the σ's as given.
+    #[arg(long, default_value_t = 1.0, value_name = "K")]
+    pub sigma_inflation: f64,
     /// What the smoother estimates of the commands' speed scale with the poses: one for the
     /// whole team, one per robot, or none.
     #[arg(long, value_enum, default_value_t = SpeedArg::Team, value_name = "WHAT")]
@@ -257,6 +263,8 @@ struct ReportOut {
     configurations: Vec<ConfigOut>,
     single_steps: PairsOut,
     lag_estimate_s: Option<f64>,
+    /// Every σ of the fusion multiplied by this (`--sigma-inflation`).
+    sigma_inflation: f64,
     load_s: f64,
 }
 
@@ -298,6 +306,7 @@ pub fn run(args: &Args) -> Result<()> {
         ("--sigma-alpha-deg", args.sigma_alpha_deg),
         ("--node-period", args.node_period),
         ("--slip-sigma", args.slip_sigma),
+        ("--sigma-inflation", args.sigma_inflation),
     ] {
         if !(x.is_finite() && x > 0.0) {
             return Err(input_err(format!("{flag} {x}: must be positive")));
@@ -365,6 +374,7 @@ pub fn run(args: &Args) -> Result<()> {
             command_lag_s: args.command_lag,
             speed_scale: args.speed_scale,
             burst_s: args.burst,
+            sigma_inflation: args.sigma_inflation,
             ..rec.build
         },
         landmarks: args.landmarks,
@@ -515,6 +525,7 @@ pub fn run(args: &Args) -> Result<()> {
                 .collect(),
         },
         lag_estimate_s: calibration.as_ref().map(|c| c.lag_s),
+        sigma_inflation: args.sigma_inflation,
         load_s,
     };
     let robot = args

@@ -129,6 +129,7 @@ impl RunOptions {
                 command_lag_s: crate::COMMAND_LAG_S,
                 speed_scale: 1.0,
                 burst_s: 3.0,
+                sigma_inflation: 1.0,
             },
             landmarks: true,
             kernel: Kernel::Huber(1.345),

@@ -49,6 +49,22 @@ pub const COMMAND_LAG_S: f64 = 0.18;
 pub const VELOCITY_SIGMA_SLIP_M: f64 = 0.003;
 
 impl Sensors {
+    /// Every σ (range, its floor, bearing, its near-range part, speed, turn rate, slip) times
+    /// `k`.
+    pub fn scaled(&self, k: f64) -> Self {
+        Self {
+            range_fraction: k * self.range_fraction,
+            range_floor_m: k * self.range_floor_m,
+            bearing_rad: k * self.bearing_rad,
+            bearing_offset_m: k * self.bearing_offset_m,
+            velocity: VelocityNoise {
+                sigma_v: k * self.velocity.sigma_v,
+                sigma_w: k * self.velocity.sigma_w,
+                sigma_slip: k * self.velocity.sigma_slip,
+            },
+        }
+    }
+
     /// The robot-to-robot errors measured on MRCLAM datasets 6-7 ([`MEASURED_RANGE_FRACTION`],
     /// [`MEASURED_BEARING_DEG`]) and the velocity-command noise ([`VELOCITY_SIGMA_V_M`],
     /// [`VELOCITY_SIGMA_W_DEG`], [`VELOCITY_SIGMA_SLIP_M`]).
@@ -99,7 +115,18 @@ pub struct BuildOptions {
     /// subject within `± burst_s / 2` of it (range errors last for seconds, bearing errors do
     /// not: [`crate::residual_correlation`]), s; 0: off.
     pub burst_s: f64,
+    /// The fusion's σ's (every one of [`Sensors`]) multiplied by this. A model of independent
+    /// errors counts the information of readings and commands whose errors are correlated
+    /// too often; this spreads the covariance accordingly (1: the σ's as given). The thesis'
+    /// single steps, which use each reading once, are not built from this log and keep the
+    /// σ's as given. [`SIGMA_INFLATION`] is what a held-out half of dataset 6 asks for.
+    pub sigma_inflation: f64,
 }
+
+/// The σ inflation MRCLAM dataset 6's first 450 s ask for: the root of the landmark
+/// smoother's position NEES over its ideal 2 there (docs/mrclam.md, where the second half
+/// checks it).
+pub const SIGMA_INFLATION: f64 = 1.69;
 
 /// How many of each thing went into a log.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -184,6 +211,12 @@ fn check(o: &BuildOptions) -> Result<(), MrclamError> {
             format!("must be positive, got {}", o.node_period_s),
         ));
     }
+    if !(o.sigma_inflation.is_finite() && o.sigma_inflation > 0.0 && o.sigma_inflation <= 100.0) {
+        return Err(MrclamError::invalid(
+            "σ inflation",
+            format!("must be in (0, 100], got {}", o.sigma_inflation),
+        ));
+    }
     let s = &o.sensors;
     for (what, v) in [
         ("range fraction", s.range_fraction),
@@ -265,7 +298,7 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
         })?;
         initial.push((r.id, p));
     }
-    let s = &o.sensors;
+    let s = &o.sensors.scaled(o.sigma_inflation);
     let noise = |range: f64, n: usize| ObservationNoise {
         sigma_range: (n.max(1) as f64).sqrt() * (s.range_fraction * range).max(s.range_floor_m),
         sigma_bearing: s

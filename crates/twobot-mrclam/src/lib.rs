@@ -25,7 +25,7 @@ pub use figures::figures;
 pub use fit::{Fit, KindFit};
 pub use graph::{
     BuildOptions, Built, COMMAND_LAG_S, Counts, MAX_NODES, MEASURED_BEARING_DEG,
-    MEASURED_RANGE_FRACTION, Sensors, VELOCITY_SIGMA_SLIP_M, VELOCITY_SIGMA_V_M,
+    MEASURED_RANGE_FRACTION, SIGMA_INFLATION, Sensors, VELOCITY_SIGMA_SLIP_M, VELOCITY_SIGMA_V_M,
     VELOCITY_SIGMA_W_DEG, build,
 };
 pub use lag::{LagEstimate, lag_from_residuals};

@@ -94,7 +94,7 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
     let readings = r.results.iter().map(|c| c.readings).max().unwrap_or(0);
     let _ = writeln!(
         md,
-        "Dataset `{name}`: robots {}, window {:.1}-{:.1} s of the log ({:.1} s), {} readings used at most; {} readings of unknown barcodes set aside. Sensor model: ranges {}, range σ {:.2} % of range (at least {} m), bearing σ {:.2}°, velocity noise {} m/√s and {:.2}°/√s, time-stamp lag {} s; readings {}, gate {}; the filter keeps {} steps; the truth is Vicon, interpolated at the {} s nodes where it has samples within {} s.\n",
+        "Dataset `{name}`: robots {}, window {:.1}-{:.1} s of the log ({:.1} s), {} readings used at most; {} readings of unknown barcodes set aside. Sensor model: ranges {}, range σ {:.2} % of range (at least {} m), bearing σ {:.2}°, velocity noise {} m/√s and {:.2}°/√s{}, time-stamp lag {} s; readings {}, gate {}; the filter keeps {} steps; the truth is Vicon, interpolated at the {} s nodes where it has samples within {} s.\n",
         ds.robots
             .iter()
             .map(|x| x.id.to_string())
@@ -120,6 +120,14 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
         s.bearing_rad.to_degrees(),
         s.velocity.sigma_v,
         s.velocity.sigma_w.to_degrees(),
+        if o.build.sigma_inflation == 1.0 {
+            String::new()
+        } else {
+            format!(
+                ", every σ of the fusion × {} (not the single steps')",
+                o.build.sigma_inflation
+            )
+        },
         o.build.reading_lag_s,
         match o.kernel {
             twobot_fuse::Kernel::None => "without robust kernel".to_owned(),

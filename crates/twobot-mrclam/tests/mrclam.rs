@@ -84,6 +84,54 @@ fn the_excerpt_runs_every_configuration() {
 }
 
 #[test]
+fn inflating_every_sigma_scales_the_covariances_alone() {
+    // Least squares with every σ times k has the same optimum and k² times the covariance
+    // (the normal equations are divided by k²); the filter's gains are unchanged likewise.
+    // Without a robust kernel or gate (whose thresholds are in σ's) that holds exactly.
+    let ds = Dataset::load(&excerpt()).expect("excerpt");
+    let plain = RunOptions {
+        kernel: twobot_fuse::Kernel::None,
+        gate: None,
+        ..RunOptions::recommended()
+    };
+    let mut inflated = plain;
+    inflated.build.sigma_inflation = 2.0;
+    let (a, b) = (
+        run(&ds, &plain, |_| {}).expect("run"),
+        run(&ds, &inflated, |_| {}).expect("run"),
+    );
+    assert_eq!(a.len(), b.len());
+    for (ca, cb) in a.iter().zip(&b) {
+        for (ta, tb) in ca.estimates.iter().zip(&cb.estimates) {
+            for (sa, sb) in ta.samples().iter().zip(tb.samples()) {
+                let d = sa.pose.error_from(&sb.pose);
+                assert!(d.norm() < 1e-6, "{}: {d:?}", ca.label());
+                let (pa, pb) = (
+                    sa.covariance.expect("covariance"),
+                    sb.covariance.expect("covariance"),
+                );
+                assert!(
+                    (pb - 4.0 * pa).norm() <= 1e-6 * pb.norm(),
+                    "{}: {pa} vs {pb}",
+                    ca.label()
+                );
+            }
+        }
+        let (na, nb) = (
+            ca.evaluation.team.nees.expect("nees").mean,
+            cb.evaluation.team.nees.expect("nees").mean,
+        );
+        assert!((na / nb - 4.0).abs() < 1e-5, "{}: {na} vs {nb}", ca.label());
+    }
+    // Inflations the fusion cannot take are refused.
+    for k in [0.0, -1.0, f64::NAN, 1e3] {
+        let mut o = RunOptions::recommended().build;
+        o.sigma_inflation = k;
+        assert!(twobot_mrclam::build(&ds, &o).is_err(), "{k}");
+    }
+}
+
+#[test]
 fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
     let Some(dir) = shared() else { return };
     let ds = Dataset::load(&dir.join("MRCLAM_Dataset6")).expect("dataset 6");
