@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Independent check of twobot-mrclam's speed drift (`OdometryStats::speed_drift`): for each
-robot, consecutive windows of 1, 4 and 16 s from 1 s after both its first command and its
+robot, consecutive windows of 1, 4, 16 and 64 s from 1 s after both its first command and its
 first Vicon sample up to its last command or Vicon sample, whichever is first; in each, the
 truth's path length on a 0.1 s grid (interpolated linearly, neighbours at most 0.1 s apart)
 less SCALE times the commanded distance (the integral of |v|, each command held to the next);
@@ -34,7 +34,7 @@ def main(dataset, scale):
     for robot in range(1, 6):
         od = rows(f"{dataset}/Robot{robot}_Odometry.dat")
         robots.append((truth(f"{dataset}/Robot{robot}_Groundtruth.dat"), od[np.argsort(od[:, 0], kind="stable")]))
-    for window in (1.0, 4.0, 16.0):
+    for window in (1.0, 4.0, 16.0, 64.0):
         err = []
         for g, od in robots:
             end = min(g[-1, 0], od[-1, 0])

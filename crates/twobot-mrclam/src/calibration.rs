@@ -78,8 +78,8 @@ pub struct OdometryStats {
     /// The commands' speed error over longer windows: over consecutive windows of each length,
     /// the truth's path length (on a 0.1 s grid) less the speed scale times the commanded distance (`∫ |v| dt`,
     /// each command held to the next), its standard deviation divided by the window's root:
-    /// `(window s, m/√s)`. White speed noise keeps it constant; it grows when the speed error
-    /// lasts.
+    /// `(window s, m/√s)` for each of [`DRIFT_WINDOWS_S`] the log holds two of. White speed
+    /// noise keeps it constant; it grows for as long as the speed error lasts.
     pub speed_drift: Vec<(f64, f64)>,
     /// The truth's slip: over consecutive windows of each length, the sideways motion beyond
     /// what a unicycle turning as the truth turned makes (`y − x tan(θ/2)` of the window's
@@ -133,7 +133,7 @@ fn best_lag(sums: &[f64]) -> f64 {
 }
 
 /// The windows [`OdometryStats::speed_drift`] measures over, s.
-pub const DRIFT_WINDOWS_S: [f64; 3] = [1.0, 4.0, 16.0];
+pub const DRIFT_WINDOWS_S: [f64; 4] = [1.0, 4.0, 16.0, 64.0];
 
 /// `∫ |v| dt` from `a` to `b` under `commands` (each held to the next; nothing before the first).
 fn commanded_distance(commands: &[twobot_fuse::odometry::Command], a: f64, b: f64) -> f64 {
@@ -153,8 +153,8 @@ fn commanded_distance(commands: &[twobot_fuse::odometry::Command], a: f64, b: f6
 }
 
 /// The speed drift over windows of `w` s with speed scale `scale` (see
-/// [`OdometryStats::speed_drift`]).
-fn speed_drift(ds: &Dataset, w: f64, scale: f64) -> f64 {
+/// [`OdometryStats::speed_drift`]); `None` when the log holds fewer than two such windows.
+fn speed_drift(ds: &Dataset, w: f64, scale: f64) -> Option<f64> {
     let mut err = Vec::new();
     for r in &ds.robots {
         let (Some(first), Some(last)) = (r.odometry.first(), r.truth.samples().last()) else {
@@ -179,7 +179,7 @@ fn speed_drift(ds: &Dataset, w: f64, scale: f64) -> f64 {
             t += w;
         }
     }
-    mean_sd(&err).1 / w.sqrt()
+    (err.len() >= 2).then(|| mean_sd(&err).1 / w.sqrt())
 }
 
 /// The windows [`OdometryStats::slip`] measures over, s.
@@ -437,7 +437,7 @@ fn odometry(ds: &Dataset) -> OdometryStats {
         slip: SLIP_WINDOWS_S.iter().map(|&w| (w, slip(ds, w))).collect(),
         speed_drift: DRIFT_WINDOWS_S
             .iter()
-            .map(|&w| (w, speed_drift(ds, w, scale)))
+            .filter_map(|&w| speed_drift(ds, w, scale).map(|d| (w, d)))
             .collect(),
         command_lag_s: best_lag(&team),
         command_lags: misfit.iter().map(|(id, m)| (*id, best_lag(m))).collect(),

@@ -341,11 +341,15 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
             od.turn_bias_rad_s.to_degrees(),
             od.turn_sigma_rad_sqrt_s.to_degrees(),
             od.speed_scale,
-            od.speed_drift
-                .iter()
-                .map(|(w, d)| format!("{:.1} mm/√s over {w} s", 1e3 * d))
-                .collect::<Vec<_>>()
-                .join(", "),
+            if od.speed_drift.is_empty() {
+                "the log is too short for two windows of any length".to_owned()
+            } else {
+                od.speed_drift
+                    .iter()
+                    .map(|(w, d)| format!("{:.1} mm/√s over {w} s", 1e3 * d))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            },
             od.slip
                 .iter()
                 .map(|(w, d)| format!("{:.1} mm/√s over {w} s", 1e3 * d))

@@ -269,10 +269,15 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
         assert!((got - want).abs() < 1e-9, "{lags:?}");
     }
     assert_eq!(twobot_mrclam::COMMAND_LAG_S, od.command_lag_s);
-    // The speed error outlasts white noise: xtask/scripts/mrclam_speed_drift.py (with the
-    // calibration's speed scale, 0.930307) finds 0.01079, 0.01595 and 0.01991 m/√s over 1, 4
-    // and 16 s windows.
-    let drift = [(1.0, 0.01079), (4.0, 0.01595), (16.0, 0.01991)];
+    // The speed error outlasts white noise for seconds, then levels off:
+    // xtask/scripts/mrclam_speed_drift.py (with the calibration's speed scale, 0.930307) finds
+    // 0.01079, 0.01595, 0.01991 and 0.01848 m/√s over 1, 4, 16 and 64 s windows.
+    let drift = [
+        (1.0, 0.01079),
+        (4.0, 0.01595),
+        (16.0, 0.01991),
+        (64.0, 0.01848),
+    ];
     assert_eq!(od.speed_drift.len(), drift.len());
     for ((w, got), (want_w, want)) in od.speed_drift.iter().zip(drift) {
         assert_eq!(*w, want_w);
