@@ -6,7 +6,7 @@
 use std::fmt::Write as _;
 
 use anyhow::{Result, bail};
-use twobot_mrclam::{ConfigResult, Dataset, RunOptions, SIGMA_INFLATION, Sources};
+use twobot_mrclam::{ConfigResult, Dataset, Mode, RunOptions, SIGMA_INFLATION, Sources};
 
 use crate::mrclam::{smoother_nees_parts, variant_header};
 
@@ -68,9 +68,19 @@ pub fn section(ds: &Dataset, o: &RunOptions) -> Result<String> {
     }
     let (pos, head) = smoother_nees_parts(&inflated, Sources::Landmarks);
     let (pos0, _) = smoother_nees_parts(&plain, Sources::Landmarks);
+    // The mean NEES of every configuration but the landmark smoother: (lowest, highest).
+    let spread = |r: &[ConfigResult]| {
+        r.iter()
+            .filter(|c| !(c.sources == Sources::Landmarks && c.mode == Mode::Smoother))
+            .filter_map(|c| c.evaluation.team.nees.map(|n| n.mean))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), n| {
+                (lo.min(n), hi.max(n))
+            })
+    };
+    let ((lo, hi), (lo0, hi0)) = (spread(&inflated), spread(&plain));
     let _ = writeln!(
         md,
-        "\nOn the held-out half the landmark smoother's position NEES falls from {pos0:.2} to {pos:.2} (ideal 2) at the same error; the other configurations come near their bounds from both sides, and the heading parts turn conservative (heading {head:.2} for the landmark smoother: heading needed less inflation than position, the first table's heading parts being near their ideal already). One factor for every σ is the simplest model of correlated errors, not the errors' own model; it trades the white-noise model's overconfidence for a covariance that fits position on data it was not fitted to."
+        "\nOn the held-out half the landmark smoother's position NEES falls from {pos0:.2} to {pos:.2} (ideal 2) at the same error; the other configurations' mean NEES lie between {lo:.2} and {hi:.2}, where with the σ's as measured they lay between {lo0:.2} and {hi0:.2}, and the heading parts turn conservative (heading {head:.2} for the landmark smoother: heading needed less inflation than position, the first table's heading parts being near their ideal already). One factor for every σ is the simplest model of correlated errors, not the errors' own model; it trades the white-noise model's overconfidence for a covariance that fits position on data it was not fitted to."
     );
     Ok(md)
 }
