@@ -31,7 +31,9 @@ pub fn section(ds: &Dataset, o: &RunOptions) -> Result<String> {
     let mut first = *o;
     first.build.duration_s = Some(HALF_S);
     let first = twobot_mrclam::run(ds, &first, |_| {})?;
-    let k = (smoother_nees_parts(&first, Sources::Landmarks).0 / 2.0).sqrt();
+    let Some(k) = twobot_mrclam::inflation_asked(&first, 1.0) else {
+        bail!("the first {HALF_S} s have no landmark smoother with covariances");
+    };
     if (k - SIGMA_INFLATION).abs() > 0.005 {
         bail!(
             "the first {HALF_S} s ask for σ inflation {k:.3}; SIGMA_INFLATION (crates/twobot-mrclam/src/graph.rs) is {SIGMA_INFLATION}"

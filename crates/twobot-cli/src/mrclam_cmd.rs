@@ -265,6 +265,8 @@ struct ReportOut {
     lag_estimate_s: Option<f64>,
     /// Every σ of the fusion multiplied by this (`--sigma-inflation`).
     sigma_inflation: f64,
+    /// The inflation the landmark smoother's position NEES asks for (with landmarks).
+    sigma_inflation_asked: Option<f64>,
     load_s: f64,
 }
 
@@ -471,6 +473,12 @@ pub fn run(args: &Args) -> Result<()> {
             s.stats.n, s.stats.position_mean_m, s.stats.nees_position
         );
     }
+    let asked = twobot_mrclam::inflation_asked(&results, args.sigma_inflation);
+    if let Some(k) = asked {
+        eprintln!(
+            "twobot mrclam: σ inflation this log asks for: {k:.2} (--sigma-inflation, for logs of these robots without truth)"
+        );
+    }
     let json = ReportOut {
         dataset: args.dataset.display().to_string(),
         robots: ds.robots.iter().map(|r| r.id).collect(),
@@ -526,6 +534,7 @@ pub fn run(args: &Args) -> Result<()> {
         },
         lag_estimate_s: calibration.as_ref().map(|c| c.lag_s),
         sigma_inflation: args.sigma_inflation,
+        sigma_inflation_asked: asked,
         load_s,
     };
     let robot = args

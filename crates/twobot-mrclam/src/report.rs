@@ -198,6 +198,13 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
         }
         let _ = writeln!(md);
     }
+    if let Some(k) = crate::inflation_asked(r.results, o.build.sigma_inflation) {
+        let _ = writeln!(
+            md,
+            "\nThe σ inflation this log asks for: {k:.2} (`--sigma-inflation`; √ of the landmark smoother's position NEES over 2, times the run's {}): the value to give logs of these robots that have no truth.",
+            o.build.sigma_inflation
+        );
+    }
     let robots: Vec<u32> = ds.robots.iter().map(|x| x.id).collect();
     let _ = writeln!(md, "\n### Position RMSE per robot (m)\n");
     let _ = writeln!(

@@ -123,6 +123,12 @@ fn inflating_every_sigma_scales_the_covariances_alone() {
         );
         assert!((na / nb - 4.0).abs() < 1e-5, "{}: {na} vs {nb}", ca.label());
     }
+    // So the inflation a run asks for does not depend on the inflation it ran with.
+    let (ka, kb) = (
+        twobot_mrclam::inflation_asked(&a, 1.0).expect("landmark smoother"),
+        twobot_mrclam::inflation_asked(&b, 2.0).expect("landmark smoother"),
+    );
+    assert!(ka > 0.0 && (ka - kb).abs() < 1e-6 * ka, "{ka} vs {kb}");
     // Inflations the fusion cannot take are refused.
     for k in [0.0, -1.0, f64::NAN, 1e3] {
         let mut o = RunOptions::recommended().build;
