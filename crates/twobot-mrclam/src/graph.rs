@@ -119,7 +119,8 @@ pub struct BuildOptions {
     /// errors counts the information of readings and commands whose errors are correlated
     /// too often; this spreads the covariance accordingly (1: the σ's as given). The thesis'
     /// single steps, which use each reading once, are not built from this log and keep the
-    /// σ's as given. [`SIGMA_INFLATION`] is what a held-out half of dataset 6 asks for.
+    /// σ's as given. [`SIGMA_INFLATION`] is what the first half of dataset 6 asks for (the
+    /// second half, held out, checks it; [`crate::inflation_asked`] measures it on any log).
     pub sigma_inflation: f64,
 }
 

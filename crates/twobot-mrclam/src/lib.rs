@@ -17,7 +17,9 @@ mod pairs;
 mod range_model;
 mod report;
 
-pub use calibration::{Calibration, DepthStats, OdometryStats, SensorStats, calibrate};
+pub use calibration::{
+    Calibration, DRIFT_WINDOWS_S, DepthStats, OdometryStats, SensorStats, calibrate,
+};
 pub use correlation::{LAG_BINS_S, LagCorrelation, residual_correlation};
 pub use dataset::{Dataset, Reading, RobotLog, Subject};
 pub use error::MrclamError;
