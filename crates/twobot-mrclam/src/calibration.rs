@@ -7,7 +7,9 @@
 use statrs::statistics::{Data, OrderStatistics};
 use twobot_geom::{Se2, wrap_angle};
 
-use crate::{Dataset, Reading, Subject};
+use twobot_fuse::odometry::Command;
+
+use crate::{Dataset, Reading, RobotLog, Subject};
 
 /// Errors of one kind of reading.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -81,6 +83,11 @@ pub struct OdometryStats {
     /// `(window s, m/√s)` for each of [`DRIFT_WINDOWS_S`] the log holds two of. White speed
     /// noise keeps it constant; it grows for as long as the speed error lasts.
     pub speed_drift: Vec<(f64, f64)>,
+    /// The commands' turn error over the same windows, with the commands followed
+    /// [`OdometryStats::command_lag_s`] late as the fusion follows them: the truth's heading
+    /// change (summed on a 0.1 s grid) less the commanded one, its standard deviation divided by
+    /// the window's root: `(window s, rad/√s)`.
+    pub turn_drift: Vec<(f64, f64)>,
     /// The truth's slip: over consecutive windows of each length, the sideways motion beyond
     /// what a unicycle turning as the truth turned makes (`y − x tan(θ/2)` of the window's
     /// increment), its standard deviation divided by the window's root: `(window s, m/√s)`.
@@ -135,8 +142,9 @@ fn best_lag(sums: &[f64]) -> f64 {
 /// The windows [`OdometryStats::speed_drift`] measures over, s.
 pub const DRIFT_WINDOWS_S: [f64; 4] = [1.0, 4.0, 16.0, 64.0];
 
-/// `∫ |v| dt` from `a` to `b` under `commands` (each held to the next; nothing before the first).
-fn commanded_distance(commands: &[twobot_fuse::odometry::Command], a: f64, b: f64) -> f64 {
+/// `∫ f(command) dt` from `a` to `b` under `commands` (each held to the next; nothing before
+/// the first).
+fn commanded_integral(commands: &[Command], a: f64, b: f64, f: impl Fn(&Command) -> f64) -> f64 {
     let mut d = 0.0;
     let start = commands.partition_point(|c| c.t_s <= a).saturating_sub(1);
     for (i, c) in commands.iter().enumerate().skip(start) {
@@ -146,15 +154,17 @@ fn commanded_distance(commands: &[twobot_fuse::odometry::Command], a: f64, b: f6
         let until = commands.get(i + 1).map_or(b, |n| n.t_s.min(b));
         let from = c.t_s.max(a);
         if until > from {
-            d += c.v_m_s.abs() * (until - from);
+            d += f(c) * (until - from);
         }
     }
     d
 }
 
-/// The speed drift over windows of `w` s with speed scale `scale` (see
-/// [`OdometryStats::speed_drift`]); `None` when the log holds fewer than two such windows.
-fn speed_drift(ds: &Dataset, w: f64, scale: f64) -> Option<f64> {
+/// Over consecutive windows of `w` s of every robot (from 1 s after both its first command and
+/// its first truth sample to the last of either), `error(robot, start, grid)` with the truth
+/// on a 0.1 s grid over the window (Vicon's jitter would lengthen a path of every sample);
+/// its standard deviation divided by `√w`, `None` when the log holds fewer than two windows.
+fn drift(ds: &Dataset, w: f64, error: impl Fn(&RobotLog, f64, &[Se2]) -> f64) -> Option<f64> {
     let mut err = Vec::new();
     for r in &ds.robots {
         let (Some(first), Some(last)) = (r.odometry.first(), r.truth.samples().last()) else {
@@ -163,23 +173,41 @@ fn speed_drift(ds: &Dataset, w: f64, scale: f64) -> Option<f64> {
         let end = last.t.min(r.odometry.last().map_or(0.0, |c| c.t_s));
         let mut t = first.t_s.max(r.truth.samples()[0].t) + 1.0;
         while t + w <= end {
-            // The truth's path on a 0.1 s grid (Vicon's jitter would lengthen a path of every
-            // sample).
             let steps = (w / 0.1).round() as usize;
             let grid: Option<Vec<Se2>> = (0..=steps)
                 .map(|k| r.truth.at(t + 0.1 * k as f64, 0.1).map(|(p, _)| p))
                 .collect();
             if let Some(grid) = grid {
-                let path: f64 = grid
-                    .windows(2)
-                    .map(|p| (p[1].x - p[0].x).hypot(p[1].y - p[0].y))
-                    .sum();
-                err.push(path - scale * commanded_distance(&r.odometry, t, t + w));
+                err.push(error(r, t, &grid));
             }
             t += w;
         }
     }
     (err.len() >= 2).then(|| mean_sd(&err).1 / w.sqrt())
+}
+
+/// The speed drift over windows of `w` s with speed scale `scale` (see
+/// [`OdometryStats::speed_drift`]).
+fn speed_drift(ds: &Dataset, w: f64, scale: f64) -> Option<f64> {
+    drift(ds, w, |r, t, grid| {
+        let path: f64 = grid
+            .windows(2)
+            .map(|p| (p[1].x - p[0].x).hypot(p[1].y - p[0].y))
+            .sum();
+        path - scale * commanded_integral(&r.odometry, t, t + w, |c| c.v_m_s.abs())
+    })
+}
+
+/// The turn drift over windows of `w` s with the commands followed `lag` s late (see
+/// [`OdometryStats::turn_drift`]).
+fn turn_drift(ds: &Dataset, w: f64, lag: f64) -> Option<f64> {
+    drift(ds, w, |r, t, grid| {
+        let turned: f64 = grid
+            .windows(2)
+            .map(|p| wrap_angle(p[1].theta - p[0].theta))
+            .sum();
+        turned - commanded_integral(&r.odometry, t - lag, t + w - lag, |c| c.w_rad_s)
+    })
 }
 
 /// The windows [`OdometryStats::slip`] measures over, s.
@@ -426,6 +454,7 @@ fn odometry(ds: &Dataset) -> OdometryStats {
     let team: Vec<f64> = (0..misfit.first().map_or(0, |(_, m)| m.len()))
         .map(|i| misfit.iter().map(|(_, m)| m[i]).sum())
         .collect();
+    let command_lag = best_lag(&team);
     OdometryStats {
         n: fwd.len(),
         forward_bias_m_s: fb,
@@ -439,7 +468,11 @@ fn odometry(ds: &Dataset) -> OdometryStats {
             .iter()
             .filter_map(|&w| speed_drift(ds, w, scale).map(|d| (w, d)))
             .collect(),
-        command_lag_s: best_lag(&team),
+        turn_drift: DRIFT_WINDOWS_S
+            .iter()
+            .filter_map(|&w| turn_drift(ds, w, command_lag).map(|d| (w, d)))
+            .collect(),
+        command_lag_s: command_lag,
         command_lags: misfit.iter().map(|(id, m)| (*id, best_lag(m))).collect(),
     }
 }

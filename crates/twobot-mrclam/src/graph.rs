@@ -36,7 +36,10 @@ pub const MEASURED_BEARING_DEG: f64 = 0.79;
 /// docs/mrclam.md).
 pub const VELOCITY_SIGMA_V_M: f64 = 0.011;
 /// The velocity commands' noise density: turn rate, degrees/√s — measured as
-/// [`VELOCITY_SIGMA_V_M`] is.
+/// [`VELOCITY_SIGMA_V_M`] is, with the commands at their stamps. Followed
+/// [`COMMAND_LAG_S`] late, as the fusion follows them, the commands' turn error is 1.55°/√s
+/// over 1 s and grows to 2.29°/√s over 64 s (`OdometryStats::turn_drift`): the error lasts,
+/// and the 1 s figure at the stamps is near its long-run size (docs/mrclam.md).
 pub const VELOCITY_SIGMA_W_DEG: f64 = 2.4;
 /// The delay with which MRCLAM's robots follow their velocity commands, s: the shift that
 /// brings the commanded turn rate nearest the truth's, 0.18 s for the team of dataset 6 and

@@ -341,7 +341,7 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
         let od = &c.odometry;
         let _ = writeln!(
             md,
-            "\nThe velocity commands over {} one-second windows (all robots), integrated and set against the motion the truth shows: forward error (true − commanded) {:+.4} m/s on average, σ {:.4} m/√s; turn error {:+.3}°/s on average, σ {:.2}°/√s; the speed that fits the truth best (least squares) is {:.3} times the commanded; its speed error lasts (the truth's path length less the scale times the commanded distance: {}, where white noise would keep one figure); the truth's slip (its sideways motion beyond what a unicycle turning as it turned makes) is {}; the robots follow their commands {:.2} s late (the shift that brings the commanded turn rate nearest the truth's; per robot {}) (the run's model: white noise of {} m/√s, {:.2}°/√s, slip {} m/√s, command lag {} s, speed scale {}, turn offset {:+.3}°/s).",
+            "\nThe velocity commands over {} one-second windows (all robots), integrated and set against the motion the truth shows: forward error (true − commanded) {:+.4} m/s on average, σ {:.4} m/√s; turn error {:+.3}°/s on average, σ {:.2}°/√s; the speed that fits the truth best (least squares) is {:.3} times the commanded; its speed error lasts (the truth's path length less the scale times the commanded distance: {}, where white noise would keep one figure), and so does its turn error with the commands followed late as the fusion follows them ({}); the truth's slip (its sideways motion beyond what a unicycle turning as it turned makes) is {}; the robots follow their commands {:.2} s late (the shift that brings the commanded turn rate nearest the truth's; per robot {}) (the run's model: white noise of {} m/√s, {:.2}°/√s, slip {} m/√s, command lag {} s, speed scale {}, turn offset {:+.3}°/s).",
             od.n,
             od.forward_bias_m_s,
             od.forward_sigma_m_sqrt_s,
@@ -354,6 +354,15 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
                 od.speed_drift
                     .iter()
                     .map(|(w, d)| format!("{:.1} mm/√s over {w} s", 1e3 * d))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            },
+            if od.turn_drift.is_empty() {
+                "the log is too short for two windows of any length".to_owned()
+            } else {
+                od.turn_drift
+                    .iter()
+                    .map(|(w, d)| format!("{:.2}°/√s over {w} s", d.to_degrees()))
                     .collect::<Vec<_>>()
                     .join(", ")
             },

@@ -293,6 +293,20 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
             od.speed_scale
         );
     }
+    // The turn error with the commands followed 0.18 s late, as the fusion follows them:
+    // xtask/scripts/mrclam_turn_drift.py (lag 0.18) finds 1.5482, 1.5746, 1.8352 and
+    // 2.2908°/√s over 1, 4, 16 and 64 s windows — below the 2.4°/√s of the commands at their
+    // stamps over 1 s, and growing for as long as the turn error lasts.
+    let turn = [(1.0, 1.5482), (4.0, 1.5746), (16.0, 1.8352), (64.0, 2.2908)];
+    assert_eq!(od.turn_drift.len(), turn.len());
+    for ((w, got), (want_w, want)) in od.turn_drift.iter().zip(turn) {
+        assert_eq!(*w, want_w);
+        assert!(
+            (got.to_degrees() - want).abs() < 2e-4,
+            "{w} s: {}°/√s",
+            got.to_degrees()
+        );
+    }
     // The truth's slip over 0.5, 1 and 2 s windows, as xtask/scripts/mrclam_slip.py measures it
     // from the raw files (mm/√s); the default slip density is the 2 s figure's.
     for ((w, got), (want_w, want)) in
