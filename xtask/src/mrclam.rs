@@ -21,11 +21,9 @@ const MODELS: [(&str, f64, f64); 3] = [
     ("measured on MRCLAM 6-7 (the default)", 0.043, 0.79),
 ];
 
-fn team_rmse(results: &[twobot_mrclam::ConfigResult], s: Sources, smoother: bool) -> f64 {
-    results
-        .iter()
-        .find(|c| c.sources == s && (c.mode == twobot_mrclam::Mode::Smoother) == smoother)
-        .map_or(f64::NAN, |c| c.evaluation.team.position_m.rmse)
+/// The team's position RMSE of the smoother fusing `s`.
+fn smoother_rmse(results: &[twobot_mrclam::ConfigResult], s: Sources) -> f64 {
+    smoother(results, s).map_or(f64::NAN, |c| c.evaluation.team.position_m.rmse)
 }
 
 /// The team's mean NEES of the smoother fusing `s`.
@@ -40,9 +38,7 @@ fn smoother(
     results: &[twobot_mrclam::ConfigResult],
     s: Sources,
 ) -> Option<&twobot_mrclam::ConfigResult> {
-    results
-        .iter()
-        .find(|c| c.sources == s && c.mode == twobot_mrclam::Mode::Smoother)
+    ConfigResult::find(results, s, twobot_mrclam::Mode::Smoother)
 }
 
 /// The position and heading parts of the team NEES of configuration `s`'s smoother.
@@ -121,9 +117,9 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         "Every robot's pose at the window's start is taken from the truth (its only use before evaluation); the estimates at the nodes are compared with the truth there. Position errors are of the robots' absolute positions (no alignment); NEES is of `(x, y, θ)` against the marginal covariance (and, in the last two columns, of `(x, y)` against its position block and of `θ` alone, ideal 2 and 1), with the two-sided 95 % bounds of its mean for the number of poses (which assume independent errors: along a trajectory they are correlated, so the bounds are narrow and the fraction of poses inside χ²(3)'s 95 % interval says as much).\n"
     );
     md.push_str(&twobot_mrclam::markdown(&report, false));
-    let dr = team_rmse(&results, Sources::Odometry, true);
-    let rr = team_rmse(&results, Sources::RobotToRobot, true);
-    let lm = team_rmse(&results, Sources::Landmarks, true);
+    let dr = smoother_rmse(&results, Sources::Odometry);
+    let rr = smoother_rmse(&results, Sources::RobotToRobot);
+    let lm = smoother_rmse(&results, Sources::Landmarks);
     let given = single
         .iter()
         .find(|r| !r.averaged_range && r.model.starts_with("measured"));
@@ -171,8 +167,8 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         speed_scale: f64,
         slip_m: f64,
         command_lag_s: f64,
-        /// Multiplies every σ of the sensor model (readings and commands).
-        sigma_scale: f64,
+        /// `--sigma-inflation`.
+        sigma_inflation: f64,
     }
     let variant = |name: &str, lag_s, velocity, speed, speed_scale| Variant {
         key: "",
@@ -180,7 +176,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         burst_s: o.build.burst_s,
         slip_m: o.build.sensors.velocity.sigma_slip,
         command_lag_s: o.build.command_lag_s,
-        sigma_scale: 1.0,
+        sigma_inflation: 1.0,
         lag_s,
         velocity,
         speed,
@@ -279,7 +275,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         },
         Variant {
             key: "all sigmas",
-            sigma_scale: all_sigmas,
+            sigma_inflation: all_sigmas,
             ..variant(&format!("every σ × {all_sigmas:.2}"), 0.0, None, team, 1.0)
         },
     ];
@@ -309,7 +305,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
             v.build.sensors.velocity.sigma_v = sv;
             v.build.sensors.velocity.sigma_w = f64::to_radians(sw);
         }
-        v.build.sigma_inflation = var.sigma_scale;
+        v.build.sigma_inflation = var.sigma_inflation;
         let r = twobot_mrclam::run(&ds, &v, |_| {})?;
         let _ = writeln!(
             md,
@@ -345,10 +341,10 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         o.build.sensors.velocity.sigma_slip
     );
     // The robot-to-robot smoother's RMSE in knob row `k`.
-    let knob_rr = |key: &str| team_rmse(knob(key), Sources::RobotToRobot, true);
+    let knob_rr = |key: &str| smoother_rmse(knob(key), Sources::RobotToRobot);
     // The landmark smoother in the knob row that treats every range reading as independent.
     let (free_lm, free_nees) = (
-        team_rmse(knob("independent"), Sources::Landmarks, true),
+        smoother_rmse(knob("independent"), Sources::Landmarks),
         smoother_nees(knob("independent"), Sources::Landmarks),
     );
     let burst = o.build.burst_s;
@@ -386,7 +382,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let turn_nees = smoother_nees(knob("turn lagged"), Sources::Landmarks);
     let turn_head = smoother_nees_parts(knob("turn lagged"), Sources::Landmarks).1;
     let (all_pos, all_head) = smoother_nees_parts(knob("all sigmas"), Sources::Landmarks);
-    let all_lm = team_rmse(knob("all sigmas"), Sources::Landmarks, true);
+    let all_lm = smoother_rmse(knob("all sigmas"), Sources::Landmarks);
     let all_info = all_sigmas * all_sigmas;
     let all_rr_nees = smoother_nees(knob("all sigmas"), Sources::RobotToRobot);
     let all_rr = knob_rr("all sigmas");
@@ -582,11 +578,11 @@ fn depth_section(
         "\nThe thesis' single steps gain most: on the {n_pairs} corrected mutual pairs the relative position errs {depth_mean:.1} cm on average, NEES {depth_nees:.2} with σ_d = {:.1} % (as logged, with σ_d = {:.1} %: {logged_mean:.1} cm, NEES {logged_nees:.2}). The fused runs gain less: the landmark smoother's error falls from {:.3} m to {:.3} m, and with 1.5 times the velocity noise its NEES to {:.2} (position {lm_pos:.2}, heading {lm_head:.2}), still above its bounds; the robot-to-robot smoother, whose team frame comes from the commands, errs {:.3} m against {:.3} m as logged. The range readings' bias was the largest error of the single steps but not what keeps the fused covariances overconfident. The defaults keep the readings as logged (the σ's the thesis-method figures quote); the flags above apply the correction.",
         100.0 * sigma_d,
         100.0 * o.build.sensors.range_fraction,
-        team_rmse(logged, Sources::Landmarks, true),
-        team_rmse(&runs[0].1, Sources::Landmarks, true),
+        smoother_rmse(logged, Sources::Landmarks),
+        smoother_rmse(&runs[0].1, Sources::Landmarks),
         smoother_nees(&runs[1].1, Sources::Landmarks),
-        team_rmse(&runs[0].1, Sources::RobotToRobot, true),
-        team_rmse(logged, Sources::RobotToRobot, true),
+        smoother_rmse(&runs[0].1, Sources::RobotToRobot),
+        smoother_rmse(logged, Sources::RobotToRobot),
     );
     Ok(md)
 }

@@ -31,6 +31,7 @@ pub fn section(ds: &Dataset, o: &RunOptions) -> Result<String> {
     let mut first = *o;
     first.build.duration_s = Some(HALF_S);
     let first = twobot_mrclam::run(ds, &first, |_| {})?;
+    let first_pos = smoother_nees_parts(&first, Sources::Landmarks).0;
     let Some(k) = twobot_mrclam::inflation_asked(&first, 1.0) else {
         bail!("the first {HALF_S} s have no landmark smoother with covariances");
     };
@@ -48,8 +49,7 @@ pub fn section(ds: &Dataset, o: &RunOptions) -> Result<String> {
     let _ = writeln!(
         md,
         "\n### Inflating the σ's, calibrated on one half and checked on the other\n\nEvery σ measured above is the spread of single readings (or of 1 s of commands), and single readings used once are honest: the thesis' single steps' NEES is right with them. The fusion combines thousands, whose errors are not independent, and so counts their information too often. `--sigma-inflation K` multiplies every σ of the fusion (range, its floor, bearing, speed, turn rate, slip; not the single steps') by `K`. Its value comes from the truth like every σ here, but from half of the log: the landmark smoother's position NEES over the first {HALF_S:.0} s is {:.2}, which asks for `K` = √({:.2} / 2) = {k:.2} (`twobot_mrclam::SIGMA_INFLATION`); the last {HALF_S:.0} s, which the factor has not seen, check it. Each cell: team position RMSE (m) / mean NEES (ideal 3) (its position part, ideal 2; its heading part, ideal 1).\n",
-        smoother_nees_parts(&first, Sources::Landmarks).0,
-        smoother_nees_parts(&first, Sources::Landmarks).0,
+        first_pos, first_pos,
     );
     md.push_str(&variant_header(&plain).replacen("| variant |", "| run |", 1));
     for (name, r) in [

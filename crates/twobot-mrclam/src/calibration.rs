@@ -165,6 +165,7 @@ fn commanded_integral(commands: &[Command], a: f64, b: f64, f: impl Fn(&Command)
 /// on a 0.1 s grid over the window (Vicon's jitter would lengthen a path of every sample);
 /// its standard deviation divided by `√w`, `None` when the log holds fewer than two windows.
 fn drift(ds: &Dataset, w: f64, error: impl Fn(&RobotLog, f64, &[Se2]) -> f64) -> Option<f64> {
+    let steps = (w / 0.1).round() as usize;
     let mut err = Vec::new();
     for r in &ds.robots {
         let (Some(first), Some(last)) = (r.odometry.first(), r.truth.samples().last()) else {
@@ -173,7 +174,6 @@ fn drift(ds: &Dataset, w: f64, error: impl Fn(&RobotLog, f64, &[Se2]) -> f64) ->
         let end = last.t.min(r.odometry.last().map_or(0.0, |c| c.t_s));
         let mut t = first.t_s.max(r.truth.samples()[0].t) + 1.0;
         while t + w <= end {
-            let steps = (w / 0.1).round() as usize;
             let grid: Option<Vec<Se2>> = (0..=steps)
                 .map(|k| r.truth.at(t + 0.1 * k as f64, 0.1).map(|(p, _)| p))
                 .collect();

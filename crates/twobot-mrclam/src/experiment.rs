@@ -188,6 +188,13 @@ impl ConfigResult {
     pub fn label(&self) -> String {
         format!("{} / {}", self.sources.name(), self.mode.name())
     }
+
+    /// The run of `results` that fused `sources` in `mode`, if there is one.
+    pub fn find(results: &[ConfigResult], sources: Sources, mode: Mode) -> Option<&ConfigResult> {
+        results
+            .iter()
+            .find(|c| c.sources == sources && c.mode == mode)
+    }
 }
 
 fn trajectories(per: BTreeMap<u32, Vec<Sample>>) -> Result<Vec<Trajectory>, MrclamError> {

@@ -10,9 +10,7 @@ use crate::{ConfigResult, Mode, Sources};
 /// leaves the estimate, so the position NEES falls by `k²`). `None` without a landmark
 /// smoother with covariances among `results`.
 pub fn inflation_asked(results: &[ConfigResult], current: f64) -> Option<f64> {
-    let c = results
-        .iter()
-        .find(|c| c.sources == Sources::Landmarks && c.mode == Mode::Smoother)?;
+    let c = ConfigResult::find(results, Sources::Landmarks, Mode::Smoother)?;
     let nees = c.evaluation.team.nees_position?.mean;
     (nees.is_finite() && nees > 0.0).then(|| current * (nees / 2.0).sqrt())
 }

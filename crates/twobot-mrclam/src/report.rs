@@ -477,10 +477,8 @@ fn speed_table(md: &mut String, r: &Report<'_>) {
 
 /// How long the landmark readings' errors last, against the landmark smoother's estimate.
 fn correlation_table(md: &mut String, r: &Report<'_>) {
-    let Some(c) = r
-        .results
-        .iter()
-        .find(|c| c.sources == crate::Sources::Landmarks && c.mode == crate::Mode::Smoother)
+    let Some(c) =
+        crate::ConfigResult::find(r.results, crate::Sources::Landmarks, crate::Mode::Smoother)
     else {
         return;
     };
