@@ -5,7 +5,8 @@ check of the fusion's covariances apart from the real sensors' faults.
 From an MRCLAM dataset folder, for every robot: the velocity commands that reproduce its Vicon
 path (forward speed and turn rate over each command interval), integrated as a unicycle
 holding each command (10 ms pieces) into a new ground truth; odometry = those commands plus
-white noise of the model's densities (0.011 m/sqrt(s), 2.4 deg/sqrt(s)); every camera reading
+white noise of the model's densities (0.011 m/sqrt(s), 2.4 deg/sqrt(s)), the truth slipping in
+every horizontal direction by the model's slip (0.003 m/sqrt(s)); every camera reading
 (its time and barcode kept) replaced by the new truth's range and bearing plus independent
 Gaussian noise (4.3 % of the range, 0.79 deg). Barcodes and landmarks are copied.
 
@@ -14,8 +15,8 @@ Gaussian noise (4.3 % of the range, 0.79 deg). Barcodes and landmarks are copied
     twobot mrclam OUT_DIR --landmarks --burst 0 --command-lag 0 --out REPORT_DIR
 
 (`--burst 0`: this world's readings are independent; `--command-lag 0`: its robots follow
-their commands at once.) The figures docs/mrclam.md quotes are
-seeds 1 and 2; fixtures/mrclam/model-world is the excerpt (fixtures/mrclam/excerpt) so
+their commands at once.) mrclam_nees_spread.py writes it with many seeds for the figures
+docs/mrclam.md quotes; fixtures/mrclam/model-world is the excerpt (fixtures/mrclam/excerpt) so
 written with seed 1, for crates/twobot-mrclam/tests/mrclam.rs.
 """
 import os
@@ -27,6 +28,7 @@ import numpy as np
 from mrclam_dat import rows, truth, wrap
 
 SIGMA_V, SIGMA_W = 0.011, np.radians(2.4)
+SIGMA_SLIP = 0.003
 SIGMA_RANGE, SIGMA_BEARING = 0.043, np.radians(0.79)
 TRUTH_PERIOD_S = 0.04
 
@@ -58,6 +60,7 @@ def main(dataset, out, seed):
                     px += v[i] * s * np.cos(ph + 0.5 * w[i] * s)
                     py += v[i] * s * np.sin(ph + 0.5 * w[i] * s)
                     ph += w[i] * s
+                    px, py = (px, py) + rng.normal(0, SIGMA_SLIP * np.sqrt(s), 2)
                     path.append((t[i] + (k + 1) * s, px, py, ph))
                 noisy_v = v[i] + rng.normal(0, SIGMA_V / np.sqrt(dt[i]))
                 noisy_w = w[i] + rng.normal(0, SIGMA_W / np.sqrt(dt[i]))

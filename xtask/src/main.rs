@@ -26,6 +26,7 @@ mod fusion_study;
 mod geometry;
 mod mrclam;
 mod mrclam_inflation;
+mod mrclam_model_world;
 mod readme;
 mod reproduce;
 mod thesis;

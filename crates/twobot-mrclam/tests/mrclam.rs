@@ -552,8 +552,12 @@ fn the_fit_is_chi_square_where_the_model_holds() {
             continue;
         }
         assert!((0.85..1.15).contains(&fit.chi2_per_dof), "{src:?}: {fit:?}");
+        // The sample median of n readings' χ²(2) spreads by about 1/(2·f(m)·√n) = 2/√n, with
+        // f(m) = 1/4 the density at χ²(2)'s median 2·ln 2: 0.07 of that median for the
+        // excerpt's ~390 robot-to-robot readings, so the lower bound lies three of those
+        // below the middle of the ratio (0.7-0.8).
         for k in [fit.robots, fit.landmarks].into_iter().flatten() {
-            assert!((0.6..1.05).contains(&k.median_ratio), "{src:?}: {fit:?}");
+            assert!((0.5..1.05).contains(&k.median_ratio), "{src:?}: {fit:?}");
         }
     }
     // The real excerpt: the readings' σ's (4.3 %, 0.79°, wide enough for their tails) are far

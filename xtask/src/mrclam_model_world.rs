@@ -1,0 +1,225 @@
+//! The covariances where the model holds: the model worlds of
+//! `xtask/scripts/mrclam_nees_spread.py` (`fixtures/mrclam/model-world-nees.csv`, one row per
+//! world, window and configuration), their fit and mean NEES, and the spread of one log's mean
+//! NEES they show, set against dataset 6's runs.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use serde::Deserialize;
+use statrs::statistics::{Data, OrderStatistics};
+use twobot_mrclam::{ConfigResult, SIGMA_INFLATION};
+
+use crate::mrclam_inflation::{HALF_S, Halves};
+
+/// Where the worlds' figures are, under the workspace root.
+pub const FIXTURE: &str = "fixtures/mrclam/model-world-nees.csv";
+
+/// One world's run of one configuration over one window.
+#[derive(Debug, Deserialize)]
+struct Row {
+    seed: u32,
+    window: String,
+    sources: String,
+    mode: String,
+    position_rmse_m: f64,
+    nees: f64,
+    nees_position: f64,
+    nees_heading: f64,
+    fit_chi2_per_dof: Option<f64>,
+    fit_median_robots: Option<f64>,
+    fit_median_landmarks: Option<f64>,
+    single_steps_nees: f64,
+}
+
+/// The median and the 2.5 % and 97.5 % quantiles (R type 8).
+fn spread(values: &[f64]) -> (f64, f64, f64) {
+    let mut d = Data::new(values.to_vec());
+    (d.quantile(0.5), d.quantile(0.025), d.quantile(0.975))
+}
+
+/// `x` against the worlds' range, in words.
+fn place(x: f64, (_, lo, hi): (f64, f64, f64)) -> &'static str {
+    if x > hi {
+        "above"
+    } else if x < lo {
+        "below"
+    } else {
+        "inside"
+    }
+}
+
+/// The team mean NEES of `c`.
+fn mean_nees(c: &ConfigResult) -> f64 {
+    c.evaluation.team.nees.map_or(f64::NAN, |n| n.mean)
+}
+
+/// The same configuration's run in `runs`.
+fn same<'a>(runs: &'a [ConfigResult], c: &ConfigResult) -> Option<&'a ConfigResult> {
+    ConfigResult::find(runs, c.sources, c.mode)
+}
+
+/// The section's Markdown: `results` are dataset 6's runs with the defaults, `inflated` the same
+/// with every σ × `SIGMA_INFLATION`, `halves` the runs on its halves.
+pub fn section(
+    root: &Path,
+    sigma_slip_m: f64,
+    results: &[ConfigResult],
+    inflated: &[ConfigResult],
+    halves: &Halves,
+) -> Result<String> {
+    let path = root.join(FIXTURE);
+    let mut reader =
+        csv::Reader::from_path(&path).with_context(|| format!("reading {}", path.display()))?;
+    let rows: Vec<Row> = reader
+        .deserialize()
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("reading {}", path.display()))?;
+    let held_out = format!("last {HALF_S:.0} s");
+    let mut by: BTreeMap<(&str, &str, &str), Vec<&Row>> = BTreeMap::new();
+    for r in &rows {
+        if r.window != "whole" && r.window != held_out {
+            bail!(
+                "{}: window {:?} is neither \"whole\" nor {held_out:?}",
+                path.display(),
+                r.window
+            );
+        }
+        by.entry((r.window.as_str(), r.sources.as_str(), r.mode.as_str()))
+            .or_default()
+            .push(r);
+    }
+    let seeds = rows.iter().map(|r| r.seed).max().unwrap_or(0);
+    let runs = |window: &str, c: &ConfigResult| -> Result<Vec<&Row>> {
+        by.get(&(window, c.sources.name(), c.mode.name()))
+            .filter(|v| v.len() == seeds as usize)
+            .cloned()
+            .with_context(|| {
+                format!(
+                    "{}: not {seeds} worlds of {} {} over the {window} window",
+                    path.display(),
+                    c.sources.name(),
+                    c.mode.name()
+                )
+            })
+    };
+    let field = |v: &[&Row], f: fn(&Row) -> Option<f64>| -> Vec<f64> {
+        v.iter().filter_map(|r| f(r)).collect()
+    };
+    let bounds = results
+        .first()
+        .and_then(|c| c.evaluation.team.nees)
+        .map_or((f64::NAN, f64::NAN), |n| n.mean_bounds);
+    let mut table = String::new();
+    let _ = writeln!(
+        table,
+        "| configuration | mode | worlds, whole log: median (95 % range) | worlds inside {:.2}-{:.2} | dataset 6, σ's as measured | dataset 6, every σ × {SIGMA_INFLATION} | worlds, {held_out}: median (95 % range) | dataset 6, {held_out}, every σ × {SIGMA_INFLATION} |\n|---|---|---|---|---|---|---|---|",
+        bounds.0, bounds.1
+    );
+    // Per configuration: its name, where the held-out inflated run and the whole log's run as
+    // measured fall against the worlds' range.
+    let mut verdicts: Vec<(String, &str, &str)> = Vec::new();
+    let mut landmark_smoother = None;
+    for c in results {
+        let whole = runs("whole", c)?;
+        let half = runs(&held_out, c)?;
+        let nees_whole = field(&whole, |r| Some(r.nees));
+        let nees_half = field(&half, |r| Some(r.nees));
+        let (sw, sh) = (spread(&nees_whole), spread(&nees_half));
+        let inside = nees_whole
+            .iter()
+            .filter(|n| (bounds.0..=bounds.1).contains(*n))
+            .count();
+        let cell = |x: f64, s| format!("{x:.2} ({})", place(x, s));
+        let infl = same(inflated, c).map_or(f64::NAN, mean_nees);
+        let held = same(&halves.inflated, c).map_or(f64::NAN, mean_nees);
+        let _ = writeln!(
+            table,
+            "| {} | {} | {:.2} ({:.2}-{:.2}) | {inside} of {seeds} | {} | {} | {:.2} ({:.2}-{:.2}) | {} |",
+            c.sources.describe(),
+            c.mode.name(),
+            sw.0,
+            sw.1,
+            sw.2,
+            cell(mean_nees(c), sw),
+            cell(infl, sw),
+            sh.0,
+            sh.1,
+            sh.2,
+            cell(held, sh),
+        );
+        verdicts.push((
+            format!("{} ({})", c.sources.describe(), c.mode.name()),
+            place(held, sh),
+            place(mean_nees(c), sw),
+        ));
+        if c.sources == twobot_mrclam::Sources::Landmarks && c.mode == twobot_mrclam::Mode::Smoother
+        {
+            landmark_smoother = Some(whole);
+        }
+    }
+    let lm = landmark_smoother.context("no landmark smoother among the runs")?;
+    let median = |v: Vec<f64>| spread(&v).0;
+    let (lo_hi, fit) = {
+        let m: Vec<f64> = field(&lm, |r| r.fit_median_robots)
+            .into_iter()
+            .chain(field(&lm, |r| r.fit_median_landmarks))
+            .collect();
+        let fit = spread(&field(&lm, |r| r.fit_chi2_per_dof));
+        (
+            (
+                m.iter().copied().fold(f64::INFINITY, f64::min),
+                m.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            ),
+            fit,
+        )
+    };
+    let single: Vec<f64> = lm.iter().map(|r| r.single_steps_nees).collect();
+    let list = |word: &str, held_out: bool| {
+        verdicts
+            .iter()
+            .filter(|(_, h, m)| word == if held_out { *h } else { *m })
+            .map(|(n, _, _)| n.as_str())
+            .collect::<Vec<_>>()
+    };
+    let words = |v: Vec<&str>| {
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.join(", ")
+        }
+    };
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "\n### The covariances where the model holds\n\n`xtask/scripts/mrclam_model_world.py` writes dataset 6 again as a world in which the sensor model holds exactly: each robot's Vicon path turned into the velocity commands that reproduce it, integrated as a unicycle into a new truth that also slips in every horizontal direction by the model's {sigma_slip_m:.4} m/√s; odometry those commands plus white noise of the model's densities; every camera reading (its time and barcode kept) the new truth's range and bearing plus independent Gaussian noise of 4.3 % and 0.79°. `xtask/scripts/mrclam_nees_spread.py` writes it with seeds 1-{seeds} and runs each world through `twobot mrclam OUT --landmarks --burst 0 --command-lag 0` (its readings are independent, its robots follow their commands at once) over the whole log and over its {held_out}; `{FIXTURE}` holds every run's figures. Over the {seeds} worlds the landmark smoother errs {:.3} m (median team position RMSE), its fit to its readings is χ²'s (χ²/dof {:.2}, 95 % of the worlds within {:.2}-{:.2}; the readings' medians {:.2}-{:.2} of χ²(2)'s, a little under 1: the estimate takes a share) and its mean NEES is {:.2} (position {:.2}, heading {:.2}; ideal 3, 2, 1): the fusion's covariances are right when its model is. The single steps' NEES is {:.2} (ideal 2): B's reading of A is up to 50 ms from A's reading of B, while both move.\n",
+        median(field(&lm, |r| Some(r.position_rmse_m))),
+        fit.0,
+        fit.1,
+        fit.2,
+        lo_hi.0,
+        lo_hi.1,
+        median(field(&lm, |r| Some(r.nees))),
+        median(field(&lm, |r| Some(r.nees_position))),
+        median(field(&lm, |r| Some(r.nees_heading))),
+        median(single),
+    );
+    let _ = writeln!(
+        md,
+        "One log's mean NEES is a single draw, and the worlds show how far it strays when the model is right: the table gives each configuration's median and 95 % range over the worlds, how many of them fall inside the bounds of the first table (which assume independent errors), and where dataset 6's runs fall against that range. Runs with less information stray most (the whole team's drift is one draw of a random walk shared by every pose), and few worlds fall inside the bounds for independent errors even where the model is exact: for one log, the worlds' range is the test of the covariance, the first table's bounds are not.\n"
+    );
+    md.push_str(&table);
+    let _ = writeln!(
+        md,
+        "\nOn the held-out {held_out} with every σ × {SIGMA_INFLATION}, against the worlds' range for that window: inside for {}; above it (overconfident) for {}; below it (conservative) for {}. Over the whole log with the σ's as measured: inside for {}; above for {}; below for {}.",
+        words(list("inside", true)),
+        words(list("above", true)),
+        words(list("below", true)),
+        words(list("inside", false)),
+        words(list("above", false)),
+        words(list("below", false)),
+    );
+    Ok(md)
+}
