@@ -10,6 +10,7 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use serde::Deserialize;
 use statrs::statistics::{Data, OrderStatistics};
+use twobot_eval::Verdict;
 use twobot_mrclam::{ConfigResult, SIGMA_INFLATION};
 
 use crate::mrclam_inflation::{HALF_S, Halves};
@@ -42,12 +43,10 @@ fn spread(values: &[f64]) -> (f64, f64, f64) {
 
 /// `x` against the worlds' range, in words.
 fn place(x: f64, (_, lo, hi): (f64, f64, f64)) -> &'static str {
-    if x > hi {
-        "above"
-    } else if x < lo {
-        "below"
-    } else {
-        "inside"
+    match Verdict::of(x, (lo, hi)) {
+        Verdict::Overconfident => "above",
+        Verdict::Conservative => "below",
+        Verdict::Consistent => "inside",
     }
 }
 
@@ -220,6 +219,11 @@ pub fn section(
         words(list("inside", false)),
         words(list("above", false)),
         words(list("below", false)),
+    );
+    // Figures of `twobot mrclam shared/data/mrclam/MRCLAM_Dataset6 --landmarks --worlds 40`.
+    let _ = writeln!(
+        md,
+        "\n`twobot mrclam DATASET_DIR --landmarks --worlds N` makes such worlds in Rust from any log's truth (`twobot_mrclam::model_world`: the same world, with the σ model's range floor and bearing offset, and the 10 ms path itself as the truth), runs them with the log's options less its bursts and lags (`twobot_mrclam::world_options`), and prints and reports each configuration's mean NEES against their range. On dataset 6 with 40 worlds (seeds 1-40) the ranges are 2.66-8.77 (dead reckoning), 2.05-17.61 and 1.24-9.30 (robot-to-robot filter and smoother), 2.82-3.37 and 2.80-3.40 (landmark filter and smoother), the medians 4.89, 3.79, 2.66, 3.03 and 3.03: the script's within the spread of forty draws, which place a range's ends only roughly (dead reckoning's 9.05 lies inside the script's range and just above this one; the verdicts of the other four agree)."
     );
     Ok(md)
 }

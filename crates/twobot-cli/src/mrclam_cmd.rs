@@ -162,6 +162,15 @@ pub struct Args {
     /// Mutual pairs: B's reading of A within this many seconds of A's reading of B.
     #[arg(long, default_value_t = 0.05, value_name = "S")]
     pub pair_dt: f64,
+    /// Also run this many model worlds made from the log's truth, in which the sensor model
+    /// holds exactly, and set each configuration's mean NEES against their 95 % range: the
+    /// test of the covariance for one log, whose errors along its trajectories are not
+    /// independent (0: none; at least 2, at most 1000; each world costs about one run).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub worlds: usize,
+    /// World k (from 0) is made with seed `S + k`.
+    #[arg(long, default_value_t = 1, value_name = "S")]
+    pub world_seed: u64,
     /// The robot whose path is drawn (default: the first).
     #[arg(long, value_name = "N")]
     pub plot_robot: Option<u32>,
@@ -267,7 +276,50 @@ struct ReportOut {
     sigma_inflation: f64,
     /// The inflation the landmark smoother's position NEES asks for (with landmarks).
     sigma_inflation_asked: Option<f64>,
+    /// The model worlds (`--worlds`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    worlds: Option<WorldsOut>,
     load_s: f64,
+}
+
+#[derive(Serialize)]
+struct WorldsOut {
+    n: usize,
+    seed: u64,
+    configurations: Vec<WorldOut>,
+}
+
+#[derive(Serialize)]
+struct WorldOut {
+    sources: &'static str,
+    mode: &'static str,
+    log_nees: f64,
+    median: f64,
+    range: [f64; 2],
+    verdict: twobot_eval::Verdict,
+    nees: Vec<f64>,
+}
+
+impl WorldsOut {
+    fn of(w: &twobot_mrclam::Worlds) -> Self {
+        Self {
+            n: w.n,
+            seed: w.seed,
+            configurations: w
+                .configurations
+                .iter()
+                .map(|c| WorldOut {
+                    sources: c.sources.name(),
+                    mode: c.mode.name(),
+                    log_nees: c.log_nees,
+                    median: c.median,
+                    range: [c.range.0, c.range.1],
+                    verdict: c.verdict,
+                    nees: c.nees.clone(),
+                })
+                .collect(),
+        }
+    }
 }
 
 /// Poses at the nodes as a poses CSV (`t_s` relative to nothing: Unix seconds).
@@ -313,6 +365,10 @@ pub fn run(args: &Args) -> Result<()> {
         if !(x.is_finite() && x > 0.0) {
             return Err(input_err(format!("{flag} {x}: must be positive")));
         }
+    }
+    if args.worlds != 0 {
+        twobot_mrclam::check_worlds(args.worlds)
+            .map_err(|e| input_err(format!("--worlds {}: {e} (or 0: none)", args.worlds)))?;
     }
     let scales = match &args.range_scale {
         Some(text) => common::positive_numbers("--range-scale", text, 2)?,
@@ -408,6 +464,23 @@ pub fn run(args: &Args) -> Result<()> {
     })
     .map_err(mrclam_err)?;
     bar.finish_and_clear();
+    let worlds = if args.worlds == 0 {
+        None
+    } else {
+        let bar = indicatif::ProgressBar::new(args.worlds as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} model worlds [{bar:30}] {pos}/{len} ({elapsed}, {eta} left)",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        let w = twobot_mrclam::worlds(ds, &o, &results, args.worlds, args.world_seed, |k| {
+            bar.set_position(k as u64)
+        })
+        .map_err(mrclam_err)?;
+        bar.finish_and_clear();
+        Some(w)
+    };
     let pairs = twobot_mrclam::mutual_pairs(ds, args.pair_dt, 0.05).map_err(mrclam_err)?;
     let single = if pairs.is_empty() {
         Vec::new()
@@ -442,6 +515,9 @@ pub fn run(args: &Args) -> Result<()> {
         args.dataset.display()
     );
     md.push_str(&twobot_mrclam::markdown(&report, true));
+    if let Some(w) = &worlds {
+        md.push_str(&twobot_mrclam::worlds_markdown(w));
+    }
     for c in &results {
         let t = &c.evaluation.team;
         eprintln!(
@@ -472,6 +548,21 @@ pub fn run(args: &Args) -> Result<()> {
             "twobot mrclam: thesis single steps on {} mutual pairs: mean position error {:.3} m, NEES {:.2}",
             s.stats.n, s.stats.position_mean_m, s.stats.nees_position
         );
+    }
+    if let Some(w) = &worlds {
+        for c in &w.configurations {
+            eprintln!(
+                "twobot mrclam: {:<40} {:<8} NEES {:.2} against {} model worlds' {:.2}-{:.2} (median {:.2}): {}",
+                c.sources.describe(),
+                c.mode.name(),
+                c.log_nees,
+                w.n,
+                c.range.0,
+                c.range.1,
+                c.median,
+                c.verdict
+            );
+        }
     }
     let asked = twobot_mrclam::inflation_asked(&results, args.sigma_inflation);
     if let Some(k) = asked {
@@ -535,6 +626,7 @@ pub fn run(args: &Args) -> Result<()> {
         lag_estimate_s: calibration.as_ref().map(|c| c.lag_s),
         sigma_inflation: args.sigma_inflation,
         sigma_inflation_asked: asked,
+        worlds: worlds.as_ref().map(WorldsOut::of),
         load_s,
     };
     let robot = args

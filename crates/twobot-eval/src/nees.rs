@@ -63,6 +63,18 @@ pub enum Verdict {
 }
 
 impl Verdict {
+    /// `value` against its two-sided `bounds`: above them overconfident, below them
+    /// conservative, else consistent.
+    pub fn of(value: f64, bounds: (f64, f64)) -> Self {
+        if value > bounds.1 {
+            Self::Overconfident
+        } else if value < bounds.0 {
+            Self::Conservative
+        } else {
+            Self::Consistent
+        }
+    }
+
     /// The verdict as a word: `consistent`, `overconfident` or `conservative`.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -124,13 +136,7 @@ impl NeesStats {
             .iter()
             .filter(|v| **v >= pose_bounds.0 && **v <= pose_bounds.1)
             .count();
-        let verdict = if mean > mean_bounds.1 {
-            Verdict::Overconfident
-        } else if mean < mean_bounds.0 {
-            Verdict::Conservative
-        } else {
-            Verdict::Consistent
-        };
+        let verdict = Verdict::of(mean, mean_bounds);
         let median = crate::ErrorStats::of(values.iter().copied()).map_or(f64::NAN, |s| s.median);
         Ok(Some(Self {
             dof,

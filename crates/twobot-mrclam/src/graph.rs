@@ -68,6 +68,17 @@ impl Sensors {
         }
     }
 
+    /// The σ's of one camera reading at range `range_m`: of its range (`range_fraction` of
+    /// it, at least `range_floor_m`) and of its bearing (`bearing_rad` with the offset's
+    /// share, `bearing_offset_m` over the range, added in quadrature), m and rad.
+    pub fn reading_sigmas(&self, range_m: f64) -> (f64, f64) {
+        let floored = range_m.max(self.range_floor_m);
+        (
+            (self.range_fraction * range_m).max(self.range_floor_m),
+            self.bearing_rad.hypot(self.bearing_offset_m / floored),
+        )
+    }
+
     /// The robot-to-robot errors measured on MRCLAM datasets 6-7 ([`MEASURED_RANGE_FRACTION`],
     /// [`MEASURED_BEARING_DEG`]) and the velocity-command noise ([`VELOCITY_SIGMA_V_M`],
     /// [`VELOCITY_SIGMA_W_DEG`], [`VELOCITY_SIGMA_SLIP_M`]).
@@ -303,11 +314,12 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
         initial.push((r.id, p));
     }
     let s = &o.sensors.scaled(o.sigma_inflation);
-    let noise = |range: f64, n: usize| ObservationNoise {
-        sigma_range: (n.max(1) as f64).sqrt() * (s.range_fraction * range).max(s.range_floor_m),
-        sigma_bearing: s
-            .bearing_rad
-            .hypot(s.bearing_offset_m / range.max(s.range_floor_m)),
+    let noise = |range: f64, n: usize| {
+        let (sigma_range, sigma_bearing) = s.reading_sigmas(range);
+        ObservationNoise {
+            sigma_range: (n.max(1) as f64).sqrt() * sigma_range,
+            sigma_bearing,
+        }
     };
     let mut counts = Counts {
         unknown_barcodes: ds.unknown_barcodes.values().sum(),

@@ -16,6 +16,8 @@ mod lag;
 mod pairs;
 mod range_model;
 mod report;
+mod world;
+mod worlds;
 
 pub use calibration::{
     Calibration, DRIFT_WINDOWS_S, DepthStats, OdometryStats, SensorStats, calibrate,
@@ -36,3 +38,7 @@ pub use lag::{LagEstimate, lag_from_residuals};
 pub use pairs::{MutualPair, SingleStepStats, mutual_pairs, single_steps};
 pub use range_model::{MAX_DEPTH_BEARING_RAD, RangeCorrection};
 pub use report::{Report, SingleStepRow, markdown, single_step_table};
+pub use world::model_world;
+pub use worlds::{
+    MAX_WORLDS, WorldSpread, Worlds, check_worlds, world_options, worlds, worlds_markdown,
+};

@@ -668,3 +668,135 @@ fn windows_the_data_cannot_serve_are_refused() {
     let err = build(&ds, &fine).expect_err("fine");
     assert!(err.to_string().contains("at most"), "{err}");
 }
+
+/// The whitened squares' mean of `values` (each `(error, σ)`).
+fn mean_square(values: &[(f64, f64)]) -> f64 {
+    values.iter().map(|(e, s)| (e / s).powi(2)).sum::<f64>() / values.len() as f64
+}
+
+#[test]
+fn a_model_world_holds_the_model_it_is_made_with() {
+    let ds = Dataset::load(&excerpt()).expect("excerpt");
+    let sensors = twobot_mrclam::Sensors::measured();
+    let world = twobot_mrclam::model_world(&ds, &sensors, 7).expect("world");
+    // The same seed, the same world; another seed, another.
+    let again = twobot_mrclam::model_world(&ds, &sensors, 7).expect("world");
+    let other = twobot_mrclam::model_world(&ds, &sensors, 8).expect("world");
+    let readings = |d: &Dataset| -> Vec<(f64, u32, f64, f64)> {
+        d.robots
+            .iter()
+            .flat_map(|r| r.readings.iter())
+            .map(|m| (m.t_s, m.barcode, m.range_m, m.bearing_rad))
+            .collect()
+    };
+    assert_eq!(readings(&world), readings(&again));
+    assert_ne!(readings(&world), readings(&other));
+    // The readings of known subjects other than the observer are kept, at their times, but
+    // for those outside the new truths (which run from each robot's first command inside its
+    // truth to its last).
+    let known = |d: &Dataset| {
+        d.robots
+            .iter()
+            .flat_map(|r| r.readings.iter().map(move |m| (r.id, m)))
+            .filter(|(id, m)| match d.subject(m.barcode) {
+                Some(twobot_mrclam::Subject::Landmark(l)) => d.landmarks.contains_key(&l),
+                Some(twobot_mrclam::Subject::Robot(o)) => o != *id,
+                None => false,
+            })
+            .count()
+    };
+    let (kept, asked) = (known(&world), known(&ds));
+    assert_eq!(kept, readings(&world).len());
+    assert!(
+        kept <= asked && kept as f64 > 0.99 * asked as f64,
+        "{kept} of {asked}"
+    );
+    // The readings against the world's truth, whitened by the model's σ's: χ²(1) each, mean
+    // 1 ± √(2/n) (n ≈ 2,000 of each).
+    let (mut range, mut bearing) = (Vec::new(), Vec::new());
+    for r in &world.robots {
+        for m in &r.readings {
+            let (p, _) = r.truth.at(m.t_s, 0.02).expect("truth");
+            let target = match world.subject(m.barcode).expect("known") {
+                twobot_mrclam::Subject::Landmark(l) => world.landmarks[&l],
+                twobot_mrclam::Subject::Robot(o) => {
+                    let (q, _) = world
+                        .robot(o)
+                        .and_then(|t| t.truth.at(m.t_s, 0.02))
+                        .expect("truth");
+                    [q.x, q.y]
+                }
+            };
+            let (dx, dy) = (target[0] - p.x, target[1] - p.y);
+            let (sr, sb) = sensors.reading_sigmas(dx.hypot(dy));
+            range.push((m.range_m - dx.hypot(dy), sr));
+            let e = twobot_geom::wrap_angle(m.bearing_rad - (dy.atan2(dx) - p.theta));
+            bearing.push((e, sb));
+        }
+    }
+    for (what, v) in [("range", &range), ("bearing", &bearing)] {
+        let m = mean_square(v);
+        let tol = 4.0 * (2.0 / v.len() as f64).sqrt();
+        assert!(
+            (m - 1.0).abs() < tol,
+            "{what}: {m} over {} readings",
+            v.len()
+        );
+    }
+    // The commands against the world's truth over each command's interval: speed error
+    // density σ_v (with the slip's share along the path), turn-rate error density σ_w.
+    let vn = sensors.velocity;
+    let (mut speed, mut turn) = (Vec::new(), Vec::new());
+    for r in &world.robots {
+        for w in r.odometry.windows(2) {
+            let dt = w[1].t_s - w[0].t_s;
+            let (Some((a, _)), Some((b, _))) =
+                (r.truth.at(w[0].t_s, 0.02), r.truth.at(w[1].t_s, 0.02))
+            else {
+                continue;
+            };
+            let dh = twobot_geom::wrap_angle(b.theta - a.theta);
+            let mid = a.theta + 0.5 * dh;
+            let along = (b.x - a.x) * mid.cos() + (b.y - a.y) * mid.sin();
+            let s_v = (vn.sigma_v.powi(2) + vn.sigma_slip.powi(2)).sqrt() / dt.sqrt();
+            speed.push((w[0].v_m_s - along / dt, s_v));
+            turn.push((w[0].w_rad_s - dh / dt, vn.sigma_w / dt.sqrt()));
+        }
+    }
+    for (what, v) in [("speed", &speed), ("turn rate", &turn)] {
+        let m = mean_square(v);
+        let tol = 4.0 * (2.0 / v.len() as f64).sqrt();
+        assert!(
+            (m - 1.0).abs() < tol,
+            "{what}: {m} over {} commands",
+            v.len()
+        );
+    }
+}
+
+#[test]
+fn model_worlds_are_the_same_whatever_the_thread_count_and_bounded() {
+    let ds = Dataset::load(&excerpt()).expect("excerpt");
+    let o = RunOptions::recommended();
+    let results = run(&ds, &o, |_| {}).expect("run");
+    let spread = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool")
+            .install(|| twobot_mrclam::worlds(&ds, &o, &results, 2, 5, |_| {}).expect("worlds"))
+    };
+    let (one, two) = (spread(1), spread(2));
+    assert_eq!(one, two);
+    assert_eq!(one.configurations.len(), results.len());
+    for c in &one.configurations {
+        assert_eq!(c.nees.len(), 2);
+        assert!(c.nees.iter().all(|n| n.is_finite() && *n > 0.0), "{c:?}");
+        assert!(c.range.0 <= c.median && c.median <= c.range.1, "{c:?}");
+    }
+    // Requests the limit does not allow are refused, naming it.
+    for n in [0, 1, twobot_mrclam::MAX_WORLDS + 1] {
+        let e = twobot_mrclam::worlds(&ds, &o, &results, n, 1, |_| {}).expect_err("refused");
+        assert!(e.to_string().contains("1000"), "{e}");
+    }
+}

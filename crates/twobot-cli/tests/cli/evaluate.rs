@@ -273,11 +273,14 @@ fn mrclam_writes_a_report_evaluate_can_redo() {
             "--out",
             "rep",
             "--landmarks",
+            "--worlds",
+            "2",
         ],
         d.path(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let err = stderr(&o);
+    assert!(err.contains("against 2 model worlds'"), "{err}");
     assert!(
         err.contains("odometry + robot-to-robot + landmarks") && err.contains("smoother"),
         "{err}"
@@ -301,6 +304,15 @@ fn mrclam_writes_a_report_evaluate_can_redo() {
     let s = json(&rep.join("report.json"));
     let configs = s["configurations"].as_array().expect("configurations");
     assert_eq!(configs.len(), 5);
+    // Each configuration over the worlds: two mean NEES, their range, the log's verdict.
+    let worlds = s["worlds"]["configurations"].as_array().expect("worlds");
+    assert_eq!(worlds.len(), 5);
+    for w in worlds {
+        assert_eq!(w["nees"].as_array().map(Vec::len), Some(2), "{w}");
+        assert!(w["verdict"].is_string(), "{w}");
+    }
+    let md = fs::read_to_string(rep.join("report.md")).expect("report.md");
+    assert!(md.contains("2 model worlds"), "{md}");
     let robots = configs
         .iter()
         .find(|c| c["sources"] == "robots" && c["mode"] == "smoother")
@@ -361,4 +373,21 @@ fn bad_mrclam_input_is_named() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("window"), "{}", stderr(&o));
     assert!(!d.path().join("rep/report.md").exists());
+    // Model worlds: at least 2 (a range needs two), at most the limit, which is named.
+    for n in ["1", "1001"] {
+        let o = twobot(
+            &[
+                "mrclam",
+                ex.to_str().expect("path"),
+                "--out",
+                "rep",
+                "--worlds",
+                n,
+            ],
+            d.path(),
+        );
+        assert_eq!(o.status.code(), Some(2));
+        assert!(stderr(&o).contains("between 2 and 1000"), "{}", stderr(&o));
+        assert!(!d.path().join("rep").exists());
+    }
 }
