@@ -9,7 +9,6 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use serde::Deserialize;
-use statrs::statistics::{Data, OrderStatistics};
 use twobot_eval::Verdict;
 use twobot_mrclam::{ConfigResult, SIGMA_INFLATION};
 
@@ -35,10 +34,10 @@ struct Row {
     single_steps_nees: f64,
 }
 
-/// The median and the 2.5 % and 97.5 % quantiles (R type 8).
+/// The median and the 2.5 % and 97.5 % quantiles of `values`.
 fn spread(values: &[f64]) -> (f64, f64, f64) {
-    let mut d = Data::new(values.to_vec());
-    (d.quantile(0.5), d.quantile(0.025), d.quantile(0.975))
+    let (median, (lo, hi)) = twobot_mrclam::spread(values);
+    (median, lo, hi)
 }
 
 /// `x` against the worlds' range, in words.

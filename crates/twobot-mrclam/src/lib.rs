@@ -40,5 +40,5 @@ pub use range_model::{MAX_DEPTH_BEARING_RAD, RangeCorrection};
 pub use report::{Report, SingleStepRow, markdown, single_step_table};
 pub use world::model_world;
 pub use worlds::{
-    MAX_WORLDS, WorldSpread, Worlds, check_worlds, world_options, worlds, worlds_markdown,
+    MAX_WORLDS, WorldSpread, Worlds, check_worlds, spread, world_options, worlds, worlds_markdown,
 };

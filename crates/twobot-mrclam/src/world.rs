@@ -29,10 +29,7 @@ struct Path {
 /// truth), integrated into a new truth with slip, and those commands with white noise.
 fn path(r: &RobotLog, s: &Sensors, rng: &mut Xoshiro256PlusPlus) -> Result<Path, MrclamError> {
     let samples = r.truth.samples();
-    let invalid = |why: &str| MrclamError::Invalid {
-        what: "model world",
-        reason: format!("robot {}: {why}", r.id),
-    };
+    let invalid = |why: &str| MrclamError::invalid("model world", format!("robot {}: {why}", r.id));
     let (first, last) = match (samples.first(), samples.last()) {
         (Some(a), Some(b)) => (a.t, b.t),
         _ => return Err(invalid("no ground truth")),

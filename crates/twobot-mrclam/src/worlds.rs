@@ -62,16 +62,28 @@ pub fn world_options(o: &RunOptions) -> RunOptions {
     }
 }
 
+/// The median and the 2.5 % and 97.5 % quantiles (R type 8) of the finite `values`.
+pub fn spread(values: &[f64]) -> (f64, (f64, f64)) {
+    let mut d = Data::new(
+        values
+            .iter()
+            .copied()
+            .filter(|v| v.is_finite())
+            .collect::<Vec<_>>(),
+    );
+    (d.quantile(0.5), (d.quantile(0.025), d.quantile(0.975)))
+}
+
 /// Refuses a number of worlds outside 2 ..= [`MAX_WORLDS`] (a range needs two), naming the
 /// limit.
 pub fn check_worlds(n: usize) -> Result<(), MrclamError> {
     if (2..=MAX_WORLDS).contains(&n) {
         Ok(())
     } else {
-        Err(MrclamError::Invalid {
-            what: "model worlds",
-            reason: format!("asked for {n}; between 2 and {MAX_WORLDS}"),
-        })
+        Err(MrclamError::invalid(
+            "model worlds",
+            format!("asked for {n}; between 2 and {MAX_WORLDS}"),
+        ))
     }
 }
 
@@ -105,9 +117,7 @@ pub fn worlds(
         .iter()
         .zip(nees)
         .map(|(c, values)| {
-            let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-            let mut d = Data::new(finite);
-            let (median, range) = (d.quantile(0.5), (d.quantile(0.025), d.quantile(0.975)));
+            let (median, range) = spread(&values);
             let log_nees = c.evaluation.team.nees.map_or(f64::NAN, |s| s.mean);
             let verdict = Verdict::of(log_nees, range);
             WorldSpread {
