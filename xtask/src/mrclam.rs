@@ -128,6 +128,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         single: &single,
         calibration: calibration.clone(),
         range: RangeCorrection::default(),
+        inflation: None,
     };
     let mut md = String::new();
     let _ = writeln!(md, "# Real robots: MRCLAM dataset 6\n");
@@ -176,8 +177,11 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let _ = writeln!(md, "### The sensor model's knobs\n");
     let _ = writeln!(
         md,
-        "The same runs with a 40 ms time-stamp lag (`--lag 0.04`, about what the calibration finds), with other velocity noise (`--velocity-sigma 0.02,2`, and 1.5 times the measured: `--velocity-sigma {sv:.4},{sw:.2}`), without the speed-scale estimate (`--estimate-speed none`), with a scale per robot (`--estimate-speed robot`), with the commands' speeds multiplied by the scale the truth shows instead (`--speed-scale {speed_scale:.3} --estimate-speed none`, a calibration with the truth), with every range reading independent (`--burst 0`) or only those within 1 s or 10 s sharing one reading's information (`--burst 1`, `--burst 10`; the default is 3 s: each range σ times √n for the n readings of one subject by one robot within the window), with the commands followed at their stamps (`--command-lag 0`; the default follows them {cmd_lag:.2} s late, what the calibration finds), and with the slip twobot-fuse assumes without a measurement (a tenth of the speed noise: `--slip-sigma {slip_low:.4}`) or twice the measured (`--slip-sigma {slip_high:.4}`), with the turn-rate noise the calibration measures over 1 s with the commands followed late (`--velocity-sigma {:.3},{turn_1s_deg:.2}`), with each robot's landmark readings freed of the range and bearing bias the calibration finds for that robot (range over `1 + bias`, bearing less its bias; a calibration with the truth, made on a copy of the dataset), and with every σ of the fusion (range, bearing, speed, turn rate, slip) times {all_sigmas:.2} (`--sigma-inflation {all_sigmas:.2}`, what the log's first half asks for: the section on inflation below): team position RMSE in metres and mean NEES (ideal 3) of each configuration.\n",
+        "The same runs with a 40 ms time-stamp lag (`--lag 0.04`, about what the calibration finds), with other velocity noise (`--velocity-sigma 0.02,2`, and 1.5 times the measured: `--velocity-sigma {sv:.4},{sw:.2}`), without the speed-scale estimate (`--estimate-speed none`), with a scale per robot (`--estimate-speed robot`), with the commands' speeds multiplied by the scale the truth shows instead (`--speed-scale {speed_scale:.3} --estimate-speed none`, a calibration with the truth), with every range reading independent (`--burst 0`) or only those within 1 s or 10 s sharing one reading's information (`--burst 1`, `--burst 10`; the default is 3 s: each range σ times √n for the n readings of one subject by one robot within the window), with the commands followed at their stamps (`--command-lag 0`; the default follows them {cmd_lag:.2} s late, what the calibration finds), and with the slip twobot-fuse assumes without a measurement (a tenth of the speed noise: `--slip-sigma {slip_low:.4}`) or twice the measured (`--slip-sigma {slip_high:.4}`), with the turn-rate noise the calibration measures over 1 s with the commands followed late (`--velocity-sigma {:.3},{turn_1s_deg:.2}`), with each robot's landmark readings freed of the range and bearing bias the calibration finds for that robot (range over `1 + bias`, bearing less its bias; a calibration with the truth, made on a copy of the dataset), with the σ's of the errors that last (range, speed, slip) times {all_sigmas:.2} (`--sigma-inflation {all_sigmas:.2}`, what the log's first half asks for: the section on inflation below), and with every σ of the fusion times {all_sigmas:.2} (the bearing's and the turn rate's too: `--sigma-inflation {all_sigmas:.2} --sigma-alpha-deg {:.3} --velocity-sigma {:.3},{:.3}`): team position RMSE in metres and mean NEES (ideal 3) of each configuration.\n",
         o.build.sensors.velocity.sigma_v,
+        all_sigmas * o.build.sensors.bearing_rad.to_degrees(),
+        o.build.sensors.velocity.sigma_v,
+        all_sigmas * o.build.sensors.velocity.sigma_w.to_degrees(),
     );
     struct Variant {
         /// What the prose below looks the row up by ("" for rows it does not quote).
@@ -194,6 +198,8 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         sigma_inflation: f64,
         /// On the readings with each robot's landmark range and bearing bias removed.
         unbiased: bool,
+        /// The bearing and turn-rate σ's times `sigma_inflation` too.
+        every_sigma: bool,
     }
     let variant = |name: &str, lag_s, velocity, speed, speed_scale| Variant {
         key: "",
@@ -203,6 +209,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         command_lag_s: o.build.command_lag_s,
         sigma_inflation: 1.0,
         unbiased: false,
+        every_sigma: false,
         lag_s,
         velocity,
         speed,
@@ -311,8 +318,20 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
             )
         },
         Variant {
-            key: "all sigmas",
+            key: "lasting",
             sigma_inflation: all_sigmas,
+            ..variant(
+                &format!("the lasting σ's (range, speed, slip) × {all_sigmas:.2}"),
+                0.0,
+                None,
+                team,
+                1.0,
+            )
+        },
+        Variant {
+            key: "every sigma",
+            sigma_inflation: all_sigmas,
+            every_sigma: true,
             ..variant(&format!("every σ × {all_sigmas:.2}"), 0.0, None, team, 1.0)
         },
     ];
@@ -344,6 +363,12 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
             v.build.sensors.velocity.sigma_w = f64::to_radians(sw);
         }
         v.build.sigma_inflation = var.sigma_inflation;
+        if var.every_sigma {
+            let sensors = &mut v.build.sensors;
+            sensors.bearing_rad *= var.sigma_inflation;
+            sensors.bearing_offset_m *= var.sigma_inflation;
+            sensors.velocity.sigma_w *= var.sigma_inflation;
+        }
         let data = if var.unbiased { &unbiased } else { &ds };
         let r = twobot_mrclam::run(data, &v, |_| {})?;
         let _ = writeln!(
@@ -377,7 +402,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         root,
         o.build.sensors.velocity.sigma_slip,
         &results,
-        knob("all sigmas"),
+        knob("lasting"),
         &halves,
     )?);
     // The robot-to-robot smoother's RMSE in knob row `k`.
@@ -413,7 +438,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         .map_or((0.0, f64::NAN), |(w, d)| (*w, 1e3 * d));
     let drift_ratio = drift_peak / drift_short;
     let lag0_nees = smoother_nees(knob("no command lag"), Sources::Landmarks);
-    let all_nees = smoother_nees(knob("all sigmas"), Sources::Landmarks);
+    let all_nees = smoother_nees(knob("lasting"), Sources::Landmarks);
     let unbiased_nees = smoother_nees(knob("unbiased"), Sources::Landmarks);
     let sw_deg = o.build.sensors.velocity.sigma_w.to_degrees();
     let (turn_long_w, turn_long) = calibration
@@ -422,11 +447,14 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
         .map_or((0.0, f64::NAN), |(w, d)| (*w, d.to_degrees()));
     let turn_nees = smoother_nees(knob("turn lagged"), Sources::Landmarks);
     let turn_head = smoother_nees_parts(knob("turn lagged"), Sources::Landmarks).1;
-    let (all_pos, all_head) = smoother_nees_parts(knob("all sigmas"), Sources::Landmarks);
-    let all_lm = smoother_rmse(knob("all sigmas"), Sources::Landmarks);
+    let (all_pos, all_head) = smoother_nees_parts(knob("lasting"), Sources::Landmarks);
+    let all_lm = smoother_rmse(knob("lasting"), Sources::Landmarks);
     let all_info = all_sigmas * all_sigmas;
-    let all_rr_nees = smoother_nees(knob("all sigmas"), Sources::RobotToRobot);
-    let all_rr = knob_rr("all sigmas");
+    let all_rr_nees = smoother_nees(knob("lasting"), Sources::RobotToRobot);
+    let all_rr = knob_rr("lasting");
+    let every_nees = smoother_nees(knob("every sigma"), Sources::Landmarks);
+    let every_head = smoother_nees_parts(knob("every sigma"), Sources::Landmarks).1;
+    let every_rr = knob_rr("every sigma");
     let lag0_head = smoother_nees_parts(knob("no command lag"), Sources::Landmarks).1;
     let gated = |r: &[ConfigResult]| smoother(r, Sources::Landmarks).map_or(0, |c| c.gated);
     let (lag0_gated, lm_gated) = (gated(knob("no command lag")), gated(&results));
@@ -474,7 +502,7 @@ pub fn run(root: &Path, dir: Option<&str>, check: bool) -> Result<()> {
     let _ = writeln!(md, "### Reading\n");
     let _ = writeln!(
         md,
-        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). With the speed scale estimated, the robot-to-robot smoother's covariance is no longer too small for its errors (mean NEES {rr_nees:.2}, ideal 3; the verdict in the first table). The other fused covariances lie above the first table's bounds, which assume independent errors (the section on the model worlds sets each configuration against the range one log's mean NEES takes when the model is right); their causes: the filters run on the commands as given, whose speed is biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows); the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds; and in the landmark runs thousands of readings of the same landmarks with errors correlated in time count as independent: the range errors last for seconds (the correlation table), so a robot's range readings of one subject within {burst:.0} s count as one reading's worth, which lowers the landmark smoother's mean NEES from {free_nees:.1} (every reading independent, the knob table) to {lm_nees:.1} and its error from {free_lm:.3} m to {lm:.3} m. More velocity noise brings dead reckoning near its bounds at a price in accuracy (the knob table). The robots follow their commands {cmd_lag:.2} s late (the calibration's odometry paragraph): taken at their stamps, the commands turn a robot early, its heading is off while it turns, and its bearings to the landmarks look heavy-tailed — the landmark smoother then gates {lag0_gated} readings instead of {lm_gated}, its heading NEES is {lag0_head:.2} instead of {lm_head:.2} and its mean NEES {lag0_nees:.2} instead of {lm_nees:.2} (the knob table's row of commands at their stamps). The commands cannot move a robot sideways, but the point Vicon tracks does move so (beyond a unicycle's motion by {slip_2s:.1} mm/√s over 2 s, the calibration's odometry paragraph); with that slip in the model instead of a tenth of the speed noise the landmark smoother's mean NEES is {lm_nees:.2} instead of {slip_low_nees:.2} (the knob table). The turn-rate noise is the commands' 1 s spread at their stamps ({sw_deg:.2}°/√s); followed late, as the fusion follows them, their turn error is {turn_1s_deg:.2}°/√s over 1 s but {turn_long:.2}°/√s over {turn_long_w} s (the calibration's odometry paragraph): it lasts, and with the 1 s figure the landmark smoother's mean NEES is {turn_nees:.2} instead of {lm_nees:.2} (heading {turn_head:.2} instead of {lm_head:.2}), so the default keeps the larger one. Split into its parts (the first table's last two columns), the overconfidence lies mostly in position: the landmark smoother's position NEES is {lm_pos:.2} (ideal 2), its heading NEES {lm_head:.2} (ideal 1); dead reckoning's {dr_pos:.2} and {dr_head:.2}. Longer bursts do not close it (10 s: the landmark smoother's mean NEES {long_nees:.2}, the knob table), so the range readings' correlation explains little of what is left. Nor is it the cameras' bias: per observing robot (the calibration table) the landmark readings' bearing bias reaches {worst_bias:+.2}° (robot {worst_robot}; its σ {worst_sigma:.2}°) and the range bias runs from {range_lo:+.2} % to {range_hi:+.2} %, where the model has one zero-mean σ for every robot, but with those biases removed the landmark smoother's mean NEES is {unbiased_nees:.2} instead of {lm_nees:.2} (the knob table). Part of it is the commands' speed error, which lasts for seconds: the truth's path differs from the scaled commanded distance by {drift_short:.1} mm/√s over {drift_short_w} s windows, {drift_peak:.1} mm/√s over {drift_peak_w} s and {drift_long:.1} mm/√s over {drift_long_w} s (the calibration's odometry paragraph) — it grows for as long as the error lasts and levels off near {drift_ratio:.1} times the 1 s density, where the model's white noise keeps one density; with 1.5 times the velocity noise the landmark smoother's mean NEES is {noisy_nees:.2} (position {noisy_pos:.2}; the knob table). No one sensor's σ closes the gap, but all of them together do: with every σ of the fusion times {all_sigmas:.2} (the knob table's last row) the landmark smoother's mean NEES is {all_nees:.2} (position {all_pos:.2}, heading {all_head:.2}) at {all_lm:.3} m team position RMSE against {lm:.3} m with the defaults — nearly the same estimate with a covariance that fits it: the readings and commands together hold about {all_info:.1} times less information than a model of independent errors counts, the mark of errors correlated across readings and time (the fit table) rather than of one σ set too small. The robot-to-robot smoother, whose covariance was wide enough already, turns more conservative (mean NEES {all_rr_nees:.2}) and errs {all_rr:.3} m. Modelling the correlations themselves (a speed error that lasts) needs states besides the poses, which twobot-fuse's pose graph does not have. The range readings' largest error is their geometry, not noise: they read a depth along the camera's axis, and divided by `cos β` they err by well under half as much (the section on depths above); corrected so, the single steps halve their error, while the fused covariances stay overconfident.\n",
+        "Each robot's dead reckoning drifts by metres in 15 minutes; the robot-to-robot readings alone hold the team to {rr:.2} m, and the landmarks, which fix the frame, to {lm:.2} m. The single steps show the thesis' method on these sensors: with its own figures (1 %, 0.3°) the predicted covariance is far too small (NEES {:.1}), with the measured ones it is about right (NEES {:.2}, ideal 2). With the speed scale estimated, the robot-to-robot smoother's covariance is no longer too small for its errors (mean NEES {rr_nees:.2}, ideal 3; the verdict in the first table). The other fused covariances lie above the first table's bounds, which assume independent errors (the section on the model worlds sets each configuration against the range one log's mean NEES takes when the model is right); their causes: the filters run on the commands as given, whose speed is biased (the robots drive slower than commanded and turn with an offset, so dead reckoning's errors grow faster than white noise allows); the readings lag their time stamps by about {:.0} ms (see the calibration table) — none of which a Gaussian white-noise model holds; and in the landmark runs thousands of readings of the same landmarks with errors correlated in time count as independent: the range errors last for seconds (the correlation table), so a robot's range readings of one subject within {burst:.0} s count as one reading's worth, which lowers the landmark smoother's mean NEES from {free_nees:.1} (every reading independent, the knob table) to {lm_nees:.1} and its error from {free_lm:.3} m to {lm:.3} m. More velocity noise brings dead reckoning near its bounds at a price in accuracy (the knob table). The robots follow their commands {cmd_lag:.2} s late (the calibration's odometry paragraph): taken at their stamps, the commands turn a robot early, its heading is off while it turns, and its bearings to the landmarks look heavy-tailed — the landmark smoother then gates {lag0_gated} readings instead of {lm_gated}, its heading NEES is {lag0_head:.2} instead of {lm_head:.2} and its mean NEES {lag0_nees:.2} instead of {lm_nees:.2} (the knob table's row of commands at their stamps). The commands cannot move a robot sideways, but the point Vicon tracks does move so (beyond a unicycle's motion by {slip_2s:.1} mm/√s over 2 s, the calibration's odometry paragraph); with that slip in the model instead of a tenth of the speed noise the landmark smoother's mean NEES is {lm_nees:.2} instead of {slip_low_nees:.2} (the knob table). The turn-rate noise is the commands' 1 s spread at their stamps ({sw_deg:.2}°/√s); followed late, as the fusion follows them, their turn error is {turn_1s_deg:.2}°/√s over 1 s but {turn_long:.2}°/√s over {turn_long_w} s (the calibration's odometry paragraph): it lasts, and with the 1 s figure the landmark smoother's mean NEES is {turn_nees:.2} instead of {lm_nees:.2} (heading {turn_head:.2} instead of {lm_head:.2}), so the default keeps the larger one. Split into its parts (the first table's last two columns), the overconfidence lies mostly in position: the landmark smoother's position NEES is {lm_pos:.2} (ideal 2), its heading NEES {lm_head:.2} (ideal 1); dead reckoning's {dr_pos:.2} and {dr_head:.2}. Longer bursts do not close it (10 s: the landmark smoother's mean NEES {long_nees:.2}, the knob table), so the range readings' correlation explains little of what is left. Nor is it the cameras' bias: per observing robot (the calibration table) the landmark readings' bearing bias reaches {worst_bias:+.2}° (robot {worst_robot}; its σ {worst_sigma:.2}°) and the range bias runs from {range_lo:+.2} % to {range_hi:+.2} %, where the model has one zero-mean σ for every robot, but with those biases removed the landmark smoother's mean NEES is {unbiased_nees:.2} instead of {lm_nees:.2} (the knob table). Part of it is the commands' speed error, which lasts for seconds: the truth's path differs from the scaled commanded distance by {drift_short:.1} mm/√s over {drift_short_w} s windows, {drift_peak:.1} mm/√s over {drift_peak_w} s and {drift_long:.1} mm/√s over {drift_long_w} s (the calibration's odometry paragraph) — it grows for as long as the error lasts and levels off near {drift_ratio:.1} times the 1 s density, where the model's white noise keeps one density; with 1.5 times the velocity noise the landmark smoother's mean NEES is {noisy_nees:.2} (position {noisy_pos:.2}; the knob table). No one sensor's σ closes the gap, but the σ's of the errors that last together do: with the range, speed and slip σ's times {all_sigmas:.2} (the knob table's row of the lasting σ's) the landmark smoother's mean NEES is {all_nees:.2} (position {all_pos:.2}, heading {all_head:.2}) at {all_lm:.3} m team position RMSE against {lm:.3} m with the defaults: those readings and commands hold about {all_info:.1} times less information than a model of independent errors counts, the mark of errors correlated across readings and time (the fit table) rather than of one σ set too small. Inflating the bearing and turn-rate σ's as well (the next row) makes the heading covariance too wide (the landmark smoother's heading NEES {every_head:.2}, ideal 1; its mean NEES {every_nees:.2}). The inflation moves the estimates, the robot-to-robot smoother's most: with the lasting σ's inflated it errs {all_rr:.3} m instead of {rr:.3} m (mean NEES {all_rr_nees:.2}), with every σ inflated alike {every_rr:.3} m; its covariance was wide enough with the σ's as measured, so it is best run without. Modelling the correlations themselves (a speed error that lasts) needs states besides the poses, which twobot-fuse's pose graph does not have. The range readings' largest error is their geometry, not noise: they read a depth along the camera's axis, and divided by `cos β` they err by well under half as much (the section on depths above); corrected so, the single steps halve their error, while the fused covariances stay overconfident.\n",
         thesis.map_or(f64::NAN, |r| r.stats.nees_position),
         given.map_or(f64::NAN, |r| r.stats.nees_position),
         calibration.as_ref().map_or(f64::NAN, |c| 1e3 * c.lag_s),

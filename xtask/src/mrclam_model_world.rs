@@ -60,7 +60,7 @@ fn same<'a>(runs: &'a [ConfigResult], c: &ConfigResult) -> Option<&'a ConfigResu
 }
 
 /// The section's Markdown: `results` are dataset 6's runs with the defaults, `inflated` the same
-/// with every σ × `SIGMA_INFLATION`, `halves` the runs on its halves.
+/// with the lasting σ's × `SIGMA_INFLATION`, `halves` the runs on its halves.
 pub fn section(
     root: &Path,
     sigma_slip_m: f64,
@@ -113,7 +113,7 @@ pub fn section(
     let mut table = String::new();
     let _ = writeln!(
         table,
-        "| configuration | mode | worlds, whole log: median (95 % range) | worlds inside {:.2}-{:.2} | dataset 6, σ's as measured | dataset 6, every σ × {SIGMA_INFLATION} | worlds, {held_out}: median (95 % range) | dataset 6, {held_out}, every σ × {SIGMA_INFLATION} |\n|---|---|---|---|---|---|---|---|",
+        "| configuration | mode | worlds, whole log: median (95 % range) | worlds inside {:.2}-{:.2} | dataset 6, σ's as measured | dataset 6, the lasting σ's × {SIGMA_INFLATION} | worlds, {held_out}: median (95 % range) | dataset 6, {held_out}, the lasting σ's × {SIGMA_INFLATION} |\n|---|---|---|---|---|---|---|---|",
         bounds.0, bounds.1
     );
     // Per configuration: its name, where the held-out inflated run and the whole log's run as
@@ -211,7 +211,7 @@ pub fn section(
     md.push_str(&table);
     let _ = writeln!(
         md,
-        "\nOn the held-out {held_out} with every σ × {SIGMA_INFLATION}, against the worlds' range for that window: inside for {}; above it (overconfident) for {}; below it (conservative) for {}. Over the whole log with the σ's as measured: inside for {}; above for {}; below for {}.",
+        "\nOn the held-out {held_out} with the lasting σ's × {SIGMA_INFLATION}, against the range of these worlds (made with the σ's as measured) for that window: inside for {}; above it (overconfident) for {}; below it (conservative) for {}. Over the whole log with the σ's as measured: inside for {}; above for {}; below for {}.",
         words(list("inside", true)),
         words(list("above", true)),
         words(list("below", true)),
@@ -222,7 +222,7 @@ pub fn section(
     // Figures of `twobot mrclam shared/data/mrclam/MRCLAM_Dataset6 --landmarks --worlds 40`.
     let _ = writeln!(
         md,
-        "\n`twobot mrclam DATASET_DIR --landmarks --worlds N` makes such worlds in Rust from any log's truth (`twobot_mrclam::model_world`: the same world, with the σ model's range floor and bearing offset, and the 10 ms path itself as the truth), runs them with the log's options less its bursts and lags (`twobot_mrclam::world_options`), and prints and reports each configuration's mean NEES against their range. On dataset 6 with 40 worlds (seeds 1-40) the ranges are 2.66-8.77 (dead reckoning), 2.05-17.61 and 1.24-9.30 (robot-to-robot filter and smoother), 2.82-3.37 and 2.80-3.40 (landmark filter and smoother), the medians 4.89, 3.79, 2.66, 3.03 and 3.03: the script's within the spread of forty draws, which place a range's ends only roughly (dead reckoning's 9.05 lies inside the script's range and just above this one; the verdicts of the other four agree). With `--sigma-inflation 1.69` the worlds are made with the inflated σ's. On the held-out last 450 s (`--start 450 --sigma-inflation 1.69 --worlds 40`) dead reckoning (3.99 against 2.75-20.08), both robot-to-robot runs (2.15 against 1.93-12.28, 1.46 against 1.39-10.89) and the landmark filter (3.42 against 2.89-3.91) are consistent and the landmark smoother conservative (2.45 against 2.83-3.88); over the whole log (`--sigma-inflation 1.69 --worlds 40`) the landmark filter is consistent (3.00 against 2.97-3.76) and the others conservative. Larger noise turns dead reckoning's headings further, and its linearised covariance fits them less: its worlds' median mean NEES is 6.17 at × 1.69, 4.89 with the σ's as measured."
+        "\n`twobot mrclam DATASET_DIR --landmarks --worlds N` makes such worlds in Rust from any log's truth (`twobot_mrclam::model_world`: the same world, with the σ model's range floor and bearing offset, and the 10 ms path itself as the truth), runs them with the log's options less its bursts and lags (`twobot_mrclam::world_options`), and prints and reports each configuration's mean NEES against their range. On dataset 6 with 40 worlds (seeds 1-40) the ranges are 2.66-8.77 (dead reckoning), 2.05-17.61 and 1.24-9.30 (robot-to-robot filter and smoother), 2.82-3.37 and 2.80-3.40 (landmark filter and smoother), the medians 4.89, 3.79, 2.66, 3.03 and 3.03: the script's within the spread of forty draws, which place a range's ends only roughly (dead reckoning's 9.05 lies inside the script's range and just above this one; the verdicts of the other four agree). With `--sigma-inflation K` the worlds are made with the inflated σ's, the test an inflated run calls for. On the held-out last 450 s with the lasting σ's × 1.97 (`--start 450 --sigma-inflation 1.97 --worlds 40`) every configuration is consistent: dead reckoning 8.96 against 2.12-11.07, the robot-to-robot filter and smoother 3.14 against 1.75-9.74 and 2.06 against 1.26-7.73, the landmark filter and smoother 3.43 against 2.93-3.70 and 3.10 against 2.88-3.88. Over the whole log (`--sigma-inflation 1.97 --worlds 40`), whose second half the factor was not fitted on, the robot-to-robot runs (3.92 against 1.72-23.55, 2.09 against 1.39-8.49) and the landmark filter (3.04 against 2.98-3.52) are consistent, dead reckoning a little above its range (7.88 against 2.59-7.75) and the landmark smoother a little below (3.03 against 3.08-3.69; inside the first table's bounds for independent errors, 2.95-3.05, as the landmark filter is)."
     );
     Ok(md)
 }

@@ -137,10 +137,10 @@ pub struct Args {
     /// the report measures how long range errors last); 0: independent.
     #[arg(long, default_value_t = 3.0, value_name = "S")]
     pub burst: f64,
-    /// Every σ of the fusion (range, bearing, velocity, slip) times this: errors correlated
-    /// across readings and time carry less information than independent ones; 1.69 is what
-    /// the first half of dataset 6 asks for, and the second half bears it out (docs/mrclam.md).
-    /// The thesis' single steps keep the σ's as given.
+    /// The σ's of the errors that last (range, speed, slip) times this: errors correlated
+    /// across readings and time carry less information than independent ones (the bearing and
+    /// turn-rate σ's stay); 1.96 is what the first half of dataset 6 asks for, and the second
+    /// half bears it out (docs/mrclam.md). The thesis' single steps keep the σ's as given.
     #[arg(long, default_value_t = 1.0, value_name = "K")]
     pub sigma_inflation: f64,
     /// What the smoother estimates of the commands' speed scale with the poses: one for the
@@ -171,6 +171,11 @@ pub struct Args {
     /// World k (from 0) is made with seed `S + k`.
     #[arg(long, default_value_t = 1, value_name = "S")]
     pub world_seed: u64,
+    /// Also find the σ inflation this log asks for (with --landmarks): the factor at which
+    /// the landmark smoother's position NEES is 2, a few more runs of the landmark
+    /// configuration (the value to give logs of these robots that have no truth).
+    #[arg(long)]
+    pub fit_inflation: bool,
     /// The robot whose path is drawn (default: the first).
     #[arg(long, value_name = "N")]
     pub plot_robot: Option<u32>,
@@ -262,6 +267,17 @@ struct SingleOut {
     inside_95: f64,
 }
 
+/// The σ inflation a log asks for.
+#[derive(Serialize)]
+struct InflationFitOut {
+    /// The factor on the lasting σ's.
+    factor: f64,
+    /// The landmark smoother's mean position NEES with it (ideal 2).
+    position_nees: f64,
+    /// Runs of the landmark configuration the fit made.
+    runs: usize,
+}
+
 #[derive(Serialize)]
 struct ReportOut {
     dataset: String,
@@ -272,10 +288,12 @@ struct ReportOut {
     configurations: Vec<ConfigOut>,
     single_steps: PairsOut,
     lag_estimate_s: Option<f64>,
-    /// Every σ of the fusion multiplied by this (`--sigma-inflation`).
+    /// The lasting σ's of the fusion (range, speed, slip) multiplied by this
+    /// (`--sigma-inflation`).
     sigma_inflation: f64,
-    /// The inflation the landmark smoother's position NEES asks for (with landmarks).
-    sigma_inflation_asked: Option<f64>,
+    /// The inflation this log asks for (`--fit-inflation`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    sigma_inflation_fit: Option<InflationFitOut>,
     /// The model worlds (`--worlds`).
     #[serde(skip_serializing_if = "Option::is_none")]
     worlds: Option<WorldsOut>,
@@ -365,6 +383,11 @@ pub fn run(args: &Args) -> Result<()> {
         if !(x.is_finite() && x > 0.0) {
             return Err(input_err(format!("{flag} {x}: must be positive")));
         }
+    }
+    if args.fit_inflation && !args.landmarks {
+        return Err(input_err(
+            "--fit-inflation needs --landmarks: the fit sets the landmark smoother's position NEES to 2",
+        ));
     }
     if args.worlds != 0 {
         twobot_mrclam::check_worlds(args.worlds)
@@ -464,6 +487,16 @@ pub fn run(args: &Args) -> Result<()> {
     })
     .map_err(mrclam_err)?;
     bar.finish_and_clear();
+    let inflation = if args.fit_inflation {
+        let bar = indicatif::ProgressBar::new_spinner();
+        bar.set_message("fitting the σ inflation");
+        bar.enable_steady_tick(std::time::Duration::from_millis(200));
+        let fit = twobot_mrclam::fit_inflation(ds, &o, &results).map_err(mrclam_err)?;
+        bar.finish_and_clear();
+        Some(fit)
+    } else {
+        None
+    };
     let worlds = if args.worlds == 0 {
         None
     } else {
@@ -509,6 +542,7 @@ pub fn run(args: &Args) -> Result<()> {
         single: &single,
         calibration: calibration.clone(),
         range: correction,
+        inflation,
     };
     let mut md = format!(
         "# twobot mrclam {}\n\nLeung, Halpern, Barfoot, Liu, \"The UTIAS multi-robot cooperative localization and mapping dataset\", IJRR 30(8), 2011. Load {load_s:.2} s.\n\n",
@@ -564,10 +598,10 @@ pub fn run(args: &Args) -> Result<()> {
             );
         }
     }
-    let asked = twobot_mrclam::inflation_asked(&results, args.sigma_inflation);
-    if let Some(k) = asked {
+    if let Some(fit) = &inflation {
         eprintln!(
-            "twobot mrclam: σ inflation this log asks for: {k:.2} (--sigma-inflation, for logs of these robots without truth)"
+            "twobot mrclam: σ inflation this log asks for: {:.3} (--sigma-inflation; landmark smoother's position NEES {:.3} with it, {} runs; for logs of these robots without truth)",
+            fit.factor, fit.position_nees, fit.runs
         );
     }
     let json = ReportOut {
@@ -625,7 +659,11 @@ pub fn run(args: &Args) -> Result<()> {
         },
         lag_estimate_s: calibration.as_ref().map(|c| c.lag_s),
         sigma_inflation: args.sigma_inflation,
-        sigma_inflation_asked: asked,
+        sigma_inflation_fit: inflation.as_ref().map(|f| InflationFitOut {
+            factor: f.factor,
+            position_nees: f.position_nees,
+            runs: f.runs,
+        }),
         worlds: worlds.as_ref().map(WorldsOut::of),
         load_s,
     };

@@ -210,6 +210,21 @@ fn trajectories(per: BTreeMap<u32, Vec<Sample>>) -> Result<Vec<Trajectory>, Mrcl
 pub fn run(
     ds: &Dataset,
     o: &RunOptions,
+    progress: impl FnMut(&str),
+) -> Result<Vec<ConfigResult>, MrclamError> {
+    let mut sources = vec![Sources::Odometry, Sources::RobotToRobot];
+    if o.landmarks {
+        sources.push(Sources::Landmarks);
+    }
+    run_sources(ds, o, &sources, progress)
+}
+
+/// Runs the configurations of `sources` (each as a filter and a smoother; dead reckoning as
+/// the smoother alone) on `ds`, calling `progress` with each finished label.
+pub(crate) fn run_sources(
+    ds: &Dataset,
+    o: &RunOptions,
+    sources: &[Sources],
     mut progress: impl FnMut(&str),
 ) -> Result<Vec<ConfigResult>, MrclamError> {
     let truth: Vec<Trajectory> = ds.robots.iter().map(|r| r.truth.clone()).collect();
@@ -217,12 +232,8 @@ pub fn run(
         max_dt_s: o.truth_max_dt_s,
         ..Options::default()
     };
-    let mut sources = vec![Sources::Odometry, Sources::RobotToRobot];
-    if o.landmarks {
-        sources.push(Sources::Landmarks);
-    }
     let mut out = Vec::new();
-    for src in sources {
+    for &src in sources {
         let t = Instant::now();
         let b = build(
             ds,

@@ -52,19 +52,25 @@ pub const COMMAND_LAG_S: f64 = 0.18;
 pub const VELOCITY_SIGMA_SLIP_M: f64 = 0.003;
 
 impl Sensors {
-    /// Every σ (range, its floor, bearing, its near-range part, speed, turn rate, slip) times
-    /// `k`.
-    pub fn scaled(&self, k: f64) -> Self {
+    /// The σ's of the errors that last times `k`: the range's (and its floor), the speed's and
+    /// the slip's. On dataset 6 the range residuals stay correlated for seconds
+    /// ([`crate::residual_correlation`]), the commands' speed error grows from 10.8 mm/√s over
+    /// 1 s to 19.9 mm/√s over 16 s and the slip from 1.3 mm/√s over 0.5 s to 2.8 mm/√s over
+    /// 2 s ([`crate::calibrate`]), so readings and commands used as independent count their
+    /// information too often. The bearing σ's (their residuals' correlation is under 0.1 after
+    /// half a second) and the turn rate's ([`VELOCITY_SIGMA_W_DEG`] is already above the 2.29°/√s
+    /// the turn error reaches over 64 s) stay as given: inflated, they make the heading
+    /// covariance several times too wide (docs/mrclam.md).
+    pub fn inflated(&self, k: f64) -> Self {
         Self {
             range_fraction: k * self.range_fraction,
             range_floor_m: k * self.range_floor_m,
-            bearing_rad: k * self.bearing_rad,
-            bearing_offset_m: k * self.bearing_offset_m,
             velocity: VelocityNoise {
                 sigma_v: k * self.velocity.sigma_v,
-                sigma_w: k * self.velocity.sigma_w,
                 sigma_slip: k * self.velocity.sigma_slip,
+                ..self.velocity
             },
+            ..*self
         }
     }
 
@@ -129,19 +135,20 @@ pub struct BuildOptions {
     /// subject within `± burst_s / 2` of it (range errors last for seconds, bearing errors do
     /// not: [`crate::residual_correlation`]), s; 0: off.
     pub burst_s: f64,
-    /// The fusion's σ's (every one of [`Sensors`]) multiplied by this. A model of independent
-    /// errors counts the information of readings and commands whose errors are correlated
-    /// too often; this spreads the covariance accordingly (1: the σ's as given). The thesis'
-    /// single steps, which use each reading once, are not built from this log and keep the
-    /// σ's as given. [`SIGMA_INFLATION`] is what the first half of dataset 6 asks for (the
-    /// second half, held out, checks it; [`crate::inflation_asked`] measures it on any log).
+    /// The σ's of the errors that last ([`Sensors::inflated`]: range, speed, slip) multiplied
+    /// by this. A model of independent errors counts the information of readings and commands
+    /// whose errors are correlated too often; this spreads the covariance accordingly (1: the
+    /// σ's as given). The thesis' single steps, which use each reading once, are not built from
+    /// this log and keep the σ's as given. [`SIGMA_INFLATION`] is what the first half of
+    /// dataset 6 asks for (the second half, held out, checks it; [`crate::fit_inflation`]
+    /// measures it on any log with truth).
     pub sigma_inflation: f64,
 }
 
-/// The σ inflation MRCLAM dataset 6's first 450 s ask for: the root of the landmark
-/// smoother's position NEES over its ideal 2 there (docs/mrclam.md, where the second half
-/// checks it).
-pub const SIGMA_INFLATION: f64 = 1.69;
+/// The σ inflation MRCLAM dataset 6's first 450 s ask for: the factor on the lasting σ's at
+/// which the landmark smoother's position NEES there is its ideal 2 ([`crate::fit_inflation`];
+/// docs/mrclam.md, where the second half checks it).
+pub const SIGMA_INFLATION: f64 = 1.97;
 
 /// How many of each thing went into a log.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -313,7 +320,7 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
         })?;
         initial.push((r.id, p));
     }
-    let s = &o.sensors.scaled(o.sigma_inflation);
+    let s = &o.sensors.inflated(o.sigma_inflation);
     let noise = |range: f64, n: usize| {
         let (sigma_range, sigma_bearing) = s.reading_sigmas(range);
         ObservationNoise {

@@ -33,7 +33,7 @@ pub use graph::{
     MEASURED_RANGE_FRACTION, SIGMA_INFLATION, Sensors, VELOCITY_SIGMA_SLIP_M, VELOCITY_SIGMA_V_M,
     VELOCITY_SIGMA_W_DEG, build,
 };
-pub use inflation::inflation_asked;
+pub use inflation::{FIT_TOLERANCE, InflationFit, MAX_FIT_RUNS, fit_inflation};
 pub use lag::{LagEstimate, lag_from_residuals};
 pub use pairs::{MutualPair, SingleStepStats, mutual_pairs, single_steps};
 pub use range_model::{MAX_DEPTH_BEARING_RAD, RangeCorrection};

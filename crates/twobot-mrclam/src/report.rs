@@ -9,8 +9,8 @@ use crate::correlation::CLIP;
 use twobot_geom::MeasurementNoise;
 
 use crate::{
-    Calibration, ConfigResult, Dataset, MrclamError, MutualPair, RangeCorrection, RunOptions,
-    SensorStats, SingleStepStats, single_steps,
+    Calibration, ConfigResult, Dataset, InflationFit, MrclamError, MutualPair, RangeCorrection,
+    RunOptions, SensorStats, SingleStepStats, single_steps,
 };
 
 /// One row of the single-step table.
@@ -70,6 +70,8 @@ pub struct Report<'a> {
     pub calibration: Option<Calibration>,
     /// How the range readings were corrected before the runs.
     pub range: RangeCorrection,
+    /// The σ inflation this log asks for, where it was fitted.
+    pub inflation: Option<InflationFit>,
 }
 
 fn f(v: f64, d: usize) -> String {
@@ -124,7 +126,7 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
             String::new()
         } else {
             format!(
-                ", every σ of the fusion × {} (not the single steps')",
+                ", the lasting σ's of the fusion (range, speed, slip) × {} (not the single steps')",
                 o.build.sigma_inflation
             )
         },
@@ -198,11 +200,11 @@ pub fn markdown(r: &Report<'_>, timings: bool) -> String {
         }
         let _ = writeln!(md);
     }
-    if let Some(k) = crate::inflation_asked(r.results, o.build.sigma_inflation) {
+    if let Some(fit) = &r.inflation {
         let _ = writeln!(
             md,
-            "\nThe σ inflation this log asks for: {k:.2} (`--sigma-inflation`; √ of the landmark smoother's position NEES over 2, times the run's {}): the value to give logs of these robots that have no truth.",
-            o.build.sigma_inflation
+            "\nThe σ inflation this log asks for: {:.3} (`--sigma-inflation`; the factor on the range, speed and slip σ's at which the landmark smoother's position NEES is {:.3}, ideal 2, found in {} runs): the value to give logs of these robots that have no truth.",
+            fit.factor, fit.position_nees, fit.runs
         );
     }
     let robots: Vec<u32> = ds.robots.iter().map(|x| x.id).collect();

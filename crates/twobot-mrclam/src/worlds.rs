@@ -99,7 +99,7 @@ pub fn worlds(
     mut progress: impl FnMut(usize),
 ) -> Result<Worlds, MrclamError> {
     check_worlds(n)?;
-    let sensors = o.build.sensors.scaled(o.build.sigma_inflation);
+    let sensors = o.build.sensors.inflated(o.build.sigma_inflation);
     let wo = world_options(o);
     let mut nees: Vec<Vec<f64>> = vec![Vec::with_capacity(n); results.len()];
     for k in 0..n {

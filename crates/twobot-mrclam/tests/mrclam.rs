@@ -84,51 +84,68 @@ fn the_excerpt_runs_every_configuration() {
 }
 
 #[test]
-fn inflating_every_sigma_scales_the_covariances_alone() {
-    // Least squares with every σ times k has the same optimum and k² times the covariance
-    // (the normal equations are divided by k²); the filter's gains are unchanged likewise.
-    // Without a robust kernel or gate (whose thresholds are in σ's) that holds exactly.
+fn the_inflation_widens_the_lasting_sigmas_and_its_fit_meets_its_target() {
     let ds = Dataset::load(&excerpt()).expect("excerpt");
-    let plain = RunOptions {
-        kernel: twobot_fuse::Kernel::None,
-        gate: None,
-        ..RunOptions::recommended()
+    // The σ's of the errors that last are scaled, the bearing's and the turn rate's are not.
+    let s = twobot_mrclam::Sensors::measured();
+    let i = s.inflated(2.0);
+    assert_eq!(i.range_fraction, 2.0 * s.range_fraction);
+    assert_eq!(i.range_floor_m, 2.0 * s.range_floor_m);
+    assert_eq!(i.velocity.sigma_v, 2.0 * s.velocity.sigma_v);
+    assert_eq!(i.velocity.sigma_slip, 2.0 * s.velocity.sigma_slip);
+    assert_eq!(i.bearing_rad, s.bearing_rad);
+    assert_eq!(i.bearing_offset_m, s.bearing_offset_m);
+    assert_eq!(i.velocity.sigma_w, s.velocity.sigma_w);
+    // The log built with an inflation carries it: every reading's range σ doubles (bursts
+    // alike), its bearing σ stays, and so does the turn-rate noise.
+    let plain = RunOptions::recommended().build;
+    let inflated = BuildOptions {
+        sigma_inflation: 2.0,
+        ..plain
     };
-    let mut inflated = plain;
-    inflated.build.sigma_inflation = 2.0;
     let (a, b) = (
-        run(&ds, &plain, |_| {}).expect("run"),
-        run(&ds, &inflated, |_| {}).expect("run"),
+        build(&ds, &plain).expect("build"),
+        build(&ds, &inflated).expect("build"),
     );
-    assert_eq!(a.len(), b.len());
-    for (ca, cb) in a.iter().zip(&b) {
-        for (ta, tb) in ca.estimates.iter().zip(&cb.estimates) {
-            for (sa, sb) in ta.samples().iter().zip(tb.samples()) {
-                let d = sa.pose.error_from(&sb.pose);
-                assert!(d.norm() < 1e-6, "{}: {d:?}", ca.label());
-                let (pa, pb) = (
-                    sa.covariance.expect("covariance"),
-                    sb.covariance.expect("covariance"),
-                );
-                assert!(
-                    (pb - 4.0 * pa).norm() <= 1e-6 * pb.norm(),
-                    "{}: {pa} vs {pb}",
-                    ca.label()
-                );
-            }
-        }
-        let (na, nb) = (
-            ca.evaluation.team.nees.expect("nees").mean,
-            cb.evaluation.team.nees.expect("nees").mean,
-        );
-        assert!((na / nb - 4.0).abs() < 1e-5, "{}: {na} vs {nb}", ca.label());
+    assert!(!a.log.landmarks.is_empty() && a.log.landmarks.len() == b.log.landmarks.len());
+    for (x, y) in a.log.landmarks.iter().zip(&b.log.landmarks) {
+        assert!((y.noise.sigma_range - 2.0 * x.noise.sigma_range).abs() < 1e-12);
+        assert_eq!(y.noise.sigma_bearing, x.noise.sigma_bearing);
     }
-    // So the inflation a run asks for does not depend on the inflation it ran with.
-    let (ka, kb) = (
-        twobot_mrclam::inflation_asked(&a, 1.0).expect("landmark smoother"),
-        twobot_mrclam::inflation_asked(&b, 2.0).expect("landmark smoother"),
+    let (va, vb) = (
+        a.log.velocity_noise.expect("noise"),
+        b.log.velocity_noise.expect("noise"),
     );
-    assert!(ka > 0.0 && (ka - kb).abs() < 1e-6 * ka, "{ka} vs {kb}");
+    assert_eq!(vb.sigma_w, va.sigma_w);
+    assert!((vb.sigma_v - 2.0 * va.sigma_v).abs() < 1e-15);
+    // The fit's factor, run again from scratch, gives the landmark smoother a position NEES
+    // of 2 within the fit's tolerance; started from another inflation, the fit lands on the
+    // same factor (the NEES falls by about a factor 1.5 per unit of ln K, so the tolerance
+    // on the NEES places K within 0.1 %).
+    let o = RunOptions::recommended();
+    let fit = twobot_mrclam::fit_inflation(&ds, &o, &[]).expect("fit");
+    assert!(
+        fit.factor > 1.0 && fit.runs <= twobot_mrclam::MAX_FIT_RUNS,
+        "{fit:?}"
+    );
+    let mut at = o;
+    at.build.sigma_inflation = fit.factor;
+    let r = run(&ds, &at, |_| {}).expect("run");
+    let c = twobot_mrclam::ConfigResult::find(&r, Sources::Landmarks, Mode::Smoother)
+        .expect("landmark smoother");
+    let n = c.evaluation.team.nees_position.expect("nees").mean;
+    assert!(
+        (n / 2.0 - 1.0).abs() <= twobot_mrclam::FIT_TOLERANCE,
+        "{n} at {fit:?}"
+    );
+    assert!((fit.position_nees - n).abs() < 1e-9, "{fit:?} vs {n}");
+    let mut from_three = o;
+    from_three.build.sigma_inflation = 3.0;
+    let again = twobot_mrclam::fit_inflation(&ds, &from_three, &[]).expect("fit");
+    assert!(
+        (again.factor / fit.factor - 1.0).abs() < 0.002,
+        "{again:?} vs {fit:?}"
+    );
     // Inflations the fusion cannot take are refused.
     for k in [0.0, -1.0, f64::NAN, 1e3] {
         let mut o = RunOptions::recommended().build;

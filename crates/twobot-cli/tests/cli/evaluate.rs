@@ -275,12 +275,14 @@ fn mrclam_writes_a_report_evaluate_can_redo() {
             "--landmarks",
             "--worlds",
             "2",
+            "--fit-inflation",
         ],
         d.path(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let err = stderr(&o);
     assert!(err.contains("against 2 model worlds'"), "{err}");
+    assert!(err.contains("σ inflation this log asks for"), "{err}");
     assert!(
         err.contains("odometry + robot-to-robot + landmarks") && err.contains("smoother"),
         "{err}"
@@ -311,8 +313,17 @@ fn mrclam_writes_a_report_evaluate_can_redo() {
         assert_eq!(w["nees"].as_array().map(Vec::len), Some(2), "{w}");
         assert!(w["verdict"].is_string(), "{w}");
     }
+    // The inflation fit: a factor and the landmark smoother's position NEES at it, 2 within
+    // the fit's tolerance (1e-3 of it).
+    let fit = &s["sigma_inflation_fit"];
+    let (k, n) = (
+        fit["factor"].as_f64().expect("factor"),
+        fit["position_nees"].as_f64().expect("position_nees"),
+    );
+    assert!(k > 1.0 && (n - 2.0).abs() <= 2e-3, "{fit}");
     let md = fs::read_to_string(rep.join("report.md")).expect("report.md");
     assert!(md.contains("2 model worlds"), "{md}");
+    assert!(md.contains("The σ inflation this log asks for"), "{md}");
     let robots = configs
         .iter()
         .find(|c| c["sources"] == "robots" && c["mode"] == "smoother")
@@ -373,6 +384,24 @@ fn bad_mrclam_input_is_named() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("window"), "{}", stderr(&o));
     assert!(!d.path().join("rep/report.md").exists());
+    // The inflation fit sets the landmark smoother's NEES: without --landmarks it is refused.
+    let o = twobot(
+        &[
+            "mrclam",
+            ex.to_str().expect("path"),
+            "--out",
+            "rep",
+            "--fit-inflation",
+        ],
+        d.path(),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("--fit-inflation needs --landmarks"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!d.path().join("rep").exists());
     // Model worlds: at least 2 (a range needs two), at most the limit, which is named.
     for n in ["1", "1001"] {
         let o = twobot(
