@@ -271,10 +271,7 @@ fn measurement(
         observer,
         target,
         observation,
-        ObservationNoise {
-            sigma_range,
-            sigma_bearing,
-        },
+        ObservationNoise::fixed(sigma_range, sigma_bearing),
     ))
 }
 

@@ -139,10 +139,15 @@ pub struct Args {
     pub burst: f64,
     /// The σ's of the errors that last (range, speed, slip) times this: errors correlated
     /// across readings and time carry less information than independent ones (the bearing and
-    /// turn-rate σ's stay); 1.96 is what the first half of dataset 6 asks for, and the second
+    /// turn-rate σ's stay); 1.87 is what the first half of dataset 6 asks for, and the second
     /// half bears it out (docs/mrclam.md). The thesis' single steps keep the σ's as given.
     #[arg(long, default_value_t = 1.0, value_name = "K")]
     pub sigma_inflation: f64,
+    /// Each reading's range σ of its measured range, fixed (otherwise the σ fraction of the
+    /// range the poses predict: a σ of the measured range trusts short readings more and
+    /// makes the covariance too small where the range error is large; docs/mrclam.md).
+    #[arg(long)]
+    pub range_sigma_of_measured: bool,
     /// What the smoother estimates of the commands' speed scale with the poses: one for the
     /// whole team, one per robot, or none.
     #[arg(long, value_enum, default_value_t = SpeedArg::Team, value_name = "WHAT")]
@@ -456,6 +461,7 @@ pub fn run(args: &Args) -> Result<()> {
             speed_scale: args.speed_scale,
             burst_s: args.burst,
             sigma_inflation: args.sigma_inflation,
+            range_sigma_of_measured: args.range_sigma_of_measured,
             ..rec.build
         },
         landmarks: args.landmarks,

@@ -64,10 +64,7 @@ fn main() -> Result<(), twobot_fuse::FuseError> {
                 bearing: 0.0,
             }
             .predicted(&p, &Vector2::new(point[0], point[1]));
-            let noise = ObservationNoise {
-                sigma_range: 0.05,
-                sigma_bearing: 0.3f64.to_radians(),
-            };
+            let noise = ObservationNoise::fixed(0.05, 0.3f64.to_radians());
             st.landmarks.push(LoggedLandmark {
                 observer: m,
                 point,

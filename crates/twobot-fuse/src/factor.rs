@@ -70,10 +70,42 @@ impl Observation {
 /// Standard deviations of an observation's parts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ObservationNoise {
-    /// Range, m (used when the range is measured).
+    /// Range, m (used when the range is measured): its σ, or with a `range_fraction` the
+    /// least it can be.
     pub sigma_range: f64,
     /// Bearing, rad (used when the bearing is measured).
     pub sigma_bearing: f64,
+    /// The range σ's share of the range the poses predict: the range σ is
+    /// `max(sigma_range, range_fraction · r̂)` at the predicted range `r̂` (the thesis' σ_d·d,
+    /// eq. 35, of the true distance rather than the measured one: a σ of the measured range
+    /// trusts short readings more, which biases the ranges short by about `2 σ_d²` and makes
+    /// the covariance too small; of the predicted range the bias is `+σ_d²`); 0: `sigma_range`
+    /// alone.
+    pub range_fraction: f64,
+}
+
+impl ObservationNoise {
+    /// σ's that do not depend on the range.
+    pub fn fixed(sigma_range: f64, sigma_bearing: f64) -> Self {
+        Self {
+            sigma_range,
+            sigma_bearing,
+            range_fraction: 0.0,
+        }
+    }
+
+    /// The range residual's row at predicted range `predicted` (measured `measured`): its
+    /// σ, and the factor on the predicted range's Jacobian. With σ = `range_fraction · r̂` the
+    /// whitened residual is `(r̂ − m) / (f r̂) = 1/f − m / (f r̂)`, whose derivative is
+    /// `(m / r̂) · (dr̂/dx) / (f r̂)`: the Jacobian row times `m / r̂` over the same σ.
+    fn range_row(&self, predicted: f64, measured: f64) -> (f64, f64) {
+        let grown = self.range_fraction * predicted;
+        if grown > self.sigma_range {
+            (grown, measured / predicted)
+        } else {
+            (self.sigma_range, 1.0)
+        }
+    }
 }
 
 /// One measurement. Pose operands are indices into the graph's poses.
@@ -182,7 +214,8 @@ fn observation_rows(
     let mut rows = [(0.0, [0.0; 3], [0.0; 3], 1.0); 2];
     let mut n = 0;
     if let Some(range) = observation.range() {
-        rows[n] = (r - range, jo[0], jt[0], noise.sigma_range);
+        let (sigma, k) = noise.range_row(r, range);
+        rows[n] = (r - range, jo[0].map(|v| k * v), jt[0].map(|v| k * v), sigma);
         n += 1;
     }
     if let Some(bearing) = observation.bearing() {
@@ -310,7 +343,8 @@ impl Factor {
             let (dx, dy) = (t.0 - from.x, t.1 - from.y);
             let mut s = 0.0;
             if let Some(r) = o.range() {
-                let e = (dx.hypot(dy) - r) / n.sigma_range;
+                let predicted = dx.hypot(dy);
+                let e = (predicted - r) / n.range_row(predicted, r).0;
                 s += e * e;
             }
             if let Some(b) = o.bearing() {
@@ -411,11 +445,14 @@ mod tests {
         #[test]
         fn every_factor_jacobian_matches_finite_differences(a in pose(), b in pose(), d in pose(), r in 1.0..20.0f64, t in -3.0..3.0f64) {
             prop_assume!((a.x - b.x).hypot(a.y - b.y) > 0.5);
-            let noise = ObservationNoise { sigma_range: 0.1, sigma_bearing: 0.01 };
             let poses = [a, b];
-            for observation in [Observation::RangeBearing { range: r, bearing: t }, Observation::Range(r), Observation::Bearing(t)] {
-                check(&Factor::Robot { observer: 0, target: 1, observation, noise }, &poses, None)?;
-                check(&Factor::Landmark { observer: 0, point: [b.x, b.y], observation, noise }, &poses, None)?;
+            // A fixed range σ, and one of the predicted range (the pair at least 0.5 m apart,
+            // so 5 % of it is above the 0.02 m floor).
+            for noise in [ObservationNoise::fixed(0.1, 0.01), ObservationNoise { sigma_range: 0.02, sigma_bearing: 0.01, range_fraction: 0.05 }] {
+                for observation in [Observation::RangeBearing { range: r, bearing: t }, Observation::Range(r), Observation::Bearing(t)] {
+                    check(&Factor::Robot { observer: 0, target: 1, observation, noise }, &poses, None)?;
+                    check(&Factor::Landmark { observer: 0, point: [b.x, b.y], observation, noise }, &poses, None)?;
+                }
             }
             let cov = Matrix3::new(0.04, 0.01, 0.0, 0.01, 0.09, 0.002, 0.0, 0.002, 0.01);
             let w = whitening(&cov, "test").unwrap();

@@ -346,10 +346,7 @@ impl StepLog {
                 }
                 .predicted(&pose, &st.translation());
                 let r = fwd.range().unwrap_or(0.0);
-                let noise = ObservationNoise {
-                    sigma_range: sensors.sigma_d * r,
-                    sigma_bearing: sensors.sigma_alpha,
-                };
+                let noise = ObservationNoise::fixed(sensors.sigma_d * r, sensors.sigma_alpha);
                 tag += 1;
                 observations.push(LoggedObservation {
                     observer: s,

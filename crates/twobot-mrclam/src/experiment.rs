@@ -130,6 +130,7 @@ impl RunOptions {
                 speed_scale: 1.0,
                 burst_s: 3.0,
                 sigma_inflation: 1.0,
+                range_sigma_of_measured: false,
             },
             landmarks: true,
             kernel: Kernel::Huber(1.345),

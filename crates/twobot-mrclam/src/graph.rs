@@ -143,12 +143,18 @@ pub struct BuildOptions {
     /// dataset 6 asks for (the second half, held out, checks it; [`crate::fit_inflation`]
     /// measures it on any log with truth).
     pub sigma_inflation: f64,
+    /// Each reading's range σ of its measured range, fixed (the thesis' single steps' way);
+    /// otherwise it is the σ fraction of the range the poses predict, at least the floor
+    /// (`twobot_fuse::ObservationNoise::range_fraction`): a σ of the measured range trusts
+    /// the readings that read short more, and makes the covariance too small where the range
+    /// error is large.
+    pub range_sigma_of_measured: bool,
 }
 
 /// The σ inflation MRCLAM dataset 6's first 450 s ask for: the factor on the lasting σ's at
 /// which the landmark smoother's position NEES there is its ideal 2 ([`crate::fit_inflation`];
 /// docs/mrclam.md, where the second half checks it).
-pub const SIGMA_INFLATION: f64 = 1.97;
+pub const SIGMA_INFLATION: f64 = 1.87;
 
 /// How many of each thing went into a log.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -321,11 +327,18 @@ pub fn build(ds: &Dataset, o: &BuildOptions) -> Result<Built, MrclamError> {
         initial.push((r.id, p));
     }
     let s = &o.sensors.inflated(o.sigma_inflation);
+    // Bursts: the n readings of one subject within the window share one reading's information.
     let noise = |range: f64, n: usize| {
+        let burst = (n.max(1) as f64).sqrt();
         let (sigma_range, sigma_bearing) = s.reading_sigmas(range);
-        ObservationNoise {
-            sigma_range: (n.max(1) as f64).sqrt() * sigma_range,
-            sigma_bearing,
+        if o.range_sigma_of_measured {
+            ObservationNoise::fixed(burst * sigma_range, sigma_bearing)
+        } else {
+            ObservationNoise {
+                sigma_range: burst * s.range_floor_m,
+                sigma_bearing,
+                range_fraction: burst * s.range_fraction,
+            }
         }
     };
     let mut counts = Counts {

@@ -84,6 +84,32 @@ fn the_excerpt_runs_every_configuration() {
 }
 
 #[test]
+fn the_range_sigma_grows_with_the_predicted_range_or_is_fixed_at_the_measured_one() {
+    let ds = Dataset::load(&excerpt()).expect("excerpt");
+    let predicted = RunOptions::recommended().build;
+    let measured = BuildOptions {
+        range_sigma_of_measured: true,
+        ..predicted
+    };
+    let s = predicted.sensors;
+    let (a, b) = (
+        build(&ds, &predicted).expect("build"),
+        build(&ds, &measured).expect("build"),
+    );
+    assert!(!a.log.landmarks.is_empty() && a.log.landmarks.len() == b.log.landmarks.len());
+    for (x, y) in a.log.landmarks.iter().zip(&b.log.landmarks) {
+        let r = x.observation.range().expect("range");
+        // The same burst factor √n on both: the fixed σ over its share of the measured range.
+        let burst = y.noise.sigma_range / (s.range_fraction * r).max(s.range_floor_m);
+        assert!(burst >= 1.0 - 1e-12, "{y:?}");
+        assert!((x.noise.range_fraction - burst * s.range_fraction).abs() < 1e-12);
+        assert!((x.noise.sigma_range - burst * s.range_floor_m).abs() < 1e-12);
+        assert_eq!(y.noise.range_fraction, 0.0);
+        assert_eq!(x.noise.sigma_bearing, y.noise.sigma_bearing);
+    }
+}
+
+#[test]
 fn the_inflation_widens_the_lasting_sigmas_and_its_fit_meets_its_target() {
     let ds = Dataset::load(&excerpt()).expect("excerpt");
     // The σ's of the errors that last are scaled, the bearing's and the turn rate's are not.
@@ -96,8 +122,9 @@ fn the_inflation_widens_the_lasting_sigmas_and_its_fit_meets_its_target() {
     assert_eq!(i.bearing_rad, s.bearing_rad);
     assert_eq!(i.bearing_offset_m, s.bearing_offset_m);
     assert_eq!(i.velocity.sigma_w, s.velocity.sigma_w);
-    // The log built with an inflation carries it: every reading's range σ doubles (bursts
-    // alike), its bearing σ stays, and so does the turn-rate noise.
+    // The log built with an inflation carries it: every reading's range σ doubles (its floor
+    // and its share of the predicted range, bursts alike), its bearing σ stays, and so does
+    // the turn-rate noise.
     let plain = RunOptions::recommended().build;
     let inflated = BuildOptions {
         sigma_inflation: 2.0,
@@ -110,6 +137,7 @@ fn the_inflation_widens_the_lasting_sigmas_and_its_fit_meets_its_target() {
     assert!(!a.log.landmarks.is_empty() && a.log.landmarks.len() == b.log.landmarks.len());
     for (x, y) in a.log.landmarks.iter().zip(&b.log.landmarks) {
         assert!((y.noise.sigma_range - 2.0 * x.noise.sigma_range).abs() < 1e-12);
+        assert!((y.noise.range_fraction - 2.0 * x.noise.range_fraction).abs() < 1e-12);
         assert_eq!(y.noise.sigma_bearing, x.noise.sigma_bearing);
     }
     let (va, vb) = (
@@ -384,12 +412,12 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
         .expect("smoother")
         .estimates;
     let expected = [
-        (16285, 0.977, 0.977),
-        (15338, 0.940, 0.955),
-        (28014, 0.893, 0.934),
-        (49097, 0.807, 0.899),
-        (78359, 0.680, 0.820),
-        (110476, 0.565, 0.622),
+        (16285, 0.977, 0.976),
+        (15338, 0.939, 0.955),
+        (28014, 0.893, 0.933),
+        (49097, 0.806, 0.899),
+        (78359, 0.680, 0.819),
+        (110476, 0.564, 0.621),
     ];
     let got = twobot_mrclam::residual_correlation(&ds, smoothed, 0.5);
     assert_eq!(got.len(), expected.len());
@@ -401,10 +429,10 @@ fn on_the_whole_dataset_pairs_and_dead_reckoning_match_independent_work() {
         );
     }
     // The same script's lag, the bearing residuals' slope on the commanded turn rate (against
-    // this smoother, whose pose errors it also holds): 45.370 ms from 15377 readings.
+    // this smoother, whose pose errors it also holds): 43.483 ms from 15377 readings.
     let lag = twobot_mrclam::lag_from_residuals(&ds, smoothed, 0.5).expect("lag");
     assert_eq!(lag.n, 15377);
-    assert!((lag.lag_s - 0.045370).abs() < 2e-6, "{lag:?}");
+    assert!((lag.lag_s - 0.043483).abs() < 2e-6, "{lag:?}");
     // GTSAM's dead reckoning over the whole dataset: 2.83 m team position RMSE.
     let o = RunOptions {
         landmarks: false,

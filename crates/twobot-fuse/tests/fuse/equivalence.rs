@@ -47,7 +47,7 @@ proptest! {
             let (mover, stat) = (u32::from(s.mover.number()), u32::from(s.mover.other().number()));
             g.begin_step(k + 1, &[mover]).unwrap();
             let m = &s.measurement;
-            let n = ObservationNoise { sigma_range: sigma_d * m.r(), sigma_bearing: noise.sigma_alpha() };
+            let n = ObservationNoise::fixed(sigma_d * m.r(), noise.sigma_alpha());
             g.observe(stat, mover, Observation::RangeBearing { range: m.r(), bearing: m.alpha_s() }, n, 2 * k as u64).unwrap();
             g.observe(mover, stat, Observation::Bearing(m.alpha_t()), n, 2 * k as u64 + 1).unwrap();
         }

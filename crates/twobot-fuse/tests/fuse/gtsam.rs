@@ -41,10 +41,7 @@ fn log(case: &str, n: u32) -> StepLog {
                 range: r[4],
                 bearing: r[5].to_radians(),
             },
-            noise: ObservationNoise {
-                sigma_range: r[6],
-                sigma_bearing: r[7].to_radians(),
-            },
+            noise: ObservationNoise::fixed(r[6], r[7].to_radians()),
             tag: tag as u64,
         });
     }

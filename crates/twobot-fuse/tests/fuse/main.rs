@@ -3,6 +3,7 @@
 mod equivalence;
 mod filter;
 mod gtsam;
+mod range_sigma;
 mod realdata;
 mod speed;
 mod threads;

@@ -27,10 +27,7 @@ fn log(outlier: bool) -> TimeLog {
             )
         })
         .collect();
-    let noise = ObservationNoise {
-        sigma_range: 0.04,
-        sigma_bearing: 0.8f64.to_radians(),
-    };
+    let noise = ObservationNoise::fixed(0.04, 0.8f64.to_radians());
     let mut observations: Vec<TimedObservation> = (1..20)
         .map(|k| TimedObservation {
             t_s: 0.5 * k as f64,
