@@ -22,7 +22,7 @@ const MODELS: [(&str, f64, f64); 3] = [
 ];
 
 /// The team's position RMSE of the smoother fusing `s`.
-fn smoother_rmse(results: &[twobot_mrclam::ConfigResult], s: Sources) -> f64 {
+pub(crate) fn smoother_rmse(results: &[twobot_mrclam::ConfigResult], s: Sources) -> f64 {
     smoother(results, s).map_or(f64::NAN, |c| c.evaluation.team.position_m.rmse)
 }
 

@@ -10,7 +10,7 @@ use twobot_mrclam::{
     ConfigResult, Dataset, InflationFit, Mode, RunOptions, SIGMA_INFLATION, Sources,
 };
 
-use crate::mrclam::{smoother_nees_parts, variant_header};
+use crate::mrclam::{smoother_nees_parts, smoother_rmse, variant_header};
 
 /// The length of the calibrating half, s.
 pub(crate) const HALF_S: f64 = 450.0;
@@ -100,11 +100,10 @@ pub fn section(h: &Halves) -> String {
     }
     let (pos, head) = smoother_nees_parts(inflated, Sources::Landmarks);
     let (pos0, _) = smoother_nees_parts(plain, Sources::Landmarks);
-    let rmse = |r: &[ConfigResult]| {
-        ConfigResult::find(r, Sources::Landmarks, Mode::Smoother)
-            .map_or(f64::NAN, |c| c.evaluation.team.position_m.rmse)
-    };
-    let (rmse, rmse0) = (rmse(inflated), rmse(plain));
+    let (rmse, rmse0) = (
+        smoother_rmse(inflated, Sources::Landmarks),
+        smoother_rmse(plain, Sources::Landmarks),
+    );
     // The mean NEES of every configuration but the landmark smoother: (lowest, highest).
     let spread = |r: &[ConfigResult]| {
         r.iter()
